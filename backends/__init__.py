@@ -1,0 +1,32 @@
+"""Engine adapters behind one contract (`backends.base.Backend`), loaded by name."""
+
+from __future__ import annotations
+
+import importlib
+
+from .base import Backend, Box, FootContact, SimulationDiverged, World
+
+# name -> (module, class, PyPI package)
+ENGINES: dict[str, tuple[str, str, str]] = {
+    "mujoco": ("backends.mujoco_backend", "MujocoBackend", "mujoco"),
+}
+
+
+class EngineUnavailable(RuntimeError):
+    """The engine's Python package is missing or broken."""
+
+
+def backend_class(name: str) -> type[Backend]:
+    if name not in ENGINES:
+        raise ValueError(f"unknown engine {name!r}; choose from {', '.join(ENGINES)}")
+    module, cls, package = ENGINES[name]
+    try:
+        return getattr(importlib.import_module(module), cls)
+    except ImportError as error:
+        raise EngineUnavailable(
+            f"engine {name!r} needs the Python package {package!r}, which failed to import: {error}. "
+            f"Run `make venv` (or pip install the version pinned in pyproject.toml)."
+        ) from error
+
+
+__all__ = ["Backend", "Box", "EngineUnavailable", "FootContact", "SimulationDiverged", "World", "backend_class", "ENGINES"]

@@ -1,0 +1,151 @@
+"""The contract every engine adapter fulfils. Adapters translate; they decide nothing about control.
+
+State is exchanged in Pinocchio's conventions: q = [base xyz of the URDF root frame, base quaternion
+xyzw, joint angles], v = [base linear, base angular velocity, both in the LOCAL base frame, then
+joint rates]. Joints are in `ACTUATED_JOINTS` order, torques too. Forces are in the world frame.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from core_controller.robot import BipedDescription
+
+
+class SimulationDiverged(RuntimeError):
+    """The engine's state stopped being finite (or the engine says so)."""
+
+
+@dataclass(frozen=True)
+class Box:
+    """A static box: centre and full size [m] in the world, Coulomb friction."""
+
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+    friction: float = 1.0
+
+    def __post_init__(self) -> None:
+        if min(self.size) <= 0:
+            raise ValueError(f"box size must be positive, got {self.size}")
+        if self.center[2] + self.size[2] / 2 <= 0:
+            raise ValueError(f"box at {self.center} of size {self.size} is entirely under the ground")
+
+
+@dataclass(frozen=True)
+class World:
+    boxes: tuple[Box, ...] = ()
+    ground_friction: float = 1.0
+    gravity: float = 9.81
+
+
+@dataclass
+class FootContact:
+    in_contact: bool = False
+    normal_force: float = 0.0  # [N] sum over the foot's contact points
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))  # world frame, on the foot
+    point: np.ndarray = field(default_factory=lambda: np.zeros(3))  # world frame
+
+    @property
+    def friction_force(self) -> float:
+        """Magnitude of the tangential part, taking the contact normal as world z."""
+        return float(np.hypot(self.force[0], self.force[1]))
+
+
+class Backend(ABC):
+    name: ClassVar[str]
+    package: ClassVar[str]  # the PyPI package it needs
+
+    def __init__(self, robot: BipedDescription, world: World, dt: float):
+        if dt <= 0:
+            raise ValueError(f"dt must be > 0, got {dt}")
+        self.robot, self.world, self.dt = robot, world, dt
+
+    @abstractmethod
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def state(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @abstractmethod
+    def step(self, tau: np.ndarray) -> None:
+        """Advance one dt with joint torques tau, and any force given to `apply_force` since the last step."""
+
+    @abstractmethod
+    def contacts(self) -> dict[str, FootContact]:
+        """Per foot ("left", "right"), as of the last step."""
+
+    @abstractmethod
+    def apply_force(self, link: str, force: np.ndarray, point: np.ndarray) -> None:
+        """Apply a world-frame force at a point given in `link`'s URDF frame, during the next step only."""
+
+    @abstractmethod
+    def version(self) -> str: ...
+
+    # Introspection for validation: the engine's own model, read through its own API and
+    # expressed in Pinocchio's coordinates (v as above), at the state last set or stepped to.
+
+    @abstractmethod
+    def mass_matrix(self) -> np.ndarray:
+        """The engine's joint-space mass matrix, 12x12, in Pinocchio's velocity coordinates."""
+
+    @abstractmethod
+    def gravity_torques(self) -> np.ndarray:
+        """Generalized gravity force g (A qddot + b + g = ...), in Pinocchio's coordinates."""
+
+    @abstractmethod
+    def total_mass(self) -> float: ...
+
+    @abstractmethod
+    def center_of_mass(self) -> np.ndarray:
+        """World position of the whole-body CoM."""
+
+    @abstractmethod
+    def link_state(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position and world linear velocity of a URDF link's frame origin."""
+
+    def settings(self) -> dict[str, object]:
+        """Time step and solver settings, for the run's record."""
+        return {"dt": self.dt}
+
+    def close(self) -> None:
+        """Release the engine."""
+
+
+def base_velocity_map(q: np.ndarray) -> np.ndarray:
+    """T with v_engine = T v_pinocchio for engines whose free-joint velocity is [world linear of the
+    root frame origin, angular in the body frame] (MuJoCo): T = diag(R, I, I). Mass matrices
+    then map as M_pin = T^T M_engine T and generalized forces as g_pin = T^T g_engine."""
+    T = np.eye(6 + len(q) - 7)
+    T[:3, :3] = rotation_from_xyzw(q[3:7])
+    return T
+
+
+def write_urdf(robot: BipedDescription) -> Path:
+    """The robot's URDF in a fresh temporary file with an absolute path (DART fails on relative ones)."""
+    directory = Path(tempfile.mkdtemp(prefix="wbos-urdf-"))
+    path = directory / f"{robot.name}.urdf"
+    path.write_text(robot.to_urdf())
+    return path.resolve()
+
+
+def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    return np.array([q[1], q[2], q[3], q[0]])
+
+
+def quat_xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    return np.array([q[3], q[0], q[1], q[2]])
+
+
+def rotation_from_xyzw(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])

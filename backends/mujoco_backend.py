@@ -1,0 +1,175 @@
+"""MuJoCo adapter.
+
+Translation notes: the URDF root is welded to the world on import, so a free joint is added; the
+free joint reports the body (= URDF root) frame pose, quaternion wxyz, linear velocity in the WORLD
+frame and angular velocity in the BODY frame. Static links are kept (fusestatic off) so the feet
+stay bodies of their own. Feet use condim 4: sliding plus torsional friction (the passive foot's
+yaw friction), no rolling friction (that would be an ankle torque). Feet do not collide with each
+other, as in the other engines. Integrator: implicitfast. Torques go through qfrc_applied;
+xfrc_applied persists, so it is zeroed after every step.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
+
+from .base import Backend, FootContact, SimulationDiverged, World, base_velocity_map, quat_wxyz_to_xyzw, quat_xyzw_to_wxyz, rotation_from_xyzw
+
+ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
+
+
+class MujocoBackend(Backend):
+    name = "mujoco"
+    package = "mujoco"
+
+    def __init__(
+        self,
+        robot: BipedDescription,
+        world: World,
+        dt: float,
+        integrator: str = "implicitfast",
+        contact_timeconst: float = 0.004,
+    ):
+        super().__init__(robot, world, dt)
+        compiler = '<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>'
+        spec = mujoco.MjSpec.from_string(robot.to_urdf().replace("</robot>", compiler + "\n</robot>"))
+        spec.body("torso").add_freejoint(name="root")
+        spec.option.timestep = dt
+        spec.option.gravity = [0.0, 0.0, -world.gravity]
+        self.integrator = integrator
+        self.contact_timeconst = max(contact_timeconst, 2 * dt)
+        spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+        for side in SIDES:
+            for geom in spec.body(foot_link(side)).geoms:
+                geom.condim = 4
+                geom.friction = [robot.foot_friction, robot.foot_torsional_friction, 0.0]
+                geom.contype, geom.conaffinity = ROBOT_GEOM, 0
+                # MuJoCo's default soft contact (solref 0.02 s) acts as a trampoline under a point foot:
+                # the landing foot sinks 5 mm and is pushed back over ~50 ms, launching the robot.
+                geom.solref = [max(contact_timeconst, 2 * dt), 1.0]
+        ground = spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], name="ground")
+        self._static(ground, world.ground_friction)
+        for i, box in enumerate(world.boxes):
+            geom = spec.worldbody.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_BOX, name=f"box{i}", pos=list(box.center), size=[s / 2 for s in box.size]
+            )
+            self._static(geom, box.friction)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._qpos = np.array([m.joint(j).qposadr[0] for j in ACTUATED_JOINTS])
+        self._dof = np.array([m.joint(j).dofadr[0] for j in ACTUATED_JOINTS])
+        self._foot_body = {side: m.body(foot_link(side)).id for side in SIDES}
+        self._body_side = {b: side for side, b in self._foot_body.items()}
+        self._wrench = np.zeros(6)
+        mujoco.mj_forward(m, self.data)
+
+    @staticmethod
+    def _static(geom: object, friction: float) -> None:
+        geom.contype, geom.conaffinity = WORLD_GEOM, ROBOT_GEOM
+        geom.condim = 4
+        geom.friction = [friction, 0.0, 0.0]
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        d = self.data
+        R = rotation_from_xyzw(q[3:7])
+        d.qpos[:3], d.qpos[3:7] = q[:3], quat_xyzw_to_wxyz(q[3:7])
+        d.qpos[self._qpos] = q[7:]
+        d.qvel[:3], d.qvel[3:6] = R @ v[:3], v[3:6]
+        d.qvel[self._dof] = v[6:]
+        mujoco.mj_forward(self.model, d)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.data
+        quat = quat_wxyz_to_xyzw(d.qpos[3:7])
+        R = rotation_from_xyzw(quat)
+        q = np.concatenate([d.qpos[:3], quat, d.qpos[self._qpos]])
+        v = np.concatenate([R.T @ d.qvel[:3], d.qvel[3:6], d.qvel[self._dof]])
+        return q, v
+
+    def step(self, tau: np.ndarray) -> None:
+        d = self.data
+        d.qfrc_applied[self._dof] = tau
+        bad_acceleration = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        mujoco.mj_step(self.model, d)
+        d.xfrc_applied[:] = 0.0
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number != bad_acceleration:
+            # MuJoCo resets the state silently after a non-finite acceleration: stop here instead.
+            raise SimulationDiverged(f"MuJoCo: non-finite or huge acceleration at t = {d.time:.4f} s")
+
+    def apply_force(self, link: str, force: np.ndarray, point: np.ndarray) -> None:
+        d, body = self.data, self.model.body(link).id
+        point_world = d.xpos[body] + d.xmat[body].reshape(3, 3) @ point
+        # xfrc_applied acts at the body's CoM: carry the moment of the offset.
+        d.xfrc_applied[body, :3] += force
+        d.xfrc_applied[body, 3:] += np.cross(point_world - d.xipos[body], force)
+
+    def contacts(self) -> dict[str, FootContact]:
+        m, d = self.model, self.data
+        out = {side: FootContact() for side in SIDES}
+        wrench = self._wrench
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            b1, b2 = m.geom_bodyid[contact.geom1], m.geom_bodyid[contact.geom2]
+            side = self._body_side.get(b1) or self._body_side.get(b2)
+            if side is None:
+                continue
+            mujoco.mj_contactForce(m, d, i, wrench)
+            frame = contact.frame.reshape(3, 3)
+            # The contact force acts on geom2 along the normal from geom1 to geom2.
+            force = frame.T @ wrench[:3] * (1.0 if self._body_side.get(b2) == side else -1.0)
+            foot = out[side]
+            foot.in_contact = True
+            foot.normal_force += float(wrench[0])
+            foot.force = foot.force + force
+            foot.point = contact.pos.copy()
+        return out
+
+    def version(self) -> str:
+        return mujoco.__version__
+
+    def settings(self) -> dict[str, object]:
+        return {"dt": self.dt, "integrator": self.integrator, "solver": "Newton", "cone": "pyramidal", "foot_condim": 4, "foot_solref": [self.contact_timeconst, 1.0]}
+
+    def _to_pinocchio_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
+        """Engine dof indices in Pinocchio's order (base, then ACTUATED_JOINTS), and the base map T."""
+        order = np.concatenate([np.arange(6), self._dof])
+        return order, base_velocity_map(self.state()[0])
+
+    def mass_matrix(self) -> np.ndarray:
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        order, T = self._to_pinocchio_coordinates()
+        return T.T @ M[np.ix_(order, order)] @ T
+
+    def gravity_torques(self) -> np.ndarray:
+        m, d = self.model, self.data
+        qvel = d.qvel.copy()
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        gravity = d.qfrc_bias.copy()  # with zero velocity the bias force is gravity alone
+        d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
+        order, T = self._to_pinocchio_coordinates()
+        return T.T @ gravity[order]
+
+    def total_mass(self) -> float:
+        return float(self.model.body_mass.sum())
+
+    def center_of_mass(self) -> np.ndarray:
+        mujoco.mj_forward(self.model, self.data)
+        return self.data.subtree_com[self.model.body("torso").id].copy()
+
+    def link_state(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        body = m.body(link).id
+        velocity = np.zeros(6)  # [angular, linear] at the body's CoM, world orientation
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0)
+        origin_velocity = velocity[3:] + np.cross(velocity[:3], d.xpos[body] - d.xipos[body])
+        return d.xpos[body].copy(), origin_velocity

@@ -1,0 +1,1 @@
+"""Engine-agnostic whole-body operational-space controller for a passive-foot biped."""

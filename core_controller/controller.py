@@ -1,0 +1,111 @@
+"""The walking controller: state -> tasks and planner -> WBOS torques. Knows no engine."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .dynamics import BipedModel
+from .fall import FallCriterion
+from .gait import GaitState, SwingParams, swing_reference
+from .planner import PlannerParams, StrideVelocity, foot_target
+from .robot import SIDES
+from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TorsoTiltTask, heading
+from .wbos import contact_force, project_contact, wbos_torques
+
+SIDE_SIGN = {"left": 1.0, "right": -1.0}
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    com_height: float = 0.9  # [m] desired z_CoM
+    com_gains: Gains = Gains(400.0, 40.0)
+    posture_gains: Gains = Gains(400.0, 40.0)
+    swing_gains: Gains = Gains(400.0, 40.0)  # ~900 s^-2 breaks unilaterality (DESIGN.md section 9)
+    swing: SwingParams = field(default_factory=SwingParams)
+    planner: PlannerParams = field(default_factory=PlannerParams)
+    fall: FallCriterion = field(default_factory=FallCriterion)
+    first_stance: str = "right"
+
+    def __post_init__(self) -> None:
+        if self.com_height <= 0:
+            raise ValueError(f"com_height must be > 0, got {self.com_height}")
+        if self.first_stance not in SIDES:
+            raise ValueError(f"first_stance must be one of {SIDES}, got {self.first_stance!r}")
+
+
+@dataclass
+class ControlOutput:
+    tau: np.ndarray  # in ACTUATED_JOINTS order
+    stance: str
+    switched: bool
+    target_xy: np.ndarray
+    swing_ref: np.ndarray
+    swing_pos: np.ndarray
+    com_pos: np.ndarray
+    com_vel: np.ndarray
+    com_acc_cmd: float
+    grf_model: np.ndarray  # eq. (13): force of the ground on the stance foot implied by tau
+    fell: bool
+
+
+class WalkingController:
+    def __init__(self, model: BipedModel, params: ControllerParams):
+        self.model, self.params = model, params
+        self.com_task = ComHeightTask(params.com_gains)
+        self.tilt_task = TorsoTiltTask(params.posture_gains)
+        self.foot_tasks = {side: FootPositionTask(params.swing_gains, side) for side in SIDES}
+        self.gait = GaitState(stance=params.first_stance)
+        self._com_ref = Reference(np.array([params.com_height]), np.zeros(1), np.zeros(1))
+        self._tilt_ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+        self._com_zdd = 0.0
+        self.stride_velocity = StrideVelocity()
+        self._started = False
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput:
+        """One tick. q, v in Pinocchio's conventions, joints in ACTUATED_JOINTS order."""
+        p = self.params
+        kin = self.model.kinematics(*self.model.to_pinocchio(q, v))
+        feet_pos = {side: kin.feet[side].pos for side in SIDES}
+        if not self._started:
+            self.gait.start(t, feet_pos[self.gait.swing])
+            self._home_xy = kin.com.pos[:2].copy()
+            self._started = True
+        switched = self.gait.update(t, contact[self.gait.swing], feet_pos, p.swing)
+        stance, swing = self.gait.stance, self.gait.swing
+
+        com = kin.com
+        if switched:
+            self.stride_velocity.touchdown(t, com.pos[:2])
+        target = foot_target(
+            com.pos[:2], com.vel[:2], self.stride_velocity.value, self._home_xy, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
+            heading(kin.torso_rotation), kin.torso_position, feet_pos[stance][2], p.planner,
+        )
+        swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)
+
+        tasks = ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref))
+        points = [task.point(kin) for task, _ in tasks]
+        J = np.vstack([pt.J for pt in points])
+        dJ_v = np.concatenate([pt.dJv for pt in points])
+        u = np.concatenate([task.command(kin, ref) for task, ref in tasks])
+        self._com_zdd = float(u[0])
+
+        stance_foot = kin.feet[stance]
+        c = project_contact(kin.A_inv, stance_foot.J)
+        tau = wbos_torques(c, kin.nle, stance_foot.dJv, J, dJ_v, u, self.model.n_actuated)
+        limit = self.model.description.max_torque
+        np.clip(tau, -limit, limit, out=tau)
+        return ControlOutput(
+            tau=self.model.torques_to_joint_order(tau),
+            stance=stance,
+            switched=switched,
+            target_xy=target,
+            swing_ref=swing_ref.pos,
+            swing_pos=feet_pos[swing],
+            com_pos=com.pos,
+            com_vel=com.vel,
+            com_acc_cmd=self._com_zdd,
+            grf_model=contact_force(c, kin.nle, stance_foot.dJv, tau),
+            fell=p.fall.has_fallen(com.pos[2], kin.torso_rotation),
+        )

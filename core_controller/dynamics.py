@@ -1,0 +1,141 @@
+"""Pinocchio model of the biped and the quantities one control tick needs.
+
+Conventions (Pinocchio's, which the backends deliver): q = [base xyz, base quat xyzw, joints],
+v = [base linear, base angular] as a twist in the LOCAL base frame, then joint rates. Joint
+blocks arrive in `ACTUATED_JOINTS` order and are mapped by name, never by position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass
+class PointKinematics:
+    """A point of the robot in the world: position, velocity, Jacobian J and drift Jdot*v."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    J: np.ndarray
+    dJv: np.ndarray
+
+
+@dataclass
+class Kinematics:
+    """Everything the controller reads from the model at one state."""
+
+    A_inv: np.ndarray  # inverse mass matrix
+    nle: np.ndarray  # b + g
+    com: PointKinematics
+    torso_rotation: np.ndarray  # world_R_torso
+    torso_position: np.ndarray
+    torso_angular: PointKinematics  # world angular velocity; pos unused (zeros)
+    feet: dict[str, PointKinematics]
+
+
+class BipedModel:
+    def __init__(self, description: BipedDescription):
+        self.description = description
+        self.model = pin.buildModelFromXML(description.to_urdf(), pin.JointModelFreeFlyer())
+        self.data = self.model.createData()
+        self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
+        self.nv = self.model.nv
+        self.n_actuated = len(ACTUATED_JOINTS)
+        # Pinocchio index of each joint, in ACTUATED_JOINTS order.
+        self.q_index = np.array([self.model.joints[self.model.getJointId(j)].idx_q for j in ACTUATED_JOINTS])
+        self.v_index = np.array([self.model.joints[self.model.getJointId(j)].idx_v for j in ACTUATED_JOINTS])
+        self.foot_frame = {side: self.model.getFrameId(foot_link(side)) for side in SIDES}
+        self.torso_frame = self.model.getFrameId("torso")
+        self._zero_v = np.zeros(self.nv)
+
+    def to_pinocchio(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Backend state (joints in ACTUATED_JOINTS order) -> Pinocchio's joint order."""
+        q_pin, v_pin = np.empty(self.model.nq), np.empty(self.nv)
+        q_pin[:7], v_pin[:6] = q[:7], v[:6]
+        q_pin[self.q_index], v_pin[self.v_index] = q[7:], v[6:]
+        return q_pin, v_pin
+
+    def torques_to_joint_order(self, tau_pin: np.ndarray) -> np.ndarray:
+        """Actuated torques in Pinocchio's order -> ACTUATED_JOINTS order."""
+        return tau_pin[self.v_index - 6]
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> Kinematics:
+        """`q`, `v` in Pinocchio's order. The arrays returned are valid until the next call."""
+        m, d = self.model, self.data
+        pin.computeAllTerms(m, d, q, v)  # M, b + g, joint Jacobians, CoM and its Jacobian
+        A_inv = pin.computeMinverse(m, d, q)
+        # getFrameJacobian also updates the frame's placement, oMf.
+        jacobians = {side: pin.getFrameJacobian(m, d, f, LWA)[:3] for side, f in self.foot_frame.items()}
+        J_torso = pin.getFrameJacobian(m, d, self.torso_frame, LWA)[3:]
+        torso = d.oMf[self.torso_frame]
+        # Drift terms Jdot*v are the classical accelerations at zero joint acceleration.
+        pin.forwardKinematics(m, d, q, v, self._zero_v)
+        pin.centerOfMass(m, d, pin.KinematicLevel.ACCELERATION, False)  # returns the position; fills acom
+        com_drift = d.acom[0]
+        feet = {
+            side: PointKinematics(
+                pos=d.oMf[f].translation,
+                vel=jacobians[side] @ v,
+                J=jacobians[side],
+                dJv=pin.getFrameClassicalAcceleration(m, d, f, LWA).linear,
+            )
+            for side, f in self.foot_frame.items()
+        }
+        return Kinematics(
+            A_inv=A_inv,
+            nle=d.nle,
+            com=PointKinematics(d.com[0], d.vcom[0], d.Jcom, com_drift),
+            torso_rotation=torso.rotation,
+            torso_position=torso.translation,
+            # The root body's world angular velocity is R w_body with w_body a velocity coordinate,
+            # so its drift d/dt(R) w_body = R [w]x w = 0.
+            torso_angular=PointKinematics(np.zeros(3), J_torso @ v, J_torso, self._zero_v[:3]),
+            feet=feet,
+        )
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        return pin.crba(self.model, self.data, q).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def com(self, q: np.ndarray) -> np.ndarray:
+        return pin.centerOfMass(self.model, self.data, q).copy()
+
+    def foot_positions(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return {side: self.data.oMf[f].translation.copy() for side, f in self.foot_frame.items()}
+
+    def standing_configuration(self, com_height: float) -> np.ndarray:
+        """Level torso, feet under the hips touching z = 0, knees bent until the CoM is at `com_height`.
+
+        Returned in ACTUATED_JOINTS order (backend order)."""
+        lo, hi = 0.05, 2.0  # knee angle bracket: higher bend -> lower CoM
+        for _ in range(60):
+            knee = 0.5 * (lo + hi)
+            q = self._standing(knee)
+            if self.com(self.to_pinocchio(q, np.zeros(self.nv))[0])[2] > com_height:
+                lo = knee
+            else:
+                hi = knee
+        return self._standing(0.5 * (lo + hi))
+
+    def _standing(self, knee: float) -> np.ndarray:
+        desc = self.description
+        a, b = desc.thigh_length, desc.shank_length
+        # Foot directly under the hip: the thigh and shank form a triangle over the vertical.
+        hip_to_ankle = np.sqrt(a * a + b * b + 2 * a * b * np.cos(knee))
+        hip_pitch = -np.arcsin(b * np.sin(knee) / hip_to_ankle)
+        q = np.zeros(7 + self.n_actuated)
+        q[2] = hip_to_ankle + desc.foot_radius
+        q[6] = 1.0
+        for i, name in enumerate(ACTUATED_JOINTS):
+            q[7 + i] = {"hip_roll": 0.0, "hip_pitch": hip_pitch, "knee": knee}[name.split("_", 1)[1]]
+        return q

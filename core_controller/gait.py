@@ -1,0 +1,85 @@
+"""Gait: which foot stands, when stance switches, and the swing foot's reference.
+
+Stance switches on the touchdown the backend reports (after a minimum swing time against lift-off
+chatter), never on a clock, so swing time varies with the terrain. Double support is instantaneous.
+Swing height follows the paper, z = alpha sin(omega_f t) above the lift-off height; x, y move
+from the lift-off point to the (moving) planner target along a smooth step over half a period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import math
+
+import numpy as np
+
+from .tasks import Reference
+
+OTHER = {"left": "right", "right": "left"}
+
+
+@dataclass(frozen=True)
+class SwingParams:
+    height: float = 0.2  # alpha [m]
+    omega: float = 30.0  # omega_f [rad/s]
+    min_swing_time: float = 0.05  # [s] touchdowns earlier than this are lift-off chatter
+    # Past the apex the paper's sine heads for -alpha, driving the foot into the ground at ~2 m/s;
+    # the impact launches the CoM upward and the stance foot then hops. The descent is clamped
+    # `touchdown_depth` below the lift-off height; touchdown_depth = height is the paper's curve.
+    touchdown_depth: float = 0.05
+    # The paper's alpha*omega_f*cos(omega_f t) as a velocity reference asks for 6 m/s at lift-off
+    # and makes the stance GRF pull on the ground; off by default, the PD tracks position only.
+    velocity_feedforward: bool = False
+
+    def __post_init__(self) -> None:
+        if self.height <= 0 or self.omega <= 0 or self.min_swing_time < 0 or self.touchdown_depth < 0:
+            raise ValueError("swing: height and omega must be > 0, min_swing_time and touchdown_depth >= 0")
+
+    @property
+    def nominal_duration(self) -> float:
+        return math.pi / self.omega
+
+
+def swing_reference(t: float, liftoff: np.ndarray, target_xy: np.ndarray, p: SwingParams) -> Reference:
+    """Swing foot reference t seconds after lift-off from point `liftoff` (x, y, z)."""
+    T = p.nominal_duration
+    s = min(t / T, 1.0)
+    blend, blend_rate = 0.5 * (1 - math.cos(math.pi * s)), (0.5 * math.pi / T * math.sin(math.pi * s) if s < 1 else 0.0)
+    phase = p.omega * min(t, 1.5 * T)  # descend until -alpha, then hold: touchdown ends the swing
+    pos = np.empty(3)
+    pos[:2] = liftoff[:2] + blend * (target_xy - liftoff[:2])
+    lift = p.height * math.sin(phase)
+    clamped = lift < -p.touchdown_depth
+    pos[2] = liftoff[2] + (-p.touchdown_depth if clamped else lift)
+    vel = np.zeros(3)
+    vel[:2] = blend_rate * (target_xy - liftoff[:2])
+    if p.velocity_feedforward and t < 1.5 * T and not clamped:
+        vel[2] = p.height * p.omega * math.cos(phase)
+    return Reference(pos, vel, np.zeros(3))
+
+
+@dataclass
+class GaitState:
+    stance: str = "right"
+    liftoff_time: float = 0.0
+    liftoff_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    touchdowns: list[float] = field(default_factory=list)  # times of stance switches
+    swing_durations: list[float] = field(default_factory=list)
+
+    @property
+    def swing(self) -> str:
+        return OTHER[self.stance]
+
+    def start(self, t: float, swing_foot_pos: np.ndarray) -> None:
+        self.liftoff_time, self.liftoff_pos = t, swing_foot_pos.copy()
+
+    def update(self, t: float, swing_in_contact: bool, feet_pos: dict[str, np.ndarray], p: SwingParams) -> bool:
+        """Switch stance on touchdown of the swing foot; returns True when it switched."""
+        if not swing_in_contact or t - self.liftoff_time < p.min_swing_time:
+            return False
+        self.swing_durations.append(t - self.liftoff_time)
+        self.touchdowns.append(t)
+        self.stance = self.swing
+        self.start(t, feet_pos[self.swing])
+        return True

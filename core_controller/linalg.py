@@ -1,0 +1,23 @@
+"""Small dense solves straight through LAPACK: numpy.linalg's wrappers cost ~12 us per call on a
+3x3 or 6x6 matrix, LAPACK itself ~2 us, and a control tick makes several."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+
+def spd_inverse(S: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive-definite matrix."""
+    _, inverse, info = lapack.dposv(S, np.eye(S.shape[0]))
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix is not positive definite (LAPACK dposv info={info})")
+    return inverse
+
+
+def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for a square, invertible A."""
+    _, _, x, info = lapack.dgesv(A, b)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular matrix (LAPACK dgesv info={info})")
+    return x

@@ -1,0 +1,93 @@
+"""Foot placement planner (paper eqs. 11-12), re-evaluated every tick of the swing.
+
+    rho = xi + lambda * xidot + w_side,   lambda = 1 / omega,   omega = sqrt((g + zddot) / z)
+
+xi is the CoM's horizontal position. Pure eq. (11) sends both feet to the same capture point when
+stepping in place (the CoM hovers between the feet, so consecutive targets coincide and the legs
+collide); w_side = +-step_width along the heading's lateral axis keeps the left foot left and the
+right foot right, and the CoM sways between them. The target is then clamped to the reachable
+set |r_foot - r_torso| <= l with r_foot on the plane of the stance foot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import math
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    step_width: float = 0.08  # [m] lateral offset of each foot from the capture point
+    max_reach: float = 0.88  # [m] l of eq. 12: torso origin to foot
+    gravity: float = 9.81
+    min_vertical_acceleration: float = -0.8  # [g] clamp on zddot so that omega stays real
+    # Raibert-style bias, not in the paper: rho += velocity_gain * (v_stride - v_des), with
+    # v_stride the CoM velocity averaged over the last stride (two steps, so the lateral sway
+    # cancels) and v_des (forward, lateral) in the heading frame. 0 is the paper's planner.
+    velocity_gain: float = 0.0  # [s]
+    desired_velocity: tuple[float, float] = (0.0, 0.0)  # [m/s]
+    # Station keeping, not in the paper: rho += position_gain * (xi - xi_home), xi_home the CoM's
+    # starting point. Eq. (11) alone regulates velocity, not position: on MuJoCo the CoM wandered
+    # ~1.3 m in 30 s (about 4 cm/s forward); 0.1 kept it within 0.1 m. 0 is the paper's planner.
+    position_gain: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.step_width < 0 or self.max_reach <= 0:
+            raise ValueError("planner: step_width must be >= 0 and max_reach > 0")
+
+
+def capture_point(com_xy: np.ndarray, com_vel_xy: np.ndarray, com_z: float, com_zdd: float, p: PlannerParams) -> np.ndarray:
+    omega = math.sqrt(max(p.gravity + com_zdd, (1 + p.min_vertical_acceleration) * p.gravity) / com_z)
+    return com_xy + com_vel_xy / omega
+
+
+class StrideVelocity:
+    """CoM velocity averaged over the last complete stride, updated at each touchdown."""
+
+    def __init__(self) -> None:
+        self._touchdowns: list[tuple[float, np.ndarray]] = []
+        self.value = np.zeros(2)
+
+    def touchdown(self, t: float, com_xy: np.ndarray) -> None:
+        self._touchdowns = [*self._touchdowns[-2:], (t, com_xy.copy())]
+        if len(self._touchdowns) == 3:
+            (t0, c0), (t1, c1) = self._touchdowns[0], self._touchdowns[2]
+            self.value = (c1 - c0) / (t1 - t0)
+
+
+def foot_target(
+    com_xy: np.ndarray,
+    com_vel_xy: np.ndarray,
+    stride_velocity: np.ndarray,
+    home_xy: np.ndarray,
+    com_z: float,
+    com_zdd: float,
+    side_sign: float,
+    heading: float,
+    torso_pos: np.ndarray,
+    ground_z: float,
+    p: PlannerParams,
+) -> np.ndarray:
+    """Target (x, y) for the swing foot; side_sign is +1 for the left foot, -1 for the right."""
+    c, s = math.cos(heading), math.sin(heading)
+    forward, lateral = np.array([c, s]), np.array([-s, c])
+    rho = capture_point(com_xy, com_vel_xy, com_z, com_zdd, p) + side_sign * p.step_width * lateral
+    if p.velocity_gain:
+        desired = p.desired_velocity[0] * forward + p.desired_velocity[1] * lateral
+        rho = rho + p.velocity_gain * (stride_velocity - desired)
+    if p.position_gain:
+        rho = rho + p.position_gain * (com_xy - home_xy)
+    return clamp_to_reach(rho, torso_pos, ground_z, p.max_reach)
+
+
+def clamp_to_reach(target_xy: np.ndarray, torso_pos: np.ndarray, ground_z: float, reach: float) -> np.ndarray:
+    height = torso_pos[2] - ground_z
+    radius = math.sqrt(max(reach * reach - height * height, 0.0))
+    offset = target_xy - torso_pos[:2]
+    distance = math.hypot(offset[0], offset[1])
+    if distance <= radius:
+        return target_xy
+    return torso_pos[:2] + offset * (radius / distance)

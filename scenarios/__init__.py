@@ -1,0 +1,1 @@
+"""Scenario definitions, the runner and the `wbos-bench` command line."""

@@ -1,0 +1,102 @@
+"""The command line: a run writes its files; bad input is a clear error, a non-zero exit, and no run."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import backends
+from scenarios import runner
+from scenarios.cli import main
+
+
+def run(tmp_path: Path, *args: str) -> int:
+    return main(["run", "--no-progress", *args])
+
+
+def test_run_writes_summary_timeseries_and_results(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--seed", "3", "--out", str(out)) == 0
+    run_dir = out / "runs" / "mujoco__flat"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["seed"] == 3 and summary["duration"] == 1.0 and summary["status"] == "ok"
+    assert summary["params"]["controller"]["com_height"] == 0.9
+    ts = pd.read_parquet(run_dir / "timeseries.parquet")
+    assert len(ts) == 1000
+    for table in (pd.read_parquet(out / "results.parquet"), pd.read_csv(out / "results.csv")):
+        assert list(table["run"]) == ["mujoco__flat"]
+        assert int(table["steps"].iloc[0]) == summary["steps"]
+    printed = capsys.readouterr().out
+    assert "tick_us_median" in printed and "real_time_factor" in printed
+    # a second run replaces its row, it does not add one
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--out", str(out)) == 0
+    assert len(pd.read_parquet(out / "results.parquet")) == 1
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["mujoco__flat"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--engine", "ode", "--scenario", "flat"], "invalid choice: 'ode'"),
+        (["--engine", "mujoco", "--scenario", "moon"], "invalid choice: 'moon'"),
+        (["--engine", "mujoco", "--scenario", "flat", "--duration", "-5"], "must be > 0"),
+        (["--engine", "mujoco", "--scenario", "flat", "--dt", "zero"], "not a number"),
+        (["--engine", "mujoco", "--scenario", "flat", "--seed", "-1"], "must be >= 0"),
+    ],
+)
+def test_bad_arguments_exit_nonzero_with_a_message(tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exit_info:
+        run(tmp_path, *args, "--out", str(out))
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_unwritable_output_folder_is_an_error_and_writes_nothing(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--out", str(blocker / "out")) == 2
+    assert "cannot write to output folder" in capsys.readouterr().err
+    assert blocker.read_text() == "not a folder"
+
+
+def test_missing_engine_package_names_the_package(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(backends.ENGINES, "mujoco", ("backends.no_such_module", "X", "mujoco"))
+    out = tmp_path / "out"
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--out", str(out)) == 2
+    err = capsys.readouterr().err
+    assert "needs the Python package 'mujoco'" in err
+    assert not out.exists()
+
+
+def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch):
+    original = runner.WalkingController.step
+
+    def nan_after_half_a_second(self, t, q, v, contact):
+        out = original(self, t, q, v, contact)
+        if t > 0.5:
+            out.tau[:] = float("nan")
+        return out
+
+    monkeypatch.setattr(runner.WalkingController, "step", nan_after_half_a_second)
+    out = tmp_path / "out"
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "2", "--out", str(out)) == 1
+    summary = json.loads((out / "runs" / "mujoco__flat" / "summary.json").read_text())
+    assert summary["status"] == "failed" and "non-finite" in summary["error"]
+    assert not (out / "runs" / "mujoco__flat" / "timeseries.parquet").exists()
+    assert pd.read_parquet(out / "results.parquet")["status"].tolist() == ["failed"]
+    assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]  # no staging left
+
+
+def test_python_dash_m_scenarios_is_the_same_command(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "scenarios", "run", "--engine", "mujoco", "--scenario", "nowhere"],
+        capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1],
+    )
+    assert result.returncode == 2 and "invalid choice" in result.stderr

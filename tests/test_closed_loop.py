@@ -1,0 +1,66 @@
+"""Closed loop on an engine: the robot steps, the record is consistent, a fall is a result."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from scenarios.definitions import get_scenario
+from scenarios.runner import RunConfig, simulate
+from scenarios.timeseries import COLUMNS
+
+REQUIRED_SUMMARY = (
+    "engine", "engine_version", "scenario", "seed", "dt", "duration", "sim_time", "fell", "fall_time", "steps",
+    "swing_time_mean", "swing_time_std", "com_z_min", "com_z_max", "com_z_target", "com_xy_max_excursion",
+    "tick_us_median", "tick_us_p99", "real_time_factor", "wall_time", "params",
+)
+
+
+@pytest.fixture(scope="module")
+def flat_run():
+    scenario = dataclasses.replace(get_scenario("flat"), duration=12.0)
+    return simulate(RunConfig(engine="mujoco", scenario=scenario), progress=False)
+
+
+def test_steps_for_twelve_seconds_without_falling(flat_run):
+    s = flat_run.summary
+    assert s["fell"] is False and s["fall_time"] is None
+    assert s["sim_time"] == pytest.approx(12.0)
+    assert s["steps"] > 30  # stepping, not standing
+    assert 0.1 < s["swing_time_mean"] < 0.4
+    assert abs(s["com_z_min"] - 0.9) < 0.01 and abs(s["com_z_max"] - 0.9) < 0.01
+    assert s["grf_model_pulling_fraction"] == 0.0  # the stance foot never had to pull on the ground
+
+
+def test_record_is_complete_and_steps_agree_with_the_time_series(flat_run):
+    s, ts = flat_run.summary, flat_run.timeseries
+    for key in REQUIRED_SUMMARY:
+        assert key in s, key
+    assert list(ts.columns) == list(COLUMNS)
+    assert len(ts) == 12000 and ts["t"].is_monotonic_increasing
+    changes = int((ts["stance"] != ts["stance"].shift()).iloc[1:].sum())
+    assert s["steps"] == changes
+    # every stance switch happens on a touchdown of the foot that becomes the stance foot
+    switch_rows = ts.index[(ts["stance"] != ts["stance"].shift()).to_numpy() & (ts.index > 0)]
+    for i in switch_rows:
+        assert ts.at[i, f"contact_{ts.at[i, 'stance']}"]
+
+
+def test_same_inputs_give_the_same_result():
+    scenario = dataclasses.replace(get_scenario("flat"), duration=2.0)
+    a = simulate(RunConfig(engine="mujoco", scenario=scenario), progress=False)
+    b = simulate(RunConfig(engine="mujoco", scenario=scenario), progress=False)
+    columns = [c for c in a.timeseries.columns if c != "tick_us"]
+    assert a.timeseries[columns].equals(b.timeseries[columns])
+
+
+def test_knocked_over_robot_reports_a_fall_instead_of_crashing():
+    scenario = dataclasses.replace(get_scenario("flat"), duration=10.0, initial_base_velocity=(0.0, 4.0, 0.0))
+    result = simulate(RunConfig(engine="mujoco", scenario=scenario), progress=False)
+    s = result.summary
+    assert s["status"] == "ok" and s["fell"] is True
+    assert 0.0 < s["fall_time"] < 10.0
+    assert s["sim_time"] == pytest.approx(s["fall_time"] + 0.001)
+    assert np.isfinite(result.timeseries["com_z"]).all()

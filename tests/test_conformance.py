@@ -1,0 +1,106 @@
+"""What every engine adapter must do, checked the same way for each (a new adapter joins ENGINES
+and must pass this file unchanged)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from backends import ENGINES, Box, World, backend_class
+from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription
+
+from .conftest import random_state
+
+
+@pytest.fixture(params=sorted(ENGINES))
+def engine(request) -> str:
+    return request.param
+
+
+def make(engine: str, robot: BipedDescription, world: World = World(), dt: float = 0.001):
+    return backend_class(engine)(robot, world, dt)
+
+
+def pinocchio_order(model):
+    """Index arrays that put Pinocchio's v (and M) in the contract's order (joints by name)."""
+    return np.concatenate([np.arange(6), model.v_index])
+
+
+def same_rotation(qa: np.ndarray, qb: np.ndarray) -> bool:
+    return abs(abs(float(np.dot(qa, qb))) - 1.0) < 1e-9
+
+
+def test_state_read_back_equals_state_set(engine, robot):
+    backend = make(engine, robot)
+    rng = np.random.default_rng(10)
+    for _ in range(5):
+        q, v = random_state(robot, rng)
+        backend.set_state(q, v)
+        q_back, v_back = backend.state()
+        np.testing.assert_allclose(q_back[:3], q[:3], atol=1e-9)
+        assert same_rotation(q_back[3:7], q[3:7])
+        np.testing.assert_allclose(q_back[7:], q[7:], atol=1e-9)
+        np.testing.assert_allclose(v_back, v, atol=1e-9)
+
+
+@pytest.mark.parametrize("axis", range(6))
+def test_base_rotated_90deg_about_z_with_unit_twist_moves_links_as_pinocchio(engine, robot, model, axis):
+    q = model.standing_configuration(0.9)
+    q[3:7] = [0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)]  # 90 deg about z, xyzw
+    v = np.zeros(6 + len(ACTUATED_JOINTS))
+    v[axis] = 1.0
+    v[6:] = np.linspace(-0.5, 0.5, len(ACTUATED_JOINTS))
+    backend = make(engine, robot)
+    backend.set_state(q, v)
+    q_pin, v_pin = model.to_pinocchio(q, v)
+    pin.forwardKinematics(model.model, model.data, q_pin, v_pin)
+    pin.updateFramePlacements(model.model, model.data)
+    for link in ("torso", *(f"{s}_{part}" for s in SIDES for part in ("thigh", "shank", "foot"))):
+        frame = model.model.getFrameId(link)
+        position, velocity = backend.link_state(link)
+        np.testing.assert_allclose(position, model.data.oMf[frame].translation, atol=1e-9, err_msg=link)
+        expected = pin.getFrameVelocity(model.model, model.data, frame, pin.LOCAL_WORLD_ALIGNED).linear
+        np.testing.assert_allclose(velocity, expected, atol=1e-9, err_msg=link)
+
+
+def test_model_agrees_with_pinocchio(engine, robot, model):
+    backend = make(engine, robot)
+    assert backend.total_mass() == pytest.approx(model.mass, rel=1e-9)
+    order = pinocchio_order(model)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, v = random_state(robot, rng)
+        backend.set_state(q, np.zeros_like(v))
+        q_pin, _ = model.to_pinocchio(q, v)
+        M = model.mass_matrix(q_pin)[np.ix_(order, order)]
+        np.testing.assert_allclose(backend.mass_matrix(), M, atol=1e-8 * np.abs(M).max())
+        g = model.gravity(q_pin)[order]
+        np.testing.assert_allclose(backend.gravity_torques(), g, atol=1e-8 * np.abs(g).max())
+        np.testing.assert_allclose(backend.center_of_mass(), model.com(q_pin), atol=1e-9)
+
+
+def standing_joint_pd(q: np.ndarray, v: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    return 800.0 * (q_ref[7:] - q[7:]) - 40.0 * v[6:]
+
+
+@pytest.mark.parametrize("on_box", [False, True])
+def test_feet_resting_on_support_carry_the_weight(engine, robot, model, on_box):
+    height = 0.05 if on_box else 0.0
+    world = World(boxes=(Box(center=(0.0, 0.0, height / 2), size=(0.4, 0.5, height)),)) if on_box else World()
+    backend = make(engine, robot, world)
+    q0 = model.standing_configuration(0.9)
+    q0[2] += height
+    backend.set_state(q0, np.zeros(6 + len(ACTUATED_JOINTS)))
+    normal = []
+    for k in range(400):
+        q, v = backend.state()
+        backend.step(standing_joint_pd(q, v, q0))
+        if k >= 200:
+            contacts = backend.contacts()
+            assert all(contacts[s].in_contact for s in SIDES)
+            normal.append(sum(contacts[s].normal_force for s in SIDES))
+            vertical = sum(contacts[s].force[2] for s in SIDES)
+            assert vertical == pytest.approx(normal[-1], rel=0.05)
+            assert all(abs(contacts[s].point[2] - height) < 0.01 for s in SIDES)
+    assert np.mean(normal) == pytest.approx(model.mass * 9.81, rel=0.05)

@@ -1,0 +1,64 @@
+"""Foot placement planner: capture point plus step width, clamped to the reachable set."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from core_controller.planner import PlannerParams, StrideVelocity, capture_point, clamp_to_reach, foot_target
+
+G = 9.81
+PAPER = PlannerParams(position_gain=0.0)  # eq. (11) plus the step-width term only
+
+
+def target(com_xy, com_vel, side_sign, params=PAPER, z=0.9, zdd=0.0, heading=0.0, torso=(0.0, 0.0, 0.85)):
+    return foot_target(np.asarray(com_xy, float), np.asarray(com_vel, float), np.zeros(2), np.zeros(2),
+                       z, zdd, side_sign, heading, np.asarray(torso, float), 0.0, params)
+
+
+def test_target_is_capture_point_plus_step_width():
+    com, vel = np.array([0.03, -0.02]), np.array([0.2, 0.1])
+    omega = math.sqrt(G / 0.9)
+    expected_cp = com + vel / omega
+    np.testing.assert_allclose(capture_point(com, vel, 0.9, 0.0, PAPER), expected_cp)
+    np.testing.assert_allclose(target(com, vel, +1.0), expected_cp + [0.0, PAPER.step_width])
+    np.testing.assert_allclose(target(com, vel, -1.0), expected_cp - [0.0, PAPER.step_width])
+
+
+def test_omega_uses_vertical_acceleration():
+    com, vel = np.zeros(2), np.array([0.3, 0.0])
+    np.testing.assert_allclose(capture_point(com, vel, 0.9, 2.0, PAPER), vel / math.sqrt((G + 2.0) / 0.9))
+
+
+def test_pure_capture_point_sends_both_feet_to_one_spot_and_step_width_separates_them():
+    """Why the step-width term exists: stepping in place, eq. (11) alone gives the left and the
+    right foot the same target; the term keeps them 2 * step_width apart, across the heading."""
+    com, vel = np.array([0.01, 0.0]), np.zeros(2)
+    no_width = PlannerParams(step_width=0.0, position_gain=0.0)
+    np.testing.assert_allclose(target(com, vel, +1.0, no_width), target(com, vel, -1.0, no_width))
+    heading = 0.7
+    gap = target(com, vel, +1.0, heading=heading) - target(com, vel, -1.0, heading=heading)
+    np.testing.assert_allclose(gap, 2 * PAPER.step_width * np.array([-math.sin(heading), math.cos(heading)]))
+
+
+def test_target_is_clamped_to_reachable_set():
+    torso = np.array([0.0, 0.0, 0.85])
+    far = target([0.0, 0.0], [3.0, 2.0], +1.0, torso=torso)
+    horizontal = math.sqrt(PAPER.max_reach**2 - torso[2] ** 2)
+    assert math.hypot(*(far - torso[:2])) <= horizontal + 1e-12
+    # direction kept
+    unclamped = capture_point(np.zeros(2), np.array([3.0, 2.0]), 0.9, 0.0, PAPER) + [0.0, PAPER.step_width]
+    np.testing.assert_allclose(far / np.linalg.norm(far), unclamped / np.linalg.norm(unclamped))
+    near = np.array([0.05, 0.02])
+    np.testing.assert_array_equal(clamp_to_reach(near, torso, 0.0, PAPER.max_reach), near)
+
+
+def test_station_keeping_and_stride_velocity_terms():
+    com, vel = np.array([0.1, 0.0]), np.zeros(2)
+    keep = PlannerParams(position_gain=0.2, step_width=0.0)
+    np.testing.assert_allclose(target(com, vel, 1.0, keep), com + 0.2 * com)
+    stride = StrideVelocity()
+    for t, x in [(0.0, 0.0), (0.2, 0.05), (0.4, 0.08)]:
+        stride.touchdown(t, np.array([x, 0.0]))
+    np.testing.assert_allclose(stride.value, [0.2, 0.0])
