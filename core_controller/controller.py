@@ -59,6 +59,8 @@ class WalkingController:
         self.gait = GaitState(stance=params.first_stance)
         self._com_ref = Reference(np.array([params.com_height]), np.zeros(1), np.zeros(1))
         self._tilt_ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+        n_tasks = self.com_task.dim + self.tilt_task.dim + FootPositionTask.dim
+        self._J, self._dJ_v, self._u = np.zeros((n_tasks, model.nv)), np.zeros(n_tasks), np.zeros(n_tasks)
         self._com_zdd = 0.0
         self.stride_velocity = StrideVelocity()
         self._started = False
@@ -84,18 +86,20 @@ class WalkingController:
         )
         swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)
 
-        tasks = ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref))
-        points = [task.point(kin) for task, _ in tasks]
-        J = np.vstack([pt.J for pt in points])
-        dJ_v = np.concatenate([pt.dJv for pt in points])
-        u = np.concatenate([task.command(kin, ref) for task, ref in tasks])
+        J, dJ_v, u = self._J, self._dJ_v, self._u
+        row = 0
+        for task, ref in ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref)):
+            rows = slice(row, row + task.dim)
+            J[rows], dJ_v[rows] = task.jacobian(kin)
+            u[rows] = task.command(kin, ref)
+            row += task.dim
         self._com_zdd = float(u[0])
 
         stance_foot = kin.feet[stance]
         c = project_contact(kin.A_inv, stance_foot.J)
         tau = wbos_torques(c, kin.nle, stance_foot.dJv, J, dJ_v, u, self.model.n_actuated)
         limit = self.model.description.max_torque
-        np.clip(tau, -limit, limit, out=tau)
+        np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
         return ControlOutput(
             tau=self.model.torques_to_joint_order(tau),
             stance=stance,

@@ -7,9 +7,13 @@ import numpy as np
 from scipy.linalg import lapack
 
 
+_IDENTITY = {n: np.eye(n) for n in range(1, 13)}  # np.eye itself costs ~2.5 us
+
+
 def spd_inverse(S: np.ndarray) -> np.ndarray:
     """Inverse of a symmetric positive-definite matrix."""
-    _, inverse, info = lapack.dposv(S, np.eye(S.shape[0]))
+    n = S.shape[0]
+    _, inverse, info = lapack.dposv(S, _IDENTITY[n] if n in _IDENTITY else np.eye(n))
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (LAPACK dposv info={info})")
     return inverse

@@ -1,5 +1,5 @@
-"""Operational-space tasks. Each gives its Jacobian J, drift Jdot*v and a PD acceleration command
-u = acc_ff + kp * e + kd * edot (paper eq. 6)."""
+"""Operational-space tasks (mink-style: one small class per task). Each gives its Jacobian J, its
+drift Jdot*v and its error; the command is u = acc_ff + kp * e + kd * edot (paper eq. 6)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import Kinematics, PointKinematics
+from .dynamics import Kinematics
 
 
 @dataclass(frozen=True)
@@ -36,12 +36,12 @@ class Task(ABC):
         self.gains = gains
 
     @abstractmethod
-    def point(self, kin: Kinematics) -> PointKinematics:
-        """Current value, rate, Jacobian and drift of the task coordinates."""
+    def jacobian(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """J and Jdot*v of the task coordinates."""
 
+    @abstractmethod
     def error(self, kin: Kinematics, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
-        p = self.point(kin)
-        return ref.pos - p.pos, ref.vel - p.vel
+        """e and edot against the reference."""
 
     def command(self, kin: Kinematics, ref: Reference) -> np.ndarray:
         e, edot = self.error(kin, ref)
@@ -51,23 +51,24 @@ class Task(ABC):
 class ComHeightTask(Task):
     dim = 1
 
-    def point(self, kin: Kinematics) -> PointKinematics:
-        c = kin.com
-        return PointKinematics(c.pos[2:], c.vel[2:], c.J[2:], c.dJv[2:])
+    def jacobian(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        return kin.com.J[2:], kin.com.dJv[2:]
+
+    def error(self, kin: Kinematics, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
+        return ref.pos - kin.com.pos[2:], ref.vel - kin.com.vel[2:]
 
 
 class TorsoTiltTask(Task):
-    """Torso [pitch, roll] held level, yaw left free (paper: desired pitch and roll are constants, 0).
+    """Torso [pitch, roll] held level, yaw left free (the paper's desired pitch and roll are 0).
 
     Rows: world angular velocity y, x. The error is the rotation vector of the smallest rotation
     that brings the torso's up axis z_b back to world z: axis z_b x e_z, angle acos(z_b . e_z)."""
 
     dim = 2
-    _rows = [1, 0]
+    _rows = slice(1, None, -1)  # y, x
 
-    def point(self, kin: Kinematics) -> PointKinematics:
-        w = kin.torso_angular
-        return PointKinematics(np.zeros(2), w.vel[self._rows], w.J[self._rows], w.dJv[self._rows])
+    def jacobian(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        return kin.torso_angular.J[self._rows], kin.torso_angular.dJv[self._rows]
 
     def error(self, kin: Kinematics, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
         a, b, c = kin.torso_rotation[:, 2]
@@ -83,8 +84,13 @@ class FootPositionTask(Task):
         super().__init__(gains)
         self.side = side
 
-    def point(self, kin: Kinematics) -> PointKinematics:
-        return kin.feet[self.side]
+    def jacobian(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        foot = kin.feet[self.side]
+        return foot.J, foot.dJv
+
+    def error(self, kin: Kinematics, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
+        foot = kin.feet[self.side]
+        return ref.pos - foot.pos, ref.vel - foot.vel
 
 
 def heading(R: np.ndarray) -> float:

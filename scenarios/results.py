@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from reports.tables import write_table
+
 RESULTS_PARQUET, RESULTS_CSV = "results.parquet", "results.csv"
 NESTED = ("params", "versions", "engine_settings")
 
@@ -83,13 +85,5 @@ def append_results(out: Path, summaries: list[dict[str, object]]) -> pd.DataFram
     else:
         table = new
     table = table.sort_values("run", kind="stable").reset_index(drop=True)
-    for filename, write in ((RESULTS_PARQUET, lambda p: table.to_parquet(p, index=False)), (RESULTS_CSV, lambda p: table.to_csv(p, index=False))):
-        fd, tmp = tempfile.mkstemp(prefix=f".{filename}.", dir=out)
-        os.close(fd)
-        try:
-            write(tmp)
-            os.replace(tmp, out / filename)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+    write_table(table, out / Path(RESULTS_PARQUET).stem)
     return table

@@ -97,6 +97,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
         fell, fall_time = False, None
         bar = tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False)
         report_every = max(1, int(round(0.5 / config.dt)))
+        no_push = np.zeros(3)
         wall_start = time.perf_counter()
         for k in range(n_ticks):
             t = k * config.dt
@@ -107,7 +108,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
             tick_start = time.perf_counter()
             out = controller.step(t, q, v, {side: contacts[side].in_contact for side in SIDES})
             tick_us = (time.perf_counter() - tick_start) * 1e6
-            series.record(t, out, contacts, q, tick_us)
+            series.record(t, out, contacts, q, no_push, tick_us)
             if out.fell:
                 fell, fall_time = True, t
                 break

@@ -20,6 +20,8 @@ COLUMNS: tuple[str, ...] = (
     "grf_model_x", "grf_model_y", "grf_model_z",  # eq. (13), on the stance foot
     *(f"grf_{side}_{axis}" for side in SIDES for axis in "xyz"),  # the engine's contact force
     "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw",
+    *(f"q_{j}" for j in ACTUATED_JOINTS),
+    "push_x", "push_y", "push_z",  # external force on the torso during this tick [N], world frame
     "tick_us",
 )
 STANCE_CODE = {"left": 0.0, "right": 1.0}
@@ -31,7 +33,9 @@ class TimeSeries:
         self._data = np.full((capacity, len(COLUMNS)), np.nan)
         self.rows = 0
 
-    def record(self, t: float, out: ControlOutput, contacts: dict[str, FootContact], q: np.ndarray, tick_us: float) -> None:
+    def record(
+        self, t: float, out: ControlOutput, contacts: dict[str, FootContact], q: np.ndarray, push: np.ndarray, tick_us: float
+    ) -> None:
         left, right = contacts["left"], contacts["right"]
         self._data[self.rows] = (
             t, *out.com_pos, *out.com_vel, out.com_acc_cmd,
@@ -41,7 +45,8 @@ class TimeSeries:
             *out.tau,
             *out.grf_model,
             *left.force, *right.force,
-            *q[:7],
+            *q,
+            *push,
             tick_us,
         )
         self.rows += 1

@@ -100,3 +100,16 @@ def test_python_dash_m_scenarios_is_the_same_command(tmp_path):
         capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1],
     )
     assert result.returncode == 2 and "invalid choice" in result.stderr
+
+
+def test_all_engines_keep_going_past_a_missing_engine_package(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(backends, "ENGINES", {"mujoco": backends.ENGINES["mujoco"], "ghost": ("backends.ghost", "G", "ghostpy")})
+    import scenarios.cli as cli
+
+    monkeypatch.setattr(cli, "ENGINES", backends.ENGINES)
+    out = tmp_path / "out"
+    assert main(["run", "--no-progress", "--engine", "all", "--scenario", "flat", "--duration", "0.5", "--workers", "1", "--out", str(out)]) == 1
+    table = pd.read_parquet(out / "results.parquet").set_index("run")
+    assert table.loc["mujoco__flat", "status"] == "ok"
+    assert table.loc["ghost__flat", "status"] == "failed"
+    assert "ghostpy" in table.loc["ghost__flat", "error"]

@@ -104,3 +104,55 @@ def test_feet_resting_on_support_carry_the_weight(engine, robot, model, on_box):
             assert vertical == pytest.approx(normal[-1], rel=0.05)
             assert all(abs(contacts[s].point[2] - height) < 0.01 for s in SIDES)
     assert np.mean(normal) == pytest.approx(model.mass * 9.81, rel=0.05)
+
+
+def airborne_state(model, rng) -> tuple[np.ndarray, np.ndarray]:
+    q, v = random_state(model.description, rng)
+    q[2] = 3.0  # far above the ground: no contact
+    return q, v * 0.5
+
+
+def test_one_step_gives_pinocchio_forward_dynamics(engine, robot, model):
+    """No contact, a fixed torque: the velocity change over one step is ABA's acceleration, to
+    what a first-order integrator at dt = 0.1 ms allows."""
+    dt = 1e-4
+    backend = make(engine, robot, dt=dt)
+    rng = np.random.default_rng(12)
+    order = pinocchio_order(model)
+    for _ in range(3):
+        q, v = airborne_state(model, rng)
+        tau = rng.normal(scale=10.0, size=len(ACTUATED_JOINTS))
+        backend.set_state(q, v)
+        q0, v0 = backend.state()
+        backend.step(tau)
+        _, v1 = backend.state()
+        q_pin, v_pin = model.to_pinocchio(q0, v0)
+        tau_pin = np.zeros(model.nv)
+        tau_pin[model.v_index] = tau
+        expected = pin.aba(model.model, model.data, q_pin, v_pin, tau_pin)[order]
+        measured = (v1 - v0) / dt
+        np.testing.assert_allclose(measured, expected, atol=0.02 * np.abs(expected).max())
+
+
+def test_impulse_on_torso_changes_linear_momentum_by_the_impulse(engine, robot, model):
+    """2100 N for 2 ms = 4.2 N*s, sideways on the torso, robot in the air."""
+    dt = 0.001
+    backend = make(engine, robot, dt=dt)
+    q, v = airborne_state(model, np.random.default_rng(13))
+    backend.set_state(q, v)
+
+    def momentum() -> np.ndarray:
+        q_now, v_now = backend.state()
+        q_pin, v_pin = model.to_pinocchio(q_now, v_now)
+        pin.centerOfMass(model.model, model.data, q_pin, v_pin)
+        return model.mass * model.data.vcom[0].copy()
+
+    before = momentum()
+    for _ in range(2):
+        backend.apply_force("torso", np.array([0.0, -2100.0, 0.0]), np.array([0.0, 0.1, 0.25]))
+        backend.step(np.zeros(len(ACTUATED_JOINTS)))
+    backend.step(np.zeros(len(ACTUATED_JOINTS)))  # the force must not linger
+    change = momentum() - before
+    assert change[1] == pytest.approx(-4.2, rel=0.05)
+    assert abs(change[0]) < 0.05 * 4.2
+    assert change[2] == pytest.approx(-model.mass * 9.81 * 3 * dt, abs=0.05 * 4.2)  # gravity only

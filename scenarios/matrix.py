@@ -1,0 +1,65 @@
+"""Many runs: each in its own process (one per core), each written atomically as it finishes; a
+run that crashes, or whose engine package is missing, becomes a failed row and the rest go on."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
+
+from tqdm import tqdm
+
+from backends import backend_class
+
+from .results import append_results, write_run
+from .runner import RunConfig, failed_summary, simulate
+
+
+def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
+    """Simulate one run and write its folder; never raises for a failure of the run itself."""
+    try:
+        backend_class(config.engine)
+        result = simulate(config, progress=progress)
+        summary, timeseries = result.summary, result.timeseries
+    except Exception as error:  # EngineUnavailable included: that engine's row says which package
+        summary, timeseries = failed_summary(config, error), None
+    write_run(out, summary, timeseries)
+    return summary
+
+
+def default_workers(count: int) -> int:
+    return max(1, min(count, os.cpu_count() or 1))
+
+
+def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None) -> list[dict[str, object]]:
+    """Run every config; results.{parquet,csv} gain each row as soon as its run ends."""
+    workers = workers or default_workers(len(configs))
+    if workers == 1 or len(configs) == 1:
+        summaries = []
+        for config in tqdm(configs, desc="runs", unit="run", disable=len(configs) == 1):
+            summaries.append(execute(config, out, progress=True))
+            append_results(out, summaries[-1:])
+        return summaries
+    summaries = []
+    with ProcessPoolExecutor(max_workers=workers) as pool, tqdm(total=len(configs), desc="runs", unit="run") as bar:
+        pending: dict[Future, RunConfig] = {pool.submit(execute, c, out, False): c for c in configs}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                config = pending.pop(future)
+                try:
+                    summary = future.result()
+                except Exception as error:  # the worker process itself died
+                    summary = failed_summary(config, error)
+                    write_run(out, summary, None)
+                summaries.append(summary)
+                append_results(out, [summary])
+                bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
+                bar.update()
+    return summaries
+
+
+def _outcome(summary: dict[str, object]) -> str:
+    if summary["status"] != "ok":
+        return "failed"
+    return f"fell at {summary['fall_time']:.2f} s" if summary["fell"] else f"{summary['steps']} steps"
