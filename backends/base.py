@@ -85,6 +85,10 @@ class Backend(ABC):
         """Apply a world-frame force at a point given in `link`'s URDF frame, during the next step only."""
 
     @abstractmethod
+    def move_box(self, index: int, center: np.ndarray) -> None:
+        """Move static box `index` of the world (its size kept) to a new world centre."""
+
+    @abstractmethod
     def version(self) -> str: ...
 
     # Introspection for validation: the engine's own model, read through its own API and

@@ -128,6 +128,11 @@ class MujocoBackend(Backend):
             foot.point = contact.pos.copy()
         return out
 
+    def move_box(self, index: int, center: np.ndarray) -> None:
+        # A world-body geom: its pose is geom_pos itself, read again at the next step.
+        self.model.geom_pos[self.model.geom(f"box{index}").id] = center
+        mujoco.mj_forward(self.model, self.data)
+
     def version(self) -> str:
         return mujoco.__version__
 

@@ -109,6 +109,12 @@ class BipedModel:
     def com(self, q: np.ndarray) -> np.ndarray:
         return pin.centerOfMass(self.model, self.data, q).copy()
 
+    def com_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """CoM position and velocity of a backend-order state."""
+        q_pin, v_pin = self.to_pinocchio(q, v)
+        pin.centerOfMass(self.model, self.data, q_pin, v_pin)
+        return self.data.com[0].copy(), self.data.vcom[0].copy()
+
     def foot_positions(self, q: np.ndarray) -> dict[str, np.ndarray]:
         pin.framesForwardKinematics(self.model, self.data, q)
         return {side: self.data.oMf[f].translation.copy() for side, f in self.foot_frame.items()}

@@ -5,14 +5,18 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, backend_class
 from core_controller.robot import BipedDescription
 
-from .definitions import SCENARIOS, get_scenario
+from core_controller.controller import ControllerParams
+
+from .definitions import SCENARIOS, Scenario, get_scenario
 from .matrix import execute, run_matrix
-from .results import OutputNotWritable, append_results, check_writable
+from .parameters import describe, override
+from .results import OutputNotWritable, append_results, check_writable, is_complete
 from .runner import RunConfig
 
 
@@ -48,13 +52,20 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run a scenario on an engine")
     run.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
-    run.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
+    run.add_argument("--scenario", required=True, choices=[*SCENARIOS, "all"], help="a scenario, or all of them")
     run.add_argument("--duration", type=_positive_float, help="simulated seconds (default: the scenario's)")
     run.add_argument("--seed", type=_non_negative_int, default=0)
     run.add_argument("--dt", type=_positive_float, default=0.001, help="engine time step [s]")
     run.add_argument("--out", type=Path, default=Path("out"), help="results folder")
+    run.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
+        help="override a parameter (repeatable): a scenario key (push.force=3000, obstacle.height=0.05), "
+        "controller.KEY or robot.KEY; `wbos-bench scenarios` lists them",
+    )
     run.add_argument("--workers", type=_positive_int, help="parallel runs (default: one per core)")
+    run.add_argument("--resume", action="store_true", help="skip runs whose results are complete with the same parameters")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, meaning")
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop")
     validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"])
     validate.add_argument("--out", type=Path, default=Path("out"), help="results folder (writes DIR/validation/)")
@@ -69,6 +80,11 @@ FIGURES = (
     ("swing_time_mean", "{:.4f} s"), ("swing_time_std", "{:.4f} s"),
     ("com_z_min", "{:.5f} m"), ("com_z_max", "{:.5f} m"), ("com_z_band", "{:.5f} m"),
     ("com_xy_max_excursion", "{:.3f} m"), ("grf_model_pulling_fraction", "{:.4f}"),
+    ("push_impulse_applied", "{:.3f} N*s"), ("momentum_change_along_push", "{:.3f} N*s"),
+    ("push_peak_excursion", "{:.3f} m"), ("push_peak_velocity", "{:.3f} m/s"), ("steps_to_recover", "{}"), ("recovered", "{}"),
+    ("obstacle_placed_at", "{:.3f} s"), ("obstacle_touchdowns", "{}"),
+    ("swing_time_on_obstacle_mean", "{:.4f} s"), ("swing_time_off_obstacle_mean", "{:.4f} s"),
+    ("noise_position_amplitude", "{:.4f} rad"), ("noise_velocity_amplitude", "{:.4f} rad/s"),
     ("tick_us_median", "{:.1f} us"), ("tick_us_p99", "{:.1f} us"), ("real_time_factor", "{:.2f}"),
     ("wall_time", "{:.1f} s"),
 )
@@ -81,24 +97,81 @@ def print_summary(summary: dict[str, object]) -> None:
             print(f"  {key:28s} {fmt.format(summary[key])}")
 
 
-def command_run(args: argparse.Namespace) -> int:
-    scenario = get_scenario(args.scenario)
-    if args.duration is not None:
-        scenario = dataclasses.replace(scenario, duration=args.duration)
+def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
+    """KEY=VALUE texts, grouped by what they set: the scenario, the controller or the robot."""
+    groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}}
+    for text in texts:
+        key, sep, value = text.partition("=")
+        if not sep or not key or not value:
+            raise ValueError(f"--set takes KEY=VALUE, got {text!r}")
+        head, _, rest = key.partition(".")
+        if key in ("name", "description"):
+            raise ValueError(f"{key!r} names a scenario; it is not a parameter")
+        if key == "controller.swing.height":
+            raise ValueError("the swing height is the scenario's: use --set swing_height=VALUE")
+        if head in ("controller", "robot") and rest:
+            groups[head][rest] = value
+        else:
+            groups["scenario"][key] = value
+    return groups
+
+
+def make_configs(args: argparse.Namespace) -> list[RunConfig]:
+    groups = parse_assignments(args.assignments)
+    controller = override(ControllerParams(), groups["controller"])
+    robot = override(BipedDescription(), groups["robot"])
+    names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
     engines = sorted(ENGINES) if args.engine == "all" else [args.engine]
-    configs = [RunConfig(engine=e, scenario=scenario, seed=args.seed, dt=args.dt) for e in engines]
+    configs = []
+    for name in names:
+        scenario = override(get_scenario(name), groups["scenario"])
+        if args.duration is not None:
+            scenario = dataclasses.replace(scenario, duration=args.duration)
+        configs += [RunConfig(e, scenario, seed=args.seed, dt=args.dt, controller=controller, robot=robot) for e in engines]
+    return configs
+
+
+def command_run(args: argparse.Namespace) -> int:
+    configs = make_configs(args)
     if args.engine != "all":
         backend_class(args.engine)  # a missing engine package fails here, before anything is written
     check_writable(args.out)
+    if args.resume:
+        done = [c for c in configs if is_complete(args.out, c)]
+        if done:
+            print(f"resuming: {len(done)} complete run(s) kept: {', '.join(c.name for c in done)}")
+        configs = [c for c in configs if c not in done]
+    started = time.perf_counter()
     if len(configs) == 1:
         summaries = [execute(configs[0], args.out, progress=not args.no_progress)]
         append_results(args.out, summaries)
     else:
-        summaries = run_matrix(configs, args.out, args.workers)
+        summaries = run_matrix(configs, args.out, args.workers) if configs else []
     for summary in summaries:
         print_summary(summary)
-    print(f"results in {args.out / 'results.csv'}")
+    print(f"{len(summaries)} run(s) in {time.perf_counter() - started:.1f} s wall; results in {args.out / 'results.csv'}")
     return 0 if all(s["status"] == "ok" for s in summaries) else 1
+
+
+def command_scenarios(args: argparse.Namespace) -> int:
+    for scenario in SCENARIOS.values():
+        print(f"{scenario.name}: {scenario.description}")
+    rows = describe(Scenario()) + [
+        {**r, "key": f"{prefix}.{r['key']}"}
+        for prefix, obj in (("controller", ControllerParams()), ("robot", BipedDescription()))
+        for r in describe(obj)
+    ]
+    width = max(len(r["key"]) for r in rows)
+    print("\nparameters (`--set KEY=VALUE`; defaults of the base scenario, each scenario's own are in its description):")
+    for r in rows:
+        unit = f" [{r['unit']}]" if r["unit"] else ""
+        print(f"  {r['key']:{width}s}  {r['default']}{unit}  {r['help']}")
+    print("\nscenario defaults that differ from the base:")
+    base = {r["key"]: r["default"] for r in describe(Scenario())}
+    for scenario in SCENARIOS.values():
+        changed = [f"{r['key']}={r['default']}" for r in describe(scenario) if base.get(r["key"]) != r["default"] and r["key"] not in ("name", "description")]
+        print(f"  {scenario.name}: {', '.join(changed) or '(none)'}")
+    return 0
 
 
 def command_validate(args: argparse.Namespace) -> int:
@@ -123,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"run": command_run, "validate": command_validate}[args.command](args)
+        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios}[args.command](args)
     except (ValueError, EngineUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2

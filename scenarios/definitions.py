@@ -1,34 +1,117 @@
-"""Scenarios as data: what the world holds and what happens to the robot, the same on every engine."""
+"""Scenarios as data (DESIGN.md section 6): what the world holds and what happens to the robot,
+the same on every engine. Every field has a unit and a meaning (`wbos-bench scenarios` lists
+them) and can be overridden with `--set key=value`."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from backends.base import Box, World
 
+from .parameters import nested, param
+
+HIDDEN = (50.0, 50.0)  # where a not-yet-placed obstacle waits, far from the robot
+
+
+@dataclass(frozen=True)
+class Push:
+    time: float = param(20.0, "s", "when the push starts")
+    force: float = param(2100.0, "N", "force magnitude (paper: 2100 N for 2 ms = 4.2 N*s)")
+    duration: float = param(0.002, "s", "how long the force acts")
+    direction: tuple[float, float, float] = param(
+        (0.0, 1.0, 0.0), "", "world direction; +y is an impact on the robot's right side, pushing it to its left"
+    )
+    point: tuple[float, float, float] = param((0.0, -0.15, 0.25), "m", "application point in the torso frame: its right side, CoM height")
+    body: str = param("torso", "", "the link pushed")
+    recovery_window: float = param(20.0, "s", "recovered = no fall within this time after the push and back inside the pre-push band")
+
+    def __post_init__(self) -> None:
+        if self.force < 0:
+            raise ValueError(f"push.force must be >= 0 N, got {self.force}")
+        if self.duration <= 0 or self.time < 0 or self.recovery_window <= 0:
+            raise ValueError("push.duration and push.recovery_window must be > 0 s, push.time >= 0 s")
+        if math.hypot(*self.direction) == 0:
+            raise ValueError("push.direction must not be zero")
+
+    @property
+    def impulse(self) -> float:
+        return self.force * self.duration
+
+    def force_vector(self) -> tuple[float, float, float]:
+        norm = math.hypot(*self.direction)
+        return tuple(self.force * d / norm for d in self.direction)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    height: float = param(0.03, "m", "box height")
+    length: float = param(0.25, "m", "box size along x")
+    width: float = param(0.15, "m", "box size along y")
+    time: float = param(5.0, "s", "the box is placed at the first swing lift-off after this time")
+    at_next_landing: bool = param(True, "", "place the box under the swing foot's planned landing point (else at x, y)")
+    x: float = param(0.0, "m", "box centre x when at_next_landing is false")
+    y: float = param(-0.12, "m", "box centre y when at_next_landing is false")
+
+    def __post_init__(self) -> None:
+        if self.height <= 0:
+            raise ValueError(f"obstacle.height must be > 0 m (a box at or under the ground), got {self.height}")
+        if self.length <= 0 or self.width <= 0 or self.time < 0:
+            raise ValueError("obstacle.length and obstacle.width must be > 0 m, obstacle.time >= 0 s")
+
+    def box(self, x: float, y: float) -> Box:
+        return Box(center=(x, y, self.height / 2), size=(self.length, self.width, self.height))
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    position_fraction: float = param(0.07, "", "joint position noise, uniform, at most this fraction of the noise-free run's max |q|")
+    velocity_fraction: float = param(0.10, "", "joint velocity noise, uniform, at most this fraction of the noise-free run's max |qdot|")
+    calibration_duration: float = param(5.0, "s", "noise-free run that measures max |q| and max |qdot| first")
+
+    def __post_init__(self) -> None:
+        if self.position_fraction < 0 or self.velocity_fraction < 0:
+            raise ValueError("noise fractions must be >= 0")
+        if self.calibration_duration <= 0:
+            raise ValueError("noise.calibration_duration must be > 0 s")
+
 
 @dataclass(frozen=True)
 class Scenario:
-    name: str
-    description: str
-    duration: float = 300.0  # [s] the paper's flat run
-    swing_height: float = 0.2  # alpha [m]
-    boxes: tuple[Box, ...] = ()
-    ground_friction: float = 1.0
-    initial_base_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m/s] world frame, at t = 0
+    name: str = param("flat", "", "scenario name")
+    description: str = param("", "", "what it is")
+    duration: float = param(300.0, "s", "simulated time")
+    swing_height: float = param(0.2, "m", "alpha of the swing trajectory z = alpha sin(omega_f t)")
+    ground_friction: float = param(1.0, "", "Coulomb friction of ground and boxes")
+    initial_base_velocity: tuple[float, float, float] = param((0.0, 0.0, 0.0), "m/s", "world-frame base velocity at t = 0")
+    settle_time: float = param(1.0, "s", "start of the window for the z_CoM band and CoM bounds")
+    push: Push | None = nested(lambda: None, "an impulse on the torso (off unless set)")
+    obstacle: Obstacle | None = nested(lambda: None, "a box the controller is never told about (off unless set)")
+    noise: SensorNoise | None = nested(lambda: None, "white noise on the joint states the controller sees (off unless set)")
 
     def __post_init__(self) -> None:
-        if self.duration <= 0:
+        if not self.duration > 0:
             raise ValueError(f"duration must be > 0 s, got {self.duration}")
+        if self.swing_height <= 0 or self.ground_friction < 0 or self.settle_time < 0:
+            raise ValueError("swing_height must be > 0 m, ground_friction >= 0, settle_time >= 0 s")
+        if self.push is not None and self.push.time >= self.duration:
+            raise ValueError(f"push.time {self.push.time} s is not before the end of the run ({self.duration} s)")
 
     def world(self) -> World:
-        return World(boxes=self.boxes, ground_friction=self.ground_friction)
+        boxes = (self.obstacle.box(*HIDDEN),) if self.obstacle and self.obstacle.at_next_landing else ()
+        if self.obstacle and not self.obstacle.at_next_landing:
+            boxes = (self.obstacle.box(self.obstacle.x, self.obstacle.y),)
+        return World(boxes=boxes, ground_friction=self.ground_friction)
 
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
-        Scenario("flat", "stepping in place on flat ground, no disturbance (paper: 717 steps in 300 s)"),
+        Scenario("flat", "stepping in place on flat ground, alpha = 0.2 m (paper: 717 steps in 300 s, 1.2 mm z_CoM band)"),
+        Scenario("swing_high", "flat ground, alpha = 0.3 m (paper: mean swing 0.177 s; 0.158 s at 0.2 m)", duration=60.0, swing_height=0.3),
+        Scenario("push", "4.2 N*s on the right side of the torso at t = 20 s (paper: recovers in a few steps)", duration=40.0, push=Push()),
+        Scenario("obstacle", "a 3 cm box, unknown to the controller, under a planned landing (paper: steps on it, keeps stepping)", duration=30.0, obstacle=Obstacle()),
+        Scenario("noise", "white noise on joint positions (7%) and velocities (10%) (paper: phase space stays bounded)", duration=60.0, noise=SensorNoise()),
     )
 }
 
@@ -37,6 +120,3 @@ def get_scenario(name: str) -> Scenario:
     if name not in SCENARIOS:
         raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
     return SCENARIOS[name]
-
-
-__all__ = ["Scenario", "SCENARIOS", "get_scenario"]

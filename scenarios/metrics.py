@@ -48,3 +48,70 @@ def summarize(ts: pd.DataFrame, swing_durations: list[float], com_z_target: floa
     figures["tick_us_median"] = float(np.median(ticks))
     figures["tick_us_p99"] = float(np.percentile(ticks, 99))
     return figures
+
+
+def stance_changes(ts: pd.DataFrame) -> np.ndarray:
+    """Row indices at which the stance switched (a touchdown)."""
+    codes = ts["stance"].cat.codes.to_numpy()
+    return np.nonzero(np.diff(codes) != 0)[0] + 1
+
+
+PHASE = ("com_x", "com_vx", "com_y", "com_vy")
+PHASE_FLOOR = (0.01, 0.05, 0.01, 0.05)  # [m, m/s] least widening of the pre-push band
+
+
+def push_figures(ts: pd.DataFrame, schedule, momentum: dict[str, np.ndarray], fall_time: float | None) -> dict[str, object]:
+    """Push recovery: impulse, momentum change, excursion, and the steps until the CoM state is
+    back inside the band it had in the 5 s before the push and stays there for 2 s. The band is
+    widened on each side by a quarter of its width plus 1 cm / 0.05 m/s: stepping in place, the
+    CoM sways only millimetres, and a station shifted by 3 mm is still the same limit cycle."""
+    push = schedule.push
+    t_push, t_end = push.time, push.time + push.recovery_window
+    before = ts[(ts["t"] >= push.time - 5.0) & (ts["t"] < t_push)]
+    window = ts[(ts["t"] >= t_push) & (ts["t"] <= t_end)]
+    figures: dict[str, object] = {"push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied}
+    direction = np.asarray(push.direction, float) / np.linalg.norm(push.direction)
+    if "before" in momentum and "after" in momentum:
+        change = momentum["after"] - momentum["before"]
+        figures |= {"momentum_change": change.tolist(), "momentum_change_along_push": float(change @ direction)}
+    if before.empty or window.empty:
+        return figures | {"recovered": False, "steps_to_recover": None}
+    start = window.iloc[0]
+    figures["push_peak_excursion"] = float(np.hypot(window["com_x"] - start["com_x"], window["com_y"] - start["com_y"]).max())
+    figures["push_peak_velocity"] = float(np.hypot(window["com_vx"], window["com_vy"]).max())
+    low, high = before[list(PHASE)].min(), before[list(PHASE)].max()
+    margin = 0.25 * (high - low) + pd.Series(PHASE_FLOOR, index=list(PHASE))
+    inside = ((window[list(PHASE)] >= low - margin) & (window[list(PHASE)] <= high + margin)).all(axis=1).to_numpy()
+    times = window["t"].to_numpy()
+    touchdowns = [i for i in stance_changes(ts) if t_push + push.duration < ts["t"].iat[i] <= t_end]
+    steps = None
+    for count, row in enumerate(touchdowns, start=1):
+        t_down = ts["t"].iat[row]
+        hold = (times >= t_down) & (times <= min(t_down + 2.0, t_end))
+        if inside[hold].all():
+            steps = count
+            break
+    dt = float(ts["t"].iat[1] - ts["t"].iat[0])
+    survived = (fall_time is None or fall_time > t_end) and ts["t"].iat[-1] + dt >= t_end - 1e-9
+    return figures | {"steps_to_recover": steps, "recovered": bool(survived and steps is not None)}
+
+
+def obstacle_figures(ts: pd.DataFrame, placer, swing_durations: list[float], foot_radius: float) -> dict[str, object]:
+    """Touchdowns on the box and the swing time of each step, on it and off it."""
+    figures: dict[str, object] = {"obstacle_placed_at": placer.placed_at, "obstacle_center": placer.center}
+    if placer.center is None:
+        return figures | {"obstacle_touchdowns": 0}
+    o = placer.obstacle
+    cx, cy, _ = placer.center
+    on, off = [], []
+    for row, swing_time in zip(stance_changes(ts), swing_durations):
+        x, y, z = (ts[c].iat[row - 1] for c in ("swing_x", "swing_y", "swing_z"))  # the landing foot
+        if ts["t"].iat[row] < placer.placed_at:
+            continue
+        landed_on_box = abs(x - cx) <= o.length / 2 + foot_radius and abs(y - cy) <= o.width / 2 + foot_radius and z > foot_radius + o.height / 2
+        (on if landed_on_box else off).append(swing_time)
+    return figures | {
+        "obstacle_touchdowns": len(on),
+        "swing_time_on_obstacle_mean": float(np.mean(on)) if on else float("nan"),
+        "swing_time_off_obstacle_mean": float(np.mean(off)) if off else float("nan"),
+    }

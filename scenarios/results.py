@@ -65,6 +65,17 @@ def write_run(out: Path, summary: dict[str, object], timeseries: pd.DataFrame | 
         raise
 
 
+def is_complete(out: Path, config) -> bool:
+    """The run's folder holds a successful run of exactly these parameters."""
+    folder = out / "runs" / config.name
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    same = summary.get("params") == json.loads(json.dumps(config.params(), default=_json_default))
+    return same and summary.get("status") == "ok" and (folder / "timeseries.parquet").exists()
+
+
 def result_row(summary: dict[str, object]) -> dict[str, object]:
     """The flat table row of a summary: nested parts become JSON text or version columns."""
     row = {k: v for k, v in summary.items() if k not in NESTED}

@@ -13,15 +13,17 @@ import pandas as pd
 from tqdm import tqdm
 
 from backends import backend_class
-from backends.base import SimulationDiverged
+from backends.base import SimulationDiverged, rotation_from_xyzw
 from core_controller.controller import ControllerParams, WalkingController
 from core_controller.dynamics import BipedModel
 from core_controller.robot import SIDES, BipedDescription
 
 from .definitions import Scenario
-from .metrics import summarize
+from .disturbances import JointNoise, ObstaclePlacer, PushSchedule
+from .metrics import obstacle_figures, push_figures, summarize
 from .timeseries import TimeSeries
 
+NO_FORCE = np.zeros(3)
 PACKAGES = ("pin", "mujoco", "pybullet", "dartpy", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
 
 
@@ -33,7 +35,6 @@ class RunConfig:
     dt: float = 0.001
     controller: ControllerParams = field(default_factory=ControllerParams)
     robot: BipedDescription = field(default_factory=BipedDescription)
-    settle_time: float = 1.0  # [s] excluded from the z_CoM band and CoM bounds
 
     def __post_init__(self) -> None:
         if not self.dt > 0:
@@ -56,7 +57,6 @@ class RunConfig:
             "scenario": dataclasses.asdict(self.scenario),
             "seed": self.seed,
             "dt": self.dt,
-            "settle_time": self.settle_time,
             "controller": dataclasses.asdict(self.resolved_controller()),
             "robot": dataclasses.asdict(self.robot),
         }
@@ -79,42 +79,69 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+def calibrate_noise(config: RunConfig) -> tuple[float, float]:
+    """Max |q| and max |qdot| over the joints in a noise-free run of the same engine: the paper's
+    noise levels are fractions of these."""
+    quiet = dataclasses.replace(
+        config.scenario, duration=config.scenario.noise.calibration_duration, noise=None, push=None, obstacle=None
+    )
+    ts = simulate(dataclasses.replace(config, scenario=quiet), progress=False).timeseries
+    q_columns = [c for c in ts.columns if c.startswith("q_")]
+    dq_columns = [c for c in ts.columns if c.startswith("dq_")]
+    return float(ts[q_columns].abs().to_numpy().max()), float(ts[dq_columns].abs().to_numpy().max())
+
+
 def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     """Run the closed loop for the scenario's duration or until the robot falls."""
     backend_type = backend_class(config.engine)
-    scenario = config.scenario
+    scenario, dt = config.scenario, config.dt
+    noise = JointNoise(scenario.noise, *calibrate_noise(config), config.seed) if scenario.noise else None
     model = BipedModel(config.robot)
+    truth = BipedModel(config.robot) if noise else None  # the controller's model sees the noisy state
     controller_params = config.resolved_controller()
-    backend = backend_type(config.robot, scenario.world(), config.dt)
+    push = PushSchedule(scenario.push, dt) if scenario.push else None
+    placer = ObstaclePlacer(scenario.obstacle) if scenario.obstacle else None
+    momentum: dict[str, np.ndarray] = {}
+    backend = backend_type(config.robot, scenario.world(), dt)
     try:
         q0 = model.standing_configuration(controller_params.com_height)
         v0 = np.zeros(model.nv)
         v0[:3] = scenario.initial_base_velocity  # the standing pose has a level, unrotated base
         backend.set_state(q0, v0)
         controller = WalkingController(model, controller_params)
-        n_ticks = int(round(scenario.duration / config.dt))
+        n_ticks = int(round(scenario.duration / dt))
         series = TimeSeries(n_ticks)
         fell, fall_time = False, None
         bar = tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False)
-        report_every = max(1, int(round(0.5 / config.dt)))
-        no_push = np.zeros(3)
+        report_every = max(1, int(round(0.5 / dt)))
         wall_start = time.perf_counter()
         for k in range(n_ticks):
-            t = k * config.dt
+            t = k * dt
             q, v = backend.state()
             if not (np.isfinite(q).all() and np.isfinite(v).all()):
                 raise SimulationDiverged(f"non-finite state at t = {t:.3f} s")
             contacts = backend.contacts()
+            q_seen, v_seen = noise.corrupt(q, v) if noise else (q, v)
             tick_start = time.perf_counter()
-            out = controller.step(t, q, v, {side: contacts[side].in_contact for side in SIDES})
+            out = controller.step(t, q_seen, v_seen, {side: contacts[side].in_contact for side in SIDES})
             tick_us = (time.perf_counter() - tick_start) * 1e6
-            series.record(t, out, contacts, q, no_push, tick_us)
+            if truth:
+                com = truth.com_state(q, v)
+                out.fell = controller_params.fall.has_fallen(float(com[0][2]), rotation_from_xyzw(q[3:7]))
+            else:
+                com = (out.com_pos, out.com_vel)
+            if push and k in (push.first, push.first + push.ticks):
+                momentum["before" if k == push.first else "after"] = model.mass * np.asarray(com[1], dtype=float).copy()
+            if placer:
+                placer.update(t, out, backend)
+            force = push.apply(k, backend) if push else NO_FORCE
+            series.record(t, out, contacts, q, v, com, force, tick_us)
             if out.fell:
                 fell, fall_time = True, t
                 break
             backend.step(out.tau)
             if k % report_every == report_every - 1:
-                bar.update(report_every * config.dt)
+                bar.update(report_every * dt)
         wall_time = time.perf_counter() - wall_start
         bar.close()
         engine_version, engine_settings = backend.version(), backend.settings()
@@ -122,7 +149,14 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
         backend.close()
 
     ts = series.frame()
-    sim_time = float(ts["t"].iloc[-1]) + config.dt
+    sim_time = float(ts["t"].iloc[-1]) + dt
+    figures = summarize(ts, controller.gait.swing_durations, controller_params.com_height, scenario.settle_time)
+    if push:
+        figures |= push_figures(ts, push, momentum, fall_time)
+    if placer:
+        figures |= obstacle_figures(ts, placer, controller.gait.swing_durations, config.robot.foot_radius)
+    if noise:
+        figures |= {"noise_position_amplitude": noise.position_amplitude, "noise_velocity_amplitude": noise.velocity_amplitude}
     summary: dict[str, object] = {
         "run": config.name,
         "status": "ok",
@@ -131,12 +165,12 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
         "engine_version": engine_version,
         "scenario": scenario.name,
         "seed": config.seed,
-        "dt": config.dt,
+        "dt": dt,
         "duration": scenario.duration,
         "sim_time": sim_time,
         "fell": fell,
         "fall_time": fall_time,
-        **summarize(ts, controller.gait.swing_durations, controller_params.com_height, config.settle_time),
+        **figures,
         "real_time_factor": sim_time / wall_time,
         "wall_time": wall_time,
         "engine_settings": engine_settings,

@@ -21,6 +21,7 @@ COLUMNS: tuple[str, ...] = (
     *(f"grf_{side}_{axis}" for side in SIDES for axis in "xyz"),  # the engine's contact force
     "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw",
     *(f"q_{j}" for j in ACTUATED_JOINTS),
+    *(f"dq_{j}" for j in ACTUATED_JOINTS),
     "push_x", "push_y", "push_z",  # external force on the torso during this tick [N], world frame
     "tick_us",
 )
@@ -34,11 +35,20 @@ class TimeSeries:
         self.rows = 0
 
     def record(
-        self, t: float, out: ControlOutput, contacts: dict[str, FootContact], q: np.ndarray, push: np.ndarray, tick_us: float
+        self,
+        t: float,
+        out: ControlOutput,
+        contacts: dict[str, FootContact],
+        q: np.ndarray,
+        v: np.ndarray,
+        com: tuple[np.ndarray, np.ndarray],
+        push: np.ndarray,
+        tick_us: float,
     ) -> None:
+        """One tick; q, v and com (position, velocity) are the true state, not what the controller saw."""
         left, right = contacts["left"], contacts["right"]
         self._data[self.rows] = (
-            t, *out.com_pos, *out.com_vel, out.com_acc_cmd,
+            t, *com[0], *com[1], out.com_acc_cmd,
             STANCE_CODE[out.stance],
             *out.target_xy, *out.swing_pos, *out.swing_ref,
             left.in_contact, right.in_contact,
@@ -46,6 +56,7 @@ class TimeSeries:
             *out.grf_model,
             *left.force, *right.force,
             *q,
+            *v[6:],
             *push,
             tick_us,
         )

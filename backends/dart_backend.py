@@ -1,0 +1,218 @@
+"""DART adapter (dartpy).
+
+Translation notes: the URDF is loaded with DartLoader from an absolute path (relative paths fail
+silently) with a floating root, so the root joint is a FreeJoint whose child frame is the torso
+link frame. Its positions are [rotation vector, translation]; its velocities in dartpy 6.20 are
+[angular, linear] of the torso frame origin, both in the WORLD frame (checked against the body
+node's world velocities), so the base block maps as v_dart = [[0, R], [R, 0]] v_pinocchio. The
+URDF's fixed ankles become WeldJoints, so the feet stay bodies of their own; joints are found by
+name. DART leaves joint limits off: they are switched on, which enforces the URDF's position AND
+velocity limits. `World.step` clears joint forces (so torques are set every step) and external
+forces (so `apply_force` acts for exactly one step). Sleeping bodies (on by default) are off.
+
+Contact: rigid LCP contacts (BoxedLcpConstraintSolver, Dantzig, PGS fallback), a friction pyramid
+of two tangent directions; the pair's friction is min(foot, surface). DART has no torsional
+friction (no such contact row or surface property in 6.20; DART issue #473): a point foot does
+not resist yaw, so the robot's `foot_torsional_friction` is not modelled on this engine.
+Collision detector: ODE. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
+on an edge); Bullet missed the sphere resting on a box edge. Penetration is corrected down to
+`contact_slop`, not to zero (see `_set_contact_error_allowance`). The ground is a static box whose
+top face is z = 0. Only the feet have collision shapes and self-collision is off, so the feet
+touch the world, not each other.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from importlib import metadata
+
+import dartpy as dart
+import numpy as np
+
+from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
+
+from .base import Backend, FootContact, SimulationDiverged, World, rotation_from_xyzw, write_urdf
+
+GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0
+DETECTORS = {
+    "ode": dart.collision.OdeCollisionDetector,
+    "bullet": dart.collision.BulletCollisionDetector,
+    "fcl": dart.collision.FCLCollisionDetector,
+    "dart": dart.collision.DARTCollisionDetector,
+}
+
+
+class DartBackend(Backend):
+    name = "dart"
+    package = "dartpy"
+
+    def __init__(
+        self,
+        robot: BipedDescription,
+        world: World,
+        dt: float,
+        collision_detector: str = "ode",
+        contact_slop: float = 1e-4,
+    ):
+        super().__init__(robot, world, dt)
+        if collision_detector not in DETECTORS:
+            raise ValueError(f"unknown collision detector {collision_detector!r}; choose from {', '.join(DETECTORS)}")
+        self.collision_detector, self.contact_slop = collision_detector, contact_slop
+        _set_contact_error_allowance(contact_slop)
+        loader = dart.utils.DartLoader()
+        self.skeleton = loader.parseSkeleton(str(write_urdf(robot)))
+        if self.skeleton is None:
+            raise RuntimeError("DART could not load the robot's URDF")
+        root = self.skeleton.getRootJoint()
+        if root.getType() != "FreeJoint":
+            raise RuntimeError(f"DART made the URDF root a {root.getType()}, not a FreeJoint")
+        self._torso = self.skeleton.getRootBodyNode()
+        joints = [self.skeleton.getJoint(name) for name in ACTUATED_JOINTS]
+        self._dof = np.array([joint.getIndexInSkeleton(0) for joint in joints])
+        for joint in joints:
+            joint.setActuatorType(dart.dynamics.ActuatorType.FORCE)
+            joint.setLimitEnforcement(True)
+        self._foot_side = {foot_link(side): side for side in SIDES}
+        for side in SIDES:
+            for shape_node in self.skeleton.getBodyNode(foot_link(side)).getShapeNodes():
+                if shape_node.hasCollisionAspect():
+                    shape_node.getDynamicsAspect().setFrictionCoeff(robot.foot_friction)
+        self.skeleton.setSelfCollisionCheck(False)
+
+        self.sim = dart.simulation.World()
+        self.sim.setTimeStep(dt)
+        self.sim.setGravity([0.0, 0.0, -world.gravity])
+        # On by default in 6.20: bodies slower than 1 cm/s for 0.5 s are frozen, which is not physics.
+        deactivation = self.sim.getDeactivationOptions()
+        deactivation.mEnabled = False
+        self.sim.setDeactivationOptions(deactivation)
+        self.sim.addSkeleton(self.skeleton)
+        self.sim.addSkeleton(_static_box("ground", (0.0, 0.0, -GROUND_SIZE[2] / 2), GROUND_SIZE, world.ground_friction))
+        self._boxes = [_static_box(f"box{i}", box.center, box.size, box.friction) for i, box in enumerate(world.boxes)]
+        for box_skeleton in self._boxes:
+            self.sim.addSkeleton(box_skeleton)
+        self.sim.getConstraintSolver().setCollisionDetector(DETECTORS[collision_detector]())
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        R = rotation_from_xyzw(q[3:7])
+        positions = np.zeros(self.skeleton.getNumDofs())
+        positions[:6] = dart.dynamics.FreeJoint.convertToPositions(dart.math.Isometry3(R, q[:3]))
+        positions[self._dof] = q[7:]
+        velocities = np.zeros_like(positions)
+        velocities[:3], velocities[3:6] = R @ v[3:6], R @ v[:3]
+        velocities[self._dof] = v[6:]
+        self.skeleton.setPositions(positions)
+        self.skeleton.setVelocities(velocities)
+        # The last step's contacts belong to a state that no longer exists.
+        self.sim.getConstraintSolver().clearLastCollisionResult()
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        transform = self._torso.getWorldTransform()
+        R = transform.rotation()
+        positions, velocities = self.skeleton.getPositions(), self.skeleton.getVelocities()
+        quat = transform.quaternion()
+        q = np.concatenate([transform.translation(), [quat.x(), quat.y(), quat.z(), quat.w()], positions[self._dof]])
+        v = np.concatenate([R.T @ velocities[3:6], R.T @ velocities[:3], velocities[self._dof]])
+        return q, v
+
+    def step(self, tau: np.ndarray) -> None:
+        forces = np.zeros(self.skeleton.getNumDofs())
+        forces[self._dof] = tau
+        self.skeleton.setForces(forces)
+        self.sim.step()
+        if not (np.isfinite(self.skeleton.getPositions()).all() and np.isfinite(self.skeleton.getVelocities()).all()):
+            raise SimulationDiverged(f"DART: non-finite state at t = {self.sim.getTime():.4f} s")
+
+    def apply_force(self, link: str, force: np.ndarray, point: np.ndarray) -> None:
+        self.skeleton.getBodyNode(link).addExtForce(np.asarray(force, float), np.asarray(point, float), False, True)
+
+    def contacts(self) -> dict[str, FootContact]:
+        out = {side: FootContact() for side in SIDES}
+        for contact in self.sim.getLastCollisionResult().getContacts():
+            body1 = contact.collisionObject1.getShapeFrame().asShapeNode().getBodyNode().getName()
+            body2 = contact.collisionObject2.getShapeFrame().asShapeNode().getBodyNode().getName()
+            side = self._foot_side.get(body1) or self._foot_side.get(body2)
+            if side is None:
+                continue
+            # The contact force acts on collisionObject1's body along the normal (which points towards it).
+            sign = 1.0 if self._foot_side.get(body1) == side else -1.0
+            force = sign * np.asarray(contact.force)
+            normal = sign * np.asarray(contact.normal)
+            foot = out[side]
+            foot.in_contact = True
+            foot.normal_force += float(force @ normal)
+            foot.force = foot.force + force
+            foot.point = np.asarray(contact.point).copy()
+        return out
+
+    def move_box(self, index: int, center: np.ndarray) -> None:
+        # The weld joint places the box; the collision detector reads its new pose at the next step.
+        joint = self._boxes[index].getRootJoint()
+        joint.setTransformFromParentBodyNode(dart.math.Isometry3(np.eye(3), np.asarray(center, float)))
+
+    def version(self) -> str:
+        return metadata.version("dartpy")
+
+    def settings(self) -> dict[str, object]:
+        return {
+            "dt": self.dt,
+            "collision_detector": self.collision_detector,
+            "contact_slop": self.contact_slop,
+            "solver": "BoxedLcpConstraintSolver (Dantzig, PGS fallback)",
+            "friction": "pyramid, 2 directions, min(foot, surface), no torsional friction",
+            "deactivation": False,
+            "integrator": "semi-implicit Euler",
+        }
+
+    def _velocity_map(self) -> np.ndarray:
+        """T with v_dart = T v_pinocchio."""
+        R = self._torso.getWorldTransform().rotation()
+        T = np.zeros((self.skeleton.getNumDofs(), 6 + len(ACTUATED_JOINTS)))
+        T[:3, 3:6], T[3:6, :3] = R, R
+        T[self._dof, 6 + np.arange(len(ACTUATED_JOINTS))] = 1.0
+        return T
+
+    def mass_matrix(self) -> np.ndarray:
+        T = self._velocity_map()
+        return T.T @ self.skeleton.getMassMatrix() @ T
+
+    def gravity_torques(self) -> np.ndarray:
+        return self._velocity_map().T @ self.skeleton.getGravityForces()
+
+    def total_mass(self) -> float:
+        return float(self.skeleton.getMass())
+
+    def center_of_mass(self) -> np.ndarray:
+        return np.asarray(self.skeleton.getCOM())
+
+    def link_state(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        body = self.skeleton.getBodyNode(link)
+        return np.asarray(body.getWorldTransform().translation()), np.asarray(body.getLinearVelocity())
+
+    def close(self) -> None:
+        self.sim.removeAllSkeletons()
+
+
+def _set_contact_error_allowance(depth: float) -> None:
+    """ContactConstraint::setErrorAllowance, which dartpy does not bind; a static, so process-wide.
+
+    With DART's default of 0 the penetration is corrected to exactly zero, then the next step's
+    round-off lifts the foot clear, the contact drops out for one step and the robot falls 0.08 mm
+    onto it again (a standing robot lost both contacts at t = 0.368 s, then landed at -0.08 m/s).
+    """
+    setter = ctypes.CDLL(dart.__file__)._ZN4dart10constraint17ContactConstraint17setErrorAllowanceEd
+    setter.argtypes, setter.restype = [ctypes.c_double], None
+    setter(depth)
+
+
+def _static_box(
+    name: str, center: tuple[float, float, float], size: tuple[float, float, float], friction: float
+) -> dart.dynamics.Skeleton:
+    skeleton = dart.dynamics.Skeleton(name)
+    joint, body = skeleton.createWeldJointAndBodyNodePair()
+    joint.setTransformFromParentBodyNode(dart.math.Isometry3(np.eye(3), np.asarray(center, float)))
+    shape_node = body.createShapeNode(dart.dynamics.BoxShape(np.asarray(size, float)))
+    shape_node.createCollisionAspect()
+    shape_node.createDynamicsAspect().setFrictionCoeff(friction)
+    skeleton.setMobile(False)
+    return skeleton

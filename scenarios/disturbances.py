@@ -1,0 +1,66 @@
+"""What a scenario does to a run, tick by tick. The runner applies these; the controller sees
+none of them except through the state (and, for noise, through what it is told the state is)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from backends.base import Backend
+from core_controller.controller import ControlOutput
+
+from .definitions import Obstacle, Push, SensorNoise
+
+
+class PushSchedule:
+    """A constant force for a whole number of ticks from push.time (engines clear forces each step)."""
+
+    def __init__(self, push: Push, dt: float):
+        self.push = push
+        self.first = int(round(push.time / dt))
+        self.ticks = max(1, int(round(push.duration / dt)))
+        self.force = np.array(push.force_vector())
+        self.point = np.array(push.point)
+        self.impulse_applied = float(np.linalg.norm(self.force)) * self.ticks * dt
+
+    def active(self, tick: int) -> bool:
+        return self.first <= tick < self.first + self.ticks
+
+    def apply(self, tick: int, backend: Backend) -> np.ndarray:
+        """Apply this tick's force, if any; returns it (zeros when none) for the record."""
+        if not self.active(tick):
+            return np.zeros(3)
+        backend.apply_force(self.push.body, self.force, self.point)
+        return self.force
+
+
+class ObstaclePlacer:
+    """Puts the box (the world's box 0) under the swing foot's planned landing at the first lift-off
+    after obstacle.time, or leaves it where the scenario put it."""
+
+    def __init__(self, obstacle: Obstacle):
+        self.obstacle = obstacle
+        self.center: tuple[float, float, float] | None = None if obstacle.at_next_landing else obstacle.box(obstacle.x, obstacle.y).center
+        self.placed_at: float | None = None if obstacle.at_next_landing else 0.0
+
+    def update(self, t: float, out: ControlOutput, backend: Backend) -> None:
+        if self.placed_at is not None or t < self.obstacle.time or not out.switched:
+            return
+        box = self.obstacle.box(float(out.target_xy[0]), float(out.target_xy[1]))
+        backend.move_box(0, np.array(box.center))
+        self.center, self.placed_at = box.center, t
+
+
+class JointNoise:
+    """Uniform white noise on the joint positions and velocities handed to the controller."""
+
+    def __init__(self, noise: SensorNoise, max_position: float, max_velocity: float, seed: int):
+        self.position_amplitude = noise.position_fraction * max_position
+        self.velocity_amplitude = noise.velocity_fraction * max_velocity
+        self.rng = np.random.default_rng(seed)
+
+    def corrupt(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = len(q) - 7
+        q_seen, v_seen = q.copy(), v.copy()
+        q_seen[7:] += self.rng.uniform(-self.position_amplitude, self.position_amplitude, n)
+        v_seen[6:] += self.rng.uniform(-self.velocity_amplitude, self.velocity_amplitude, n)
+        return q_seen, v_seen

@@ -1,0 +1,109 @@
+"""Parameters as data: dataclass fields carry a unit and a meaning, and `--set key=value`
+(dotted keys into nested dataclasses) overrides them with the field's own type."""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from typing import Any
+
+
+def param(default: Any, unit: str, help: str) -> Any:
+    """A dataclass field with a default, a unit and a one-line meaning."""
+    return dataclasses.field(default=default, metadata={"unit": unit, "help": help})
+
+
+def nested(factory: Any, help: str) -> Any:
+    return dataclasses.field(default_factory=factory, metadata={"unit": "", "help": help})
+
+
+def describe(obj: Any, prefix: str = "") -> list[dict[str, str]]:
+    """Every leaf parameter of a dataclass instance: key, current value, unit, meaning."""
+    rows = []
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            rows += describe(value, key + ".")
+        elif _optional_dataclass(hints[f.name]) and value is None:
+            rows.append({"key": key, "default": "off", "unit": "", "help": f.metadata.get("help", "") + "; set any of its keys to turn it on"})
+            rows += describe(_optional_dataclass(hints[f.name])(), key + ".")
+        else:
+            rows.append({"key": key, "default": _show(value), "unit": f.metadata.get("unit", ""), "help": f.metadata.get("help", "")})
+    return rows
+
+
+def override(obj: Any, assignments: dict[str, str]) -> Any:
+    """A copy of `obj` with dotted keys set from text, e.g. {"push.force": "3000"}."""
+    grouped: dict[str, dict[str, str]] = {}
+    direct: dict[str, str] = {}
+    for key, text in assignments.items():
+        head, _, rest = key.partition(".")
+        (grouped.setdefault(head, {}).__setitem__(rest, text) if rest else direct.__setitem__(head, text))
+    fields = {f.name: f for f in dataclasses.fields(obj)}
+    hints = typing.get_type_hints(type(obj))
+    changes: dict[str, Any] = {}
+    for name in {*direct, *grouped}:
+        if name not in fields:
+            raise ValueError(f"unknown parameter {name!r} of {type(obj).__name__}; known: {', '.join(fields)}")
+    for name, text in direct.items():
+        changes[name] = _parse(text, hints[name], name)
+    for name, sub in grouped.items():
+        current = changes.get(name, getattr(obj, name))
+        if current is None and _optional_dataclass(hints[name]):
+            current = _optional_dataclass(hints[name])()
+        if not dataclasses.is_dataclass(current):
+            raise ValueError(f"parameter {name!r} has no sub-parameters ({', '.join(sub)})")
+        changes[name] = override(current, {k: v for k, v in sub.items()})
+    return dataclasses.replace(obj, **changes)
+
+
+def _optional_dataclass(hint: Any) -> type | None:
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        for arg in typing.get_args(hint):
+            if dataclasses.is_dataclass(arg):
+                return arg
+    return None
+
+
+def _parse(text: str, hint: Any, name: str) -> Any:
+    if _optional_dataclass(hint) and text.lower() in ("off", "none"):
+        return None
+    try:
+        if hint is bool:
+            if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError
+            return text.lower() in ("true", "1", "yes")
+        if hint in (int, float, str):
+            return hint(text)
+        if typing.get_origin(hint) is tuple:
+            parts = [p for p in text.replace("(", "").replace(")", "").split(",") if p.strip()]
+            element = typing.get_args(hint)[0]
+            if dataclasses.is_dataclass(element):
+                raise ValueError
+            values = tuple(element(p) for p in parts)
+            expected = [a for a in typing.get_args(hint) if a is not Ellipsis]
+            if Ellipsis not in typing.get_args(hint) and len(values) != len(expected):
+                raise ValueError
+            return values
+    except ValueError:
+        raise ValueError(f"bad value {text!r} for {name!r} (expected {_type_name(hint)})") from None
+    raise ValueError(f"parameter {name!r} cannot be set from the command line")
+
+
+def _type_name(hint: Any) -> str:
+    if typing.get_origin(hint) is tuple:
+        args = [a for a in typing.get_args(hint) if a is not Ellipsis]
+        return f"{len(args)} comma-separated {args[0].__name__} values"
+    return getattr(hint, "__name__", str(hint))
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, tuple):
+        return ",".join(_show(v) for v in value)
+    return str(value)
+
+
+__all__ = ["param", "nested", "describe", "override"]

@@ -1,0 +1,143 @@
+"""Scenario mechanics on short runs, parameters as data, and bad parameter values."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from backends import ENGINES
+from scenarios import runner
+from scenarios.cli import main
+from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
+from scenarios.disturbances import JointNoise
+from scenarios.matrix import run_matrix
+from scenarios.parameters import override
+from scenarios.runner import RunConfig, simulate
+
+CORE = Path(__file__).resolve().parents[1] / "core_controller"
+
+
+def short(name: str, **changes) -> RunConfig:
+    return RunConfig(engine=changes.pop("engine", "mujoco"), scenario=dataclasses.replace(get_scenario(name), **changes))
+
+
+@pytest.mark.parametrize("engine", sorted(ENGINES))
+def test_push_applies_its_impulse_as_whole_body_momentum(engine):
+    s = simulate(short("push", engine=engine, duration=2.5, push=Push(time=1.5, recovery_window=1.0)), progress=False).summary
+    assert s["push_impulse_applied"] == pytest.approx(4.2)
+    # over 2 ms the ground's friction adds little: the momentum change is the push's
+    assert s["momentum_change_along_push"] == pytest.approx(4.2, rel=0.05)
+
+
+def test_obstacle_is_placed_under_a_landing_and_stepped_on():
+    config = short("obstacle", duration=4.0, obstacle=Obstacle(time=1.0))
+    s = simulate(config, progress=False).summary
+    assert 1.0 <= s["obstacle_placed_at"] < 1.5
+    assert s["obstacle_center"][2] == pytest.approx(0.015)
+    assert s["obstacle_touchdowns"] >= 1
+    assert s["fell"] is False
+
+
+def test_controller_knows_nothing_about_terrain_or_engines():
+    for path in CORE.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        modules = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        modules += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+        for forbidden in ("backends", "scenarios", "mujoco", "pybullet", "dartpy"):
+            assert not any(m == forbidden or m.startswith(forbidden + ".") for m in modules), (path.name, forbidden)
+        assert "obstacle" not in path.read_text().lower(), path.name
+
+
+def test_joint_noise_touches_only_joint_readings_and_is_seeded():
+    q, v = np.arange(13.0), np.arange(12.0)
+    noise = SensorNoise()
+    q_seen, v_seen = JointNoise(noise, 1.0, 10.0, seed=3).corrupt(q, v)
+    np.testing.assert_array_equal(q, np.arange(13.0))  # the state itself is untouched
+    np.testing.assert_array_equal(q_seen[:7], q[:7]) and np.testing.assert_array_equal(v_seen[:6], v[:6])
+    assert 0 < np.abs(q_seen[7:] - q[7:]).max() <= 0.07 and 0 < np.abs(v_seen[6:] - v[6:]).max() <= 1.0
+    again = JointNoise(noise, 1.0, 10.0, seed=3).corrupt(q, v)
+    other = JointNoise(noise, 1.0, 10.0, seed=4).corrupt(q, v)
+    np.testing.assert_array_equal(again[0], q_seen)
+    assert not np.array_equal(other[0], q_seen)
+
+
+def noisy(seed: int, fraction: float = 0.07) -> pd.DataFrame:
+    noise = SensorNoise(position_fraction=fraction, velocity_fraction=fraction, calibration_duration=0.5)
+    config = dataclasses.replace(short("noise", duration=1.5, noise=noise), seed=seed)
+    return simulate(config, progress=False).timeseries.drop(columns="tick_us")
+
+
+def test_noise_run_is_reproducible_per_seed_and_reaches_only_the_controller():
+    a, b, c = noisy(0), noisy(0), noisy(1)
+    assert a.equals(b)
+    assert not a.equals(c)
+    silent = noisy(0, fraction=0.0)
+    flat = simulate(short("flat", duration=1.5), progress=False).timeseries.drop(columns="tick_us")
+    pd.testing.assert_frame_equal(silent, flat)  # no other path from noise into the simulation
+
+
+@pytest.mark.parametrize(
+    "assignment, message",
+    [
+        ("push.force=-100", "push.force must be >= 0"),
+        ("push.forc=1", "unknown parameter 'forc'"),
+        ("obstacle.height=-0.05", "under the ground"),
+        ("push.direction=1,2", "3 comma-separated float values"),
+        ("noise.position_fraction=lots", "bad value 'lots'"),
+        ("controller.swing_gains.kp=-1", "gains must be non-negative"),
+        ("push.force", "KEY=VALUE"),
+    ],
+)
+def test_bad_parameter_values_are_clear_errors(tmp_path, capsys, assignment, message):
+    out = tmp_path / "out"
+    assert main(["run", "--engine", "mujoco", "--scenario", "flat", "--set", assignment, "--out", str(out), "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_overrides_reach_the_run_parameters():
+    scenario = override(get_scenario("flat"), {"push.force": "3000", "duration": "30"})
+    assert scenario.push.force == 3000.0 and scenario.push.impulse == pytest.approx(6.0)
+    assert scenario.duration == 30.0 and get_scenario("flat").push is None
+    with pytest.raises(ValueError, match="not before the end of the run"):
+        override(get_scenario("flat"), {"push.force": "3000", "duration": "7"})
+
+
+def test_scenarios_command_lists_keys_defaults_and_units(capsys):
+    assert main(["scenarios"]) == 0
+    text = capsys.readouterr().out
+    for expected in ("push.force", "2100.0 [N]", "obstacle.height", "noise.velocity_fraction", "controller.planner.step_width"):
+        assert expected in text
+
+
+def test_matrix_keeps_going_past_a_run_that_raises(tmp_path, monkeypatch):
+    real = runner.simulate
+
+    def explode_on_push(config, progress=True):
+        if config.scenario.name == "push":
+            raise RuntimeError("boom")
+        return real(config, progress)
+
+    monkeypatch.setattr("scenarios.matrix.simulate", explode_on_push)
+    configs = [short("flat", duration=0.5), short("push", duration=0.5, push=Push(time=0.1))]
+    summaries = run_matrix(configs, tmp_path, workers=1)
+    table = pd.read_parquet(tmp_path / "results.parquet").set_index("run")
+    assert [s["status"] for s in summaries] == ["ok", "failed"]
+    assert table.loc["mujoco__push", "error"] == "RuntimeError: boom"
+    assert (tmp_path / "runs" / "mujoco__flat" / "timeseries.parquet").exists()
+
+
+def test_resume_skips_complete_runs_with_the_same_parameters(tmp_path, capsys):
+    args = ["run", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--out", str(tmp_path), "--no-progress", "--resume"]
+    assert main(args) == 0
+    first = (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns
+    assert main(args) == 0
+    assert "1 complete run(s) kept" in capsys.readouterr().out
+    assert (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns == first
+    assert main([*args[:-1], "--resume", "--seed", "2"]) == 0  # other parameters: run again
+    assert (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns != first
