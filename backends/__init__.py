@@ -9,6 +9,8 @@ from .base import Backend, Box, FootContact, SimulationDiverged, World
 # name -> (module, class, PyPI package)
 ENGINES: dict[str, tuple[str, str, str]] = {
     "mujoco": ("backends.mujoco_backend", "MujocoBackend", "mujoco"),
+    "pybullet": ("backends.pybullet_backend", "PybulletBackend", "pybullet"),
+    "dart": ("backends.dart_backend", "DartBackend", "dartpy"),
 }
 
 

@@ -1,0 +1,270 @@
+"""PyBullet adapter.
+
+Translation notes: PyBullet reports and sets the base pose of the torso's INERTIAL frame (its CoM,
+0.25 m above the URDF link origin), with the CoM's world linear velocity and the world angular
+velocity; link states are likewise given at each link's CoM (getLinkState's URDF-frame pose is only
+float-accurate, so link frames are derived here from the exact CoM frames). Its model queries
+(calculateMassMatrix, calculateJacobian) use base velocity coordinates [angular, linear velocity of
+the base CoM], both in the base inertial frame, and calculateJacobian takes its point in the URDF
+link frame; both are mapped to Pinocchio's coordinates here. The floating-base
+calculateInverseDynamics of PyBullet 3.2.7 raises without flags and corrupts the heap with
+flags=1, so gravity comes from PyBullet's CoM Jacobians and link masses instead.
+
+Inertia is read from the URDF (URDF_USE_INERTIA_FROM_FILE; otherwise PyBullet recomputes it from
+the collision shapes). PyBullet's default velocity motors are switched off once and joint torques
+are sent with TORQUE_CONTROL every step (not clamped to the URDF effort, as in MuJoCo); the default
+linear/angular damping is zeroed. URDF joint limits are enforced by PyBullet. External forces are
+cleared by PyBullet after every step, so `apply_force` stores them until the next step.
+
+Contact: only the feet have collision shapes; self-collision is off (PyBullet's default), so the
+feet do not touch each other. Contact is rigid (constraint-based, no penetration model), so landing
+impacts show as short force peaks. Bullet combines the two bodies' coefficients: sliding friction
+is the PRODUCT of foot and ground friction (MuJoCo takes the maximum; they agree at 1.0), spinning
+friction is foot_spin * ground_friction + ground_spin * foot_friction with ground_spin = 0. The
+spinning friction is a torsional constraint about the contact normal bounded by coefficient [m] x
+normal force (checked: a sphere starts to spin at 0.05 x N): the passive foot's yaw friction.
+Rolling friction is 0 (it would be an ankle torque). `contacts()` reads the contact points of the
+last stepSimulation (none before the first step). Solver: PyBullet's defaults (sequential impulse,
+50 iterations, no restitution), unchanged: the closed loop walks with them.
+"""
+
+from __future__ import annotations
+
+import shutil
+from importlib import metadata
+
+import numpy as np
+import pybullet as p
+
+from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
+
+from .base import Backend, FootContact, World, rotation_from_xyzw, write_urdf
+
+BASE = -1  # PyBullet's link index of the base (the torso)
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors; np.cross costs ~50 us a call, which would dominate a tick."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of xyzw quaternions, in double precision (p.multiplyTransforms loses ~1e-8)."""
+    va, vb = a[:3], b[:3]
+    return np.concatenate([a[3] * vb + b[3] * va + _cross(va, vb), [a[3] * b[3] - va @ vb]])
+
+
+def _quat_conjugate(a: np.ndarray) -> np.ndarray:
+    return np.array([-a[0], -a[1], -a[2], a[3]])
+
+
+class PybulletBackend(Backend):
+    name = "pybullet"
+    package = "pybullet"
+
+    def __init__(self, robot: BipedDescription, world: World, dt: float):
+        super().__init__(robot, world, dt)
+        self._client = c = p.connect(p.DIRECT)
+        p.setTimeStep(dt, physicsClientId=c)
+        p.setGravity(0.0, 0.0, -world.gravity, physicsClientId=c)
+        urdf = write_urdf(robot)
+        self._body = b = p.loadURDF(str(urdf), useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        shutil.rmtree(urdf.parent)
+        n = p.getNumJoints(b, physicsClientId=c)
+        infos = [p.getJointInfo(b, j, physicsClientId=c) for j in range(n)]
+        joint_index = {info[1].decode(): info[0] for info in infos}
+        self._joints = [joint_index[name] for name in ACTUATED_JOINTS]
+        self._link_index = {"torso": BASE, **{info[12].decode(): info[0] for info in infos}}
+        self._links = [BASE, *range(n)]  # link index i sits at position i + 1 of the per-link lists
+        dynamics = [p.getDynamicsInfo(b, link, physicsClientId=c) for link in self._links]
+        self._masses = np.array([info[0] for info in dynamics])
+        # Each link's inertial (CoM) frame in its URDF frame: position, quaternion xyzw.
+        self._com_local = [np.array(info[3]) for info in dynamics]
+        self._com_local_quat = [np.array(info[4]) for info in dynamics]
+        self._com_local_R_T = [rotation_from_xyzw(quat).T for quat in self._com_local_quat]
+        for link in self._links:
+            p.changeDynamics(b, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
+        p.setJointMotorControlArray(b, self._joints, p.VELOCITY_CONTROL, forces=[0.0] * len(self._joints), physicsClientId=c)
+        self._foot_index = {side: self._link_index[foot_link(side)] for side in SIDES}
+        for foot in self._foot_index.values():
+            p.changeDynamics(
+                b,
+                foot,
+                lateralFriction=robot.foot_friction,
+                spinningFriction=robot.foot_torsional_friction,
+                rollingFriction=0.0,
+                restitution=0.0,
+                physicsClientId=c,
+            )
+        ground = p.createMultiBody(0.0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+        self._static(ground, world.ground_friction)
+        self._boxes: list[int] = []
+        for box in world.boxes:
+            shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[s / 2 for s in box.size], physicsClientId=c)
+            self._boxes.append(p.createMultiBody(0.0, shape, basePosition=box.center, physicsClientId=c))
+            self._static(self._boxes[-1], box.friction)
+        self._forces: list[tuple[int, np.ndarray, np.ndarray]] = []
+
+    def _static(self, body: int, friction: float) -> None:
+        p.changeDynamics(
+            body, BASE, lateralFriction=friction, spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=self._client
+        )
+
+    def _com_state(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """A link's CoM in the world: position, quaternion xyzw of its inertial frame, linear and angular velocity."""
+        b, c = self._body, self._client
+        if index == BASE:
+            position, quat = p.getBasePositionAndOrientation(b, physicsClientId=c)
+            linear, angular = p.getBaseVelocity(b, physicsClientId=c)
+        else:
+            s = p.getLinkState(b, index, computeLinkVelocity=True, computeForwardKinematics=True, physicsClientId=c)
+            position, quat, linear, angular = s[0], s[1], s[6], s[7]
+        return np.array(position), np.array(quat), np.array(linear), np.array(angular)
+
+    def _link_frame(self, index: int, com: np.ndarray, com_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A link's URDF frame (origin, rotation) from its CoM frame. Computed here because
+        getLinkState's own URDF-frame pose is only float-accurate (errors ~1e-8)."""
+        R = rotation_from_xyzw(com_quat) @ self._com_local_R_T[index + 1]
+        return com - R @ self._com_local[index + 1], R
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        b, c = self._body, self._client
+        R = rotation_from_xyzw(q[3:7])
+        com_local = self._com_local[0]
+        orientation = _quat_multiply(q[3:7], self._com_local_quat[0])
+        p.resetBasePositionAndOrientation(b, q[:3] + R @ com_local, orientation, physicsClientId=c)
+        omega = v[3:6]
+        p.resetBaseVelocity(b, R @ (v[:3] + _cross(omega, com_local)), R @ omega, physicsClientId=c)
+        for i, joint in enumerate(self._joints):
+            p.resetJointState(b, joint, q[7 + i], v[6 + i], physicsClientId=c)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        com, com_quat, com_velocity, angular = self._com_state(BASE)
+        position, R = self._link_frame(BASE, com, com_quat)
+        quat = _quat_multiply(com_quat, _quat_conjugate(self._com_local_quat[0]))
+        omega = R.T @ angular
+        linear = R.T @ com_velocity - _cross(omega, self._com_local[0])
+        joints = p.getJointStates(self._body, self._joints, physicsClientId=self._client)
+        q = np.concatenate([position, quat, [s[0] for s in joints]])
+        v = np.concatenate([linear, omega, [s[1] for s in joints]])
+        return q, v
+
+    def step(self, tau: np.ndarray) -> None:
+        b, c = self._body, self._client
+        p.setJointMotorControlArray(b, self._joints, p.TORQUE_CONTROL, forces=list(tau), physicsClientId=c)
+        for index, force, point in self._forces:
+            com, com_quat, _, _ = self._com_state(index)
+            origin, R = self._link_frame(index, com, com_quat)
+            p.applyExternalForce(b, index, force, origin + R @ point, p.WORLD_FRAME, physicsClientId=c)
+        self._forces.clear()
+        p.stepSimulation(physicsClientId=c)
+
+    def apply_force(self, link: str, force: np.ndarray, point: np.ndarray) -> None:
+        # Resolved to world coordinates in `step`, as PyBullet forgets external forces after each step.
+        self._forces.append((self._link_index[link], np.array(force, dtype=float), np.array(point, dtype=float)))
+
+    def contacts(self) -> dict[str, FootContact]:
+        out = {side: FootContact() for side in SIDES}
+        for side, foot in self._foot_index.items():
+            points = p.getContactPoints(bodyA=self._body, linkIndexA=foot, physicsClientId=self._client)
+            # Bullet keeps manifold points until they separate by its breaking threshold; a point
+            # apart (distance > 0) and carrying no force is not a touch.
+            points = [pt for pt in points if pt[8] <= 0.0 or pt[9] > 0.0]
+            if not points:
+                continue
+            contact = out[side]
+            contact.in_contact = True
+            weighted_point = np.zeros(3)
+            for point in points:
+                # Fields: 6 position on B (the support), 7 normal from B to A (into the foot), 9 normal
+                # force, 10-13 the two lateral friction forces and their directions.
+                normal, normal_direction = float(point[9]), np.array(point[7])
+                friction = point[10] * np.array(point[11]) + point[12] * np.array(point[13])
+                # PyBullet flips the normal when it swaps A and B for the query, but not the friction:
+                # the friction acts on Bullet's internal body A, whose normal is d1 x d2.
+                if _cross(point[11], point[13]) @ normal_direction < 0.0:
+                    friction = -friction
+                contact.normal_force += normal
+                contact.force = contact.force + normal * normal_direction + friction
+                weighted_point += normal * np.array(point[6])
+            if contact.normal_force > 0.0:
+                contact.point = weighted_point / contact.normal_force
+            else:
+                contact.point = np.mean([pt[6] for pt in points], axis=0)
+        return out
+
+    def move_box(self, index: int, center: np.ndarray) -> None:
+        p.resetBasePositionAndOrientation(self._boxes[index], list(center), [0.0, 0.0, 0.0, 1.0], physicsClientId=self._client)
+
+    def version(self) -> str:
+        return metadata.version("pybullet")
+
+    def settings(self) -> dict[str, object]:
+        engine = p.getPhysicsEngineParameters(physicsClientId=self._client)
+        return {
+            "dt": self.dt,
+            "solver": "btMultiBodyConstraintSolver (sequential impulse), PyBullet defaults",
+            "num_solver_iterations": engine["numSolverIterations"],
+            "num_sub_steps": engine["numSubSteps"],
+            "friction_combination": "product of the two bodies' coefficients",
+            "foot_lateral_friction": self.robot.foot_friction,
+            "foot_spinning_friction": self.robot.foot_torsional_friction,
+            "foot_rolling_friction": 0.0,
+            "restitution": 0.0,
+        }
+
+    def close(self) -> None:
+        if p.isConnected(self._client):
+            p.disconnect(self._client)
+
+    # PyBullet's model queries use base coordinates u = [angular, linear velocity of the torso CoM],
+    # both in the torso's inertial frame (checked against Pinocchio to 1e-15).
+
+    def _velocity_map(self) -> np.ndarray:
+        """T with u = T v_pinocchio."""
+        Ri_T = rotation_from_xyzw(self._com_local_quat[0]).T
+        T = np.eye(6 + len(self._joints))
+        T[:3, :3] = 0.0
+        T[:3, 3:6] = Ri_T
+        T[3:6, :3] = Ri_T
+        T[3:6, 3:6] = -Ri_T @ _skew(self._com_local[0])
+        return T
+
+    def _joint_positions(self) -> list[float]:
+        return [s[0] for s in p.getJointStates(self._body, self._joints, physicsClientId=self._client)]
+
+    def mass_matrix(self) -> np.ndarray:
+        M = np.array(p.calculateMassMatrix(self._body, self._joint_positions(), physicsClientId=self._client))
+        T = self._velocity_map()
+        return T.T @ M @ T
+
+    def gravity_torques(self) -> np.ndarray:
+        _, com_quat, _, _ = self._com_state(BASE)
+        # Minus gravity per unit mass, in the torso inertial frame that PyBullet's Jacobians use.
+        up = rotation_from_xyzw(com_quat).T @ np.array([0.0, 0.0, self.world.gravity])
+        q_joints = self._joint_positions()
+        zeros = [0.0] * len(q_joints)
+        g = np.zeros(6 + len(q_joints))
+        g[3:6] = self._masses[0] * up  # the torso CoM's Jacobian is the identity on u's linear part
+        for link in self._links[1:]:
+            # calculateJacobian takes the point in the URDF link frame (not about the CoM, as documented).
+            J, _ = p.calculateJacobian(self._body, link, list(self._com_local[link + 1]), q_joints, zeros, zeros, physicsClientId=self._client)
+            g += self._masses[link + 1] * np.array(J).T @ up
+        return self._velocity_map().T @ g
+
+    def total_mass(self) -> float:
+        return float(self._masses.sum())
+
+    def center_of_mass(self) -> np.ndarray:
+        positions = np.array([self._com_state(link)[0] for link in self._links])
+        return self._masses @ positions / self._masses.sum()
+
+    def link_state(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        index = self._link_index[link]
+        com, com_quat, com_velocity, angular = self._com_state(index)
+        origin, _ = self._link_frame(index, com, com_quat)
+        return origin, com_velocity + _cross(angular, origin - com)
