@@ -12,8 +12,9 @@ forces (so `apply_force` acts for exactly one step). Sleeping bodies (on by defa
 
 Contact: rigid LCP contacts (BoxedLcpConstraintSolver, Dantzig, PGS fallback), a friction pyramid
 of two tangent directions; the pair's friction is min(foot, surface). DART has no torsional
-friction (no such contact row or surface property in 6.20; DART issue #473): a point foot does
-not resist yaw, so the robot's `foot_torsional_friction` is not modelled on this engine.
+friction (no such contact row or surface property in 6.20; DART issue #473), so the adapter
+adds the robot's `foot_torsional_friction` as a Coulomb torque about the contact normal
+(`_torsional_friction`; `torsional_friction=False` shows DART without it).
 Collision detector: ODE. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
 on an edge); Bullet missed the sphere resting on a box edge. Penetration is corrected down to
 `contact_slop`, not to zero (see `_set_contact_error_allowance`). The ground is a static box whose
@@ -24,6 +25,7 @@ touch the world, not each other.
 from __future__ import annotations
 
 import ctypes
+import math
 from importlib import metadata
 
 import dartpy as dart
@@ -31,7 +33,7 @@ import numpy as np
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, SimulationDiverged, World, rotation_from_xyzw, write_urdf
+from .base import Backend, FootContact, World, rotation_from_xyzw, write_urdf
 
 GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0
 DETECTORS = {
@@ -53,11 +55,13 @@ class DartBackend(Backend):
         dt: float,
         collision_detector: str = "ode",
         contact_slop: float = 1e-4,
+        torsional_friction: bool = True,
     ):
         super().__init__(robot, world, dt)
         if collision_detector not in DETECTORS:
             raise ValueError(f"unknown collision detector {collision_detector!r}; choose from {', '.join(DETECTORS)}")
         self.collision_detector, self.contact_slop = collision_detector, contact_slop
+        self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
         _set_contact_error_allowance(contact_slop)
         loader = dart.utils.DartLoader()
         self.skeleton = loader.parseSkeleton(str(write_urdf(robot)))
@@ -73,6 +77,8 @@ class DartBackend(Backend):
             joint.setActuatorType(dart.dynamics.ActuatorType.FORCE)
             joint.setLimitEnforcement(True)
         self._foot_side = {foot_link(side): side for side in SIDES}
+        self._feet = {side: self.skeleton.getBodyNode(foot_link(side)) for side in SIDES}
+        self._contacts: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]] = []
         for side in SIDES:
             for shape_node in self.skeleton.getBodyNode(foot_link(side)).getShapeNodes():
                 if shape_node.hasCollisionAspect():
@@ -105,6 +111,7 @@ class DartBackend(Backend):
         self.skeleton.setVelocities(velocities)
         # The last step's contacts belong to a state that no longer exists.
         self.sim.getConstraintSolver().clearLastCollisionResult()
+        self._contacts = []
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         transform = self._torso.getWorldTransform()
@@ -119,31 +126,61 @@ class DartBackend(Backend):
         forces = np.zeros(self.skeleton.getNumDofs())
         forces[self._dof] = tau
         self.skeleton.setForces(forces)
+        if self.torsional_friction:
+            self._torsional_friction()
         self.sim.step()
-        if not (np.isfinite(self.skeleton.getPositions()).all() and np.isfinite(self.skeleton.getVelocities()).all()):
-            raise SimulationDiverged(f"DART: non-finite state at t = {self.sim.getTime():.4f} s")
+        self._contacts = self._read_contacts()  # a non-finite state is caught by the runner's check
 
     def apply_force(self, link: str, force: np.ndarray, point: np.ndarray) -> None:
         self.skeleton.getBodyNode(link).addExtForce(np.asarray(force, float), np.asarray(point, float), False, True)
 
+    def _read_contacts(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
+        """(side, force on the foot, unit normal towards the foot, point) of each foot contact of the
+        last step; read once per step, each pybind call costs microseconds."""
+        found = []
+        for contact in self.sim.getLastCollisionResult().getContacts():
+            # The contact force acts on collisionObject1's body along the normal (which points towards it).
+            side = self._foot_side.get(contact.collisionObject1.getShapeFrame().asShapeNode().getBodyNode().getName())
+            sign = 1.0
+            if side is None:
+                side = self._foot_side.get(contact.collisionObject2.getShapeFrame().asShapeNode().getBodyNode().getName())
+                sign = -1.0
+            if side is not None:
+                found.append((side, sign * np.asarray(contact.force), sign * np.asarray(contact.normal), np.asarray(contact.point)))
+        return found
+
     def contacts(self) -> dict[str, FootContact]:
         out = {side: FootContact() for side in SIDES}
-        for contact in self.sim.getLastCollisionResult().getContacts():
-            body1 = contact.collisionObject1.getShapeFrame().asShapeNode().getBodyNode().getName()
-            body2 = contact.collisionObject2.getShapeFrame().asShapeNode().getBodyNode().getName()
-            side = self._foot_side.get(body1) or self._foot_side.get(body2)
-            if side is None:
-                continue
-            # The contact force acts on collisionObject1's body along the normal (which points towards it).
-            sign = 1.0 if self._foot_side.get(body1) == side else -1.0
-            force = sign * np.asarray(contact.force)
-            normal = sign * np.asarray(contact.normal)
+        for side, force, normal, point in self._contacts:
             foot = out[side]
             foot.in_contact = True
             foot.normal_force += float(force @ normal)
             foot.force = foot.force + force
-            foot.point = np.asarray(contact.point).copy()
+            foot.point = point.copy()
         return out
+
+    def _torsional_friction(self) -> None:
+        """DART has no torsional friction, so the adapter supplies the robot's: about each stance
+        foot's contact normal, the torque that stops the foot's spin within this step, bounded by
+        foot_torsional_friction x normal force (Coulomb). Without it the torso yawed 3.1 rad in 20 s
+        stepping in place (0.14 rad on MuJoCo) and fell after 2.7 s at alpha = 0.3 m."""
+        loads: dict[str, tuple[float, np.ndarray]] = {}
+        for side, force, normal, _ in self._contacts:
+            load, axis = loads.get(side, (0.0, np.zeros(3)))
+            loads[side] = (load + float(force @ normal), axis + normal)
+        if not loads:
+            return
+        inverse_mass, velocities = self.skeleton.getInvMassMatrix(), self.skeleton.getVelocities()
+        for side, (load, axis) in loads.items():
+            if load <= 0.0:
+                continue
+            axis = axis / math.sqrt(axis @ axis)
+            body = self._feet[side]
+            j = axis @ self.skeleton.getAngularJacobian(body)  # spin rate about the normal = j v
+            spin_inertia = 1.0 / float(j @ inverse_mass @ j)
+            limit = self.robot.foot_torsional_friction * load
+            torque = max(-limit, min(limit, -spin_inertia * float(j @ velocities) / self.dt))
+            body.addExtTorque(torque * axis, False)
 
     def move_box(self, index: int, center: np.ndarray) -> None:
         # The weld joint places the box; the collision detector reads its new pose at the next step.
@@ -159,7 +196,8 @@ class DartBackend(Backend):
             "collision_detector": self.collision_detector,
             "contact_slop": self.contact_slop,
             "solver": "BoxedLcpConstraintSolver (Dantzig, PGS fallback)",
-            "friction": "pyramid, 2 directions, min(foot, surface), no torsional friction",
+            "friction": "pyramid, 2 directions, min(foot, surface)",
+            "torsional_friction": "added by the adapter (DART has none)" if self.torsional_friction else "none",
             "deactivation": False,
             "integrator": "semi-implicit Euler",
         }

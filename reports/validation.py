@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -134,20 +136,26 @@ CLOSED_LOOP_FIGURES = (
 )
 
 
-def closed_loop(engine: str, p: ValidationParams) -> dict[str, object]:
-    """The flat scenario, same controller, this engine: how it walks."""
+def closed_loop(engine: str, p: ValidationParams, out: Path | None = None) -> dict[str, object]:
+    """The flat scenario, same controller, this engine: how it walks. Taken from the flat run in
+    `out` when there is one (the benchmark's own), else from a run of closed_loop_duration."""
     from scenarios.definitions import get_scenario
     from scenarios.runner import RunConfig, failed_summary, simulate
 
-    config = RunConfig(engine, dataclasses.replace(get_scenario("flat"), duration=p.closed_loop_duration), seed=p.seed, dt=p.dt)
-    try:
-        summary = simulate(config, progress=False).summary
-    except Exception as error:
-        summary = failed_summary(config, error)
-    return {"engine": engine, **{k: summary.get(k) for k in CLOSED_LOOP_FIGURES}, "error": summary.get("error")}
+    existing = out / "runs" / f"{engine}__flat" / "summary.json" if out else None
+    if existing and existing.exists():
+        summary = json.loads(existing.read_text())
+    else:
+        config = RunConfig(engine, dataclasses.replace(get_scenario("flat"), duration=p.closed_loop_duration), seed=p.seed, dt=p.dt)
+        try:
+            summary = simulate(config, progress=False).summary
+        except Exception as error:
+            summary = failed_summary(config, error)
+    figures = {k: summary.get(k) for k in CLOSED_LOOP_FIGURES}
+    return {"engine": engine, "duration": summary.get("duration"), **figures, "error": summary.get("error")}
 
 
-def validate(engines: list[str], robot: BipedDescription, p: ValidationParams) -> dict[str, pd.DataFrame]:
+def validate(engines: list[str], robot: BipedDescription, p: ValidationParams, out: Path | None = None) -> dict[str, pd.DataFrame]:
     model = BipedModel(robot)
     agreement, trajectories, unavailable = [], {REFERENCE: open_loop(REFERENCE, robot, model, p)}, {}
     for engine in engines:
@@ -165,7 +173,7 @@ def validate(engines: list[str], robot: BipedDescription, p: ValidationParams) -
         {"a": a, "b": b, **divergence(model, trajectories[a], trajectories[b]), "reference_inside_joint_limits": inside_limits}
         for a, b in itertools.combinations(trajectories, 2)
     ]
-    walking = [closed_loop(engine, p) for engine in engines if engine not in unavailable]
+    walking = [closed_loop(engine, p, out) for engine in engines if engine not in unavailable]
     return {
         "model_agreement": pd.DataFrame(agreement),
         "open_loop_divergence": pd.DataFrame(pairs),

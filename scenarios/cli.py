@@ -69,7 +69,10 @@ def build_parser() -> argparse.ArgumentParser:
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop")
     validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"])
     validate.add_argument("--out", type=Path, default=Path("out"), help="results folder (writes DIR/validation/)")
-    validate.add_argument("--duration", type=_positive_float, default=20.0, help="closed-loop flat run per engine [s]")
+    validate.add_argument(
+        "--duration", type=_positive_float, default=20.0,
+        help="closed-loop flat run per engine [s], when DIR has no flat run of that engine to reuse",
+    )
     validate.add_argument("--configurations", type=_positive_int, default=10, help="random configurations for model agreement")
     validate.add_argument("--seed", type=_non_negative_int, default=0)
     return parser
@@ -184,7 +187,7 @@ def command_validate(args: argparse.Namespace) -> int:
     target = args.out / "validation"
     check_writable(target)
     params = ValidationParams(configurations=args.configurations, seed=args.seed, closed_loop_duration=args.duration)
-    tables = validate(engines, BipedDescription(), params)
+    tables = validate(engines, BipedDescription(), params, args.out)
     for name, table in tables.items():
         write_table(table, target / name)
         print(f"\n{name}\n{table.to_string(index=False)}")

@@ -41,8 +41,9 @@ def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None) 
             append_results(out, summaries[-1:])
         return summaries
     summaries = []
+    longest_first = sorted(configs, key=lambda c: -c.scenario.duration)  # packs the cores best
     with ProcessPoolExecutor(max_workers=workers) as pool, tqdm(total=len(configs), desc="runs", unit="run") as bar:
-        pending: dict[Future, RunConfig] = {pool.submit(execute, c, out, False): c for c in configs}
+        pending: dict[Future, RunConfig] = {pool.submit(execute, c, out, False): c for c in longest_first}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
