@@ -24,6 +24,9 @@ class Push:
     )
     point: tuple[float, float, float] = param((0.0, -0.15, 0.25), "m", "application point in the torso frame: its right side, CoM height")
     body: str = param("torso", "", "the link pushed")
+    swing_phase: float | None = param(
+        None, "", "if set (0..1): push this fraction of the previous swing's duration into the first swing after `time`"
+    )
     recovery_window: float = param(20.0, "s", "recovered = no fall within this time after the push and back inside the pre-push band")
 
     def __post_init__(self) -> None:
@@ -33,6 +36,8 @@ class Push:
             raise ValueError("push.duration and push.recovery_window must be > 0 s, push.time >= 0 s")
         if math.hypot(*self.direction) == 0:
             raise ValueError("push.direction must not be zero")
+        if self.swing_phase is not None and not 0.0 <= self.swing_phase <= 1.0:
+            raise ValueError(f"push.swing_phase must be in [0, 1], got {self.swing_phase}")
 
     @property
     def impulse(self) -> float:

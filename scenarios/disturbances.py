@@ -7,23 +7,37 @@ import numpy as np
 
 from backends.base import Backend
 from core_controller.controller import ControlOutput
+from core_controller.gait import GaitState
 
 from .definitions import Obstacle, Push, SensorNoise
 
 
 class PushSchedule:
-    """A constant force for a whole number of ticks from push.time (engines clear forces each step)."""
+    """A constant force for a whole number of ticks (engines clear forces each step), from push.time
+    or, with push.swing_phase, from that point of the first swing after push.time."""
 
     def __init__(self, push: Push, dt: float):
-        self.push = push
-        self.first = int(round(push.time / dt))
+        self.push, self.dt = push, dt
+        self.first: int | None = None if push.swing_phase is not None else int(round(push.time / dt))
         self.ticks = max(1, int(round(push.duration / dt)))
         self.force = np.array(push.force_vector())
         self.point = np.array(push.point)
         self.impulse_applied = float(np.linalg.norm(self.force)) * self.ticks * dt
 
+    @property
+    def start_time(self) -> float | None:
+        return None if self.first is None else self.first * self.dt
+
+    def arm(self, tick: int, t: float, gait: GaitState, nominal_swing: float) -> None:
+        """Fix the start tick once the gait reaches push.swing_phase of a swing begun after push.time."""
+        if self.first is not None or gait.liftoff_time < self.push.time:
+            return
+        expected = gait.swing_durations[-1] if gait.swing_durations else nominal_swing
+        if t - gait.liftoff_time >= self.push.swing_phase * expected:
+            self.first = tick
+
     def active(self, tick: int) -> bool:
-        return self.first <= tick < self.first + self.ticks
+        return self.first is not None and self.first <= tick < self.first + self.ticks
 
     def apply(self, tick: int, backend: Backend) -> np.ndarray:
         """Apply this tick's force, if any; returns it (zeros when none) for the record."""

@@ -66,10 +66,13 @@ def push_figures(ts: pd.DataFrame, schedule, momentum: dict[str, np.ndarray], fa
     widened on each side by a quarter of its width plus 1 cm / 0.05 m/s: stepping in place, the
     CoM sways only millimetres, and a station shifted by 3 mm is still the same limit cycle."""
     push = schedule.push
-    t_push, t_end = push.time, push.time + push.recovery_window
-    before = ts[(ts["t"] >= push.time - 5.0) & (ts["t"] < t_push)]
+    if schedule.start_time is None:
+        return {"push_impulse": push.impulse, "push_impulse_applied": 0.0, "recovered": False, "steps_to_recover": None}
+    t_push = schedule.start_time
+    t_end = t_push + push.recovery_window
+    before = ts[(ts["t"] >= t_push - 5.0) & (ts["t"] < t_push)]
     window = ts[(ts["t"] >= t_push) & (ts["t"] <= t_end)]
-    figures: dict[str, object] = {"push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied}
+    figures: dict[str, object] = {"push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied, "push_start": t_push}
     direction = np.asarray(push.direction, float) / np.linalg.norm(push.direction)
     if "before" in momentum and "after" in momentum:
         change = momentum["after"] - momentum["before"]

@@ -68,9 +68,20 @@ def _optional_dataclass(hint: Any) -> type | None:
     return None
 
 
+def _optional_scalar(hint: Any) -> type | None:
+    """X for `X | None` with X a plain value type."""
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(args) == 1 and args[0] in (int, float, str, bool):
+            return args[0]
+    return None
+
+
 def _parse(text: str, hint: Any, name: str) -> Any:
-    if _optional_dataclass(hint) and text.lower() in ("off", "none"):
+    optional = _optional_scalar(hint)
+    if (_optional_dataclass(hint) or optional) and text.lower() in ("off", "none"):
         return None
+    hint = optional or hint
     try:
         if hint is bool:
             if text.lower() not in ("true", "false", "1", "0", "yes", "no"):

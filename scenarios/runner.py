@@ -35,6 +35,8 @@ class RunConfig:
     dt: float = 0.001
     controller: ControllerParams = field(default_factory=ControllerParams)
     robot: BipedDescription = field(default_factory=BipedDescription)
+    tag: str = ""  # tells apart runs of one engine and scenario (sweep points); part of the name
+    sweep_id: str | None = None
 
     def __post_init__(self) -> None:
         if not self.dt > 0:
@@ -44,7 +46,7 @@ class RunConfig:
 
     @property
     def name(self) -> str:
-        return f"{self.engine}__{self.scenario.name}"
+        return f"{self.engine}__{self.scenario.name}" + (f"__{self.tag}" if self.tag else "")
 
     def resolved_controller(self) -> ControllerParams:
         swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)
@@ -57,6 +59,8 @@ class RunConfig:
             "scenario": dataclasses.asdict(self.scenario),
             "seed": self.seed,
             "dt": self.dt,
+            "tag": self.tag,
+            "sweep_id": self.sweep_id,
             "controller": dataclasses.asdict(self.resolved_controller()),
             "robot": dataclasses.asdict(self.robot),
         }
@@ -130,8 +134,10 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
                 out.fell = controller_params.fall.has_fallen(float(com[0][2]), rotation_from_xyzw(q[3:7]))
             else:
                 com = (out.com_pos, out.com_vel)
-            if push and k in (push.first, push.first + push.ticks):
-                momentum["before" if k == push.first else "after"] = model.mass * np.asarray(com[1], dtype=float).copy()
+            if push:
+                push.arm(k, t, controller.gait, controller_params.swing.nominal_duration)
+                if push.first is not None and k in (push.first, push.first + push.ticks):
+                    momentum["before" if k == push.first else "after"] = model.mass * np.asarray(com[1], dtype=float).copy()
             if placer:
                 placer.update(t, out, backend)
             force = push.apply(k, backend) if push else NO_FORCE
@@ -164,6 +170,8 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
         "engine": config.engine,
         "engine_version": engine_version,
         "scenario": scenario.name,
+        "tag": config.tag,
+        "sweep_id": config.sweep_id,
         "seed": config.seed,
         "dt": dt,
         "duration": scenario.duration,
@@ -189,6 +197,8 @@ def failed_summary(config: RunConfig, error: BaseException) -> dict[str, object]
         "error": f"{type(error).__name__}: {error}",
         "engine": config.engine,
         "scenario": config.scenario.name,
+        "tag": config.tag,
+        "sweep_id": config.sweep_id,
         "seed": config.seed,
         "dt": config.dt,
         "duration": config.scenario.duration,

@@ -84,11 +84,14 @@ def standing_joint_pd(q: np.ndarray, v: np.ndarray, q_ref: np.ndarray) -> np.nda
     return 800.0 * (q_ref[7:] - q[7:]) - 40.0 * v[6:]
 
 
-@pytest.mark.parametrize("on_box", [False, True])
-def test_feet_resting_on_support_carry_the_weight(engine, robot, model, on_box):
-    height = 0.05 if on_box else 0.0
-    world = World(boxes=(Box(center=(0.0, 0.0, height / 2), size=(0.4, 0.5, height)),)) if on_box else World()
+@pytest.mark.parametrize("support", ["ground", "box", "moved_box"])
+def test_feet_resting_on_support_carry_the_weight(engine, robot, model, support):
+    height = 0.0 if support == "ground" else 0.05
+    start = (30.0, 30.0) if support == "moved_box" else (0.0, 0.0)  # moved under the feet before the first step
+    world = World(boxes=(Box(center=(*start, height / 2), size=(0.4, 0.5, height)),)) if height else World()
     backend = make(engine, robot, world)
+    if support == "moved_box":
+        backend.move_box(0, np.array([0.0, 0.0, height / 2]))
     q0 = model.standing_configuration(0.9)
     q0[2] += height
     backend.set_state(q0, np.zeros(6 + len(ACTUATED_JOINTS)))

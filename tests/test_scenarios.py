@@ -141,3 +141,17 @@ def test_resume_skips_complete_runs_with_the_same_parameters(tmp_path, capsys):
     assert (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns == first
     assert main([*args[:-1], "--resume", "--seed", "2"]) == 0  # other parameters: run again
     assert (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns != first
+
+
+def test_push_at_a_swing_phase_starts_inside_the_first_swing_after_its_time():
+    push = Push(time=1.0, swing_phase=0.5, recovery_window=1.0)
+    result = simulate(short("push", duration=2.5, push=push), progress=False)
+    s, ts = result.summary, result.timeseries
+    start = s["push_start"]
+    assert start >= 1.0 and s["momentum_change_along_push"] == pytest.approx(4.2, rel=0.05)
+    pushed = ts.loc[ts["push_y"] > 0, "t"]
+    assert pushed.iloc[0] == pytest.approx(start) and len(pushed) == 2
+    # half-way through a swing: the last touchdown before the push is about half a swing earlier
+    touchdowns = ts["t"].to_numpy()[1:][(ts["stance"].to_numpy()[1:] != ts["stance"].to_numpy()[:-1])]
+    last = touchdowns[touchdowns < start].max()
+    assert 0.3 * s["swing_time_mean"] < start - last < 0.7 * s["swing_time_mean"]
