@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: venv test bench clean
+.PHONY: venv test bench view clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -17,8 +17,17 @@ venv: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
+# Every engine x scenario at the paper's durations, the cross-engine validation, the report. A run
+# that failed makes the exit status non-zero, after the report has said so.
 bench: $(STAMP)
-	$(BIN)/wbos-bench run --engine mujoco --scenario flat --duration 300 --seed 0 --out $(OUT)
+	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report $(OUT) && exit $$status
+
+# The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one
+# file with every engine overlaid (out/compare/).
+view: $(STAMP)
+	$(BIN)/python -m reports.recording --compare $(OUT)
+	$(BIN)/rerun $(OUT)/runs/*/recording.rrd $(OUT)/compare/*.rrd
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -66,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true", help="skip runs whose results are complete with the same parameters")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, meaning")
+    report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md")
+    report.add_argument("out", type=Path, nargs="?", default=Path("out"), help="results folder")
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop")
     validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"])
     validate.add_argument("--out", type=Path, default=Path("out"), help="results folder (writes DIR/validation/)")
@@ -82,14 +84,14 @@ FIGURES = (
     ("fell", "{}"), ("fall_time", "{}"), ("steps", "{}"), ("step_frequency", "{:.3f} Hz"),
     ("swing_time_mean", "{:.4f} s"), ("swing_time_std", "{:.4f} s"),
     ("com_z_min", "{:.5f} m"), ("com_z_max", "{:.5f} m"), ("com_z_band", "{:.5f} m"),
-    ("com_xy_max_excursion", "{:.3f} m"), ("grf_model_pulling_fraction", "{:.4f}"),
+    ("com_xy_max_excursion", "{:.3f} m"), ("grf_model_pulling_fraction", "{:.4f}"), ("grf_model_outside_cone_fraction", "{:.4f}"),
     ("push_impulse_applied", "{:.3f} N*s"), ("momentum_change_along_push", "{:.3f} N*s"),
     ("push_peak_excursion", "{:.3f} m"), ("push_peak_velocity", "{:.3f} m/s"), ("steps_to_recover", "{}"), ("recovered", "{}"),
     ("obstacle_placed_at", "{:.3f} s"), ("obstacle_touchdowns", "{}"),
     ("swing_time_on_obstacle_mean", "{:.4f} s"), ("swing_time_off_obstacle_mean", "{:.4f} s"),
     ("noise_position_amplitude", "{:.4f} rad"), ("noise_velocity_amplitude", "{:.4f} rad/s"),
     ("tick_us_median", "{:.1f} us"), ("tick_us_p99", "{:.1f} us"), ("real_time_factor", "{:.2f}"),
-    ("wall_time", "{:.1f} s"),
+    ("wall_time", "{:.1f} s"), ("recording_seconds", "{:.2f} s"), ("recording_share", "{:.1%} of the run's wall time"),
 )
 
 
@@ -177,6 +179,13 @@ def command_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_report(args: argparse.Namespace) -> int:
+    from reports.report import build_report
+
+    build_report(args.out)  # prints both paths and its build time; ValueError if DIR is not a folder
+    return 0
+
+
 def command_validate(args: argparse.Namespace) -> int:
     from reports.validation import ValidationParams, validate
     from reports.tables import write_table
@@ -199,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios}[args.command](args)
+        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report}[args.command](args)
     except (ValueError, EngineUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2

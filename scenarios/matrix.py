@@ -4,26 +4,42 @@ run that crashes, or whose engine package is missing, becomes a failed row and t
 from __future__ import annotations
 
 import os
+import sys
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from tqdm import tqdm
 
 from backends import backend_class
+from reports.blueprint import write_blueprint
+from reports.recording import write_recording
 
 from .results import append_results, write_run
 from .runner import RunConfig, failed_summary, simulate
 
 
 def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
-    """Simulate one run and write its folder; never raises for a failure of the run itself."""
+    """Simulate one run and write its folder (with its Rerun recording); never raises for a
+    failure of the run itself."""
     try:
         backend_class(config.engine)
         result = simulate(config, progress=progress)
         summary, timeseries = result.summary, result.timeseries
     except Exception as error:  # EngineUnavailable included: that engine's row says which package
         summary, timeseries = failed_summary(config, error), None
-    write_run(out, summary, timeseries)
+
+    def record(folder: Path) -> None:
+        try:
+            seconds = write_recording(folder / "recording.rrd", summary, timeseries, config.robot)
+            write_blueprint(folder / "blueprint.rbl", config.scenario.name)
+        except Exception as error:  # the run stands; a recording that failed is said, not hidden
+            summary["recording_error"] = f"{type(error).__name__}: {error}"
+            print(f"{config.name}: no recording: {summary['recording_error']}", file=sys.stderr)
+            return
+        summary["recording_seconds"] = seconds
+        summary["recording_share"] = seconds / float(summary["wall_time"])
+
+    write_run(out, summary, timeseries, record if timeseries is not None else None)
     return summary
 
 

@@ -8,7 +8,9 @@ import pandas as pd
 from core_controller.robot import SIDES
 
 
-def summarize(ts: pd.DataFrame, swing_durations: list[float], com_z_target: float, settle_time: float) -> dict[str, object]:
+def summarize(
+    ts: pd.DataFrame, swing_durations: list[float], com_z_target: float, settle_time: float, friction: float
+) -> dict[str, object]:
     """Figures of one run. The z_CoM band and CoM bounds are taken after `settle_time` (the start
     from a standing pose is not stepping yet)."""
     settled = ts[ts["t"] >= settle_time]
@@ -40,6 +42,8 @@ def summarize(ts: pd.DataFrame, swing_durations: list[float], com_z_target: floa
         "com_vz_max_abs": float(settled["com_vz"].abs().max()),
         "grf_model_z_min": float(grf_z.min()),
         "grf_model_pulling_fraction": float((grf_z < 0).mean()),
+        # the WBOS assumes a fixed stance foot: the implied force must also stay in the friction cone
+        "grf_model_outside_cone_fraction": float((np.hypot(ts["grf_model_x"], ts["grf_model_y"]) > friction * grf_z.clip(lower=0)).mean()),
         "settle_time": settle_time,
     }
     for side in SIDES:

@@ -8,6 +8,7 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -42,15 +43,24 @@ def _json_default(value: object) -> object:
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def write_run(out: Path, summary: dict[str, object], timeseries: pd.DataFrame | None) -> Path:
+def write_run(
+    out: Path,
+    summary: dict[str, object],
+    timeseries: pd.DataFrame | None,
+    extras: Callable[[Path], None] | None = None,
+) -> Path:
+    """The run's folder, complete or not at all; `extras` writes more files into it first (and may
+    add to the summary, which is written last)."""
     runs = out / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     name = str(summary["run"])
     staging = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=runs))
     try:
-        (staging / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
         if timeseries is not None:
             timeseries.to_parquet(staging / "timeseries.parquet", index=False)
+        if extras is not None:
+            extras(staging)
+        (staging / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
         final = runs / name
         retired = None
         if final.exists():

@@ -156,7 +156,8 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
 
     ts = series.frame()
     sim_time = float(ts["t"].iloc[-1]) + dt
-    figures = summarize(ts, controller.gait.swing_durations, controller_params.com_height, scenario.settle_time)
+    friction = min(config.robot.foot_friction, scenario.ground_friction)
+    figures = summarize(ts, controller.gait.swing_durations, controller_params.com_height, scenario.settle_time, friction)
     if push:
         figures |= push_figures(ts, push, momentum, fall_time)
     if placer:

@@ -1,0 +1,140 @@
+"""A results folder as the report reads it: the results table, each run's summary and time series,
+the validation tables, and what is missing. Nothing here raises for a missing or broken file: it
+becomes a note, and the report says what is missing instead of failing."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+
+from backends import ENGINES
+from scenarios.results import RESULTS_PARQUET, result_row
+
+VALIDATION_TABLES = ("model_agreement", "open_loop_divergence", "closed_loop")
+
+
+@dataclass
+class Run:
+    name: str
+    row: dict[str, object]  # the results-table row
+    folder: Path
+    columns: tuple[str, ...] | None = None  # of the time series to read (a 300 s run has 300k rows); None: all
+
+    @property
+    def engine(self) -> str:
+        return str(self.row.get("engine"))
+
+    @property
+    def scenario(self) -> str:
+        return str(self.row.get("scenario"))
+
+    @cached_property
+    def summary(self) -> dict | None:
+        try:
+            return json.loads((self.folder / "summary.json").read_text())
+        except (OSError, ValueError):
+            return None
+
+    @property
+    def has_timeseries(self) -> bool:
+        """Without reading it: its Parquet footer is readable."""
+        try:
+            pq.read_schema(self.folder / "timeseries.parquet")
+            return True
+        except Exception:
+            return False
+
+    @cached_property
+    def timeseries(self) -> pd.DataFrame | None:
+        path = self.folder / "timeseries.parquet"
+        try:
+            names = pq.read_schema(path).names
+            return pd.read_parquet(path, columns=names if self.columns is None else [c for c in self.columns if c in names])
+        except Exception:  # missing, truncated or unreadable: the run is reported without plots
+            return None
+
+
+@dataclass
+class ResultsFolder:
+    out: Path
+    table: pd.DataFrame
+    runs: dict[str, Run]
+    validation: dict[str, pd.DataFrame]
+    notes: list[str] = field(default_factory=list)  # what is missing or broken, one sentence each
+
+    def scenarios(self) -> list[str]:
+        return sorted(self.table["scenario"].dropna().astype(str).unique()) if "scenario" in self.table else []
+
+    def engines(self) -> list[str]:
+        """The registered engines first, in their order, then any other engine found in the results."""
+        found = set(self.table["engine"].dropna().astype(str)) if "engine" in self.table else set()
+        return [*ENGINES, *sorted(found - set(ENGINES))]
+
+    def runs_of(self, scenario: str) -> list[Run]:
+        """The runs of a scenario that have a time series, in engine order."""
+        order = {e: i for i, e in enumerate(self.engines())}
+        runs = [r for r in self.runs.values() if r.scenario == scenario and r.timeseries is not None and len(r.timeseries)]
+        return sorted(runs, key=lambda r: order.get(r.engine, len(order)))
+
+
+def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:
+    """The folder's runs; `columns` are the time-series columns the caller will read."""
+    notes: list[str] = []
+    table = _read_table(out, notes)
+    runs: dict[str, Run] = {}
+    for row in table.to_dict("records"):
+        name = str(row.get("run"))
+        folder = out / "runs" / name
+        runs[name] = Run(name, row, folder, columns)
+        if not folder.is_dir():
+            notes.append(f"run {name} is in {RESULTS_PARQUET} but its folder runs/{name}/ is missing: no plots for it.")
+        elif row.get("status") == "ok" and not runs[name].has_timeseries:
+            notes.append(f"run {name}: runs/{name}/timeseries.parquet is missing or unreadable: no plots for it.")
+    on_disk = {p.name for p in (out / "runs").iterdir() if p.is_dir() and not p.name.startswith(".")} if (out / "runs").is_dir() else set()
+    for name in sorted(on_disk - set(runs)):
+        notes.append(f"folder runs/{name}/ has no row in {RESULTS_PARQUET}: not in the tables.")
+    if not runs:
+        notes.append("no runs in this folder.")
+    folder = ResultsFolder(out, table, runs, _read_validation(out, notes), notes)
+    present = {(r.engine, r.scenario) for r in runs.values()}
+    for scenario in folder.scenarios():
+        for engine in folder.engines():
+            if (engine, scenario) not in present:
+                notes.append(f"run {engine}__{scenario} is missing: no {engine} run of scenario {scenario} in this folder.")
+    return folder
+
+
+def _read_table(out: Path, notes: list[str]) -> pd.DataFrame:
+    """results.parquet; without it, the rows rebuilt from the run folders' summaries."""
+    path = out / RESULTS_PARQUET
+    try:
+        return pd.read_parquet(path)
+    except FileNotFoundError:
+        notes.append(f"{RESULTS_PARQUET} is missing: the tables are rebuilt from runs/*/summary.json.")
+    except Exception as error:
+        notes.append(f"{RESULTS_PARQUET} is unreadable ({type(error).__name__}: {error}): the tables are rebuilt from runs/*/summary.json.")
+    rows = []
+    for summary_path in sorted((out / "runs").glob("*/summary.json")):
+        try:
+            rows.append(result_row(json.loads(summary_path.read_text())))
+        except (OSError, ValueError):
+            notes.append(f"{summary_path.relative_to(out)} is unreadable.")
+    return pd.DataFrame(rows)
+
+
+def _read_validation(out: Path, notes: list[str]) -> dict[str, pd.DataFrame]:
+    tables = {}
+    for name in VALIDATION_TABLES:
+        path = out / "validation" / f"{name}.parquet"
+        if not path.exists():
+            continue
+        try:
+            tables[name] = pd.read_parquet(path)
+        except Exception as error:
+            notes.append(f"validation/{name}.parquet is unreadable ({type(error).__name__}).")
+    return tables

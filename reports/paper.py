@@ -1,0 +1,111 @@
+"""The paper's figures (Luo et al., ROBIO 2017) and which of our results each one is compared with.
+
+The paper's "717 steps in 300 s" equals its nominal 2.38 Hz x 300 s. Its own mean swing time of
+0.158 s with instantaneous double support means about 6 swings a second, so its "step" is a
+gait cycle of two swings: our strides (= swings / 2). Our `steps` count swings (touchdowns that
+switch stance); the table shows both and compares the paper's figure with our strides.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+Row = Mapping[str, object]
+PAPER_DURATION = 300.0  # [s] of the paper's flat run
+
+
+@dataclass(frozen=True)
+class PaperFigure:
+    scenario: str
+    label: str
+    paper: float | bool | str  # a number or yes/no is compared; text is shown only
+    ours: Callable[[Row], float | bool | None]
+    unit: str = ""
+
+
+def number(row: Row, key: str) -> float | None:
+    """A finite number from a row, else None (missing, null, NaN, text)."""
+    value = row.get(key)
+    if isinstance(value, bool) or value is None:
+        return None
+    try:
+        value = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def flag(row: Row, key: str) -> bool | None:
+    value = row.get(key)
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return None
+    return bool(value)
+
+
+def swings(row: Row) -> float | None:
+    return number(row, "steps")
+
+
+def strides(row: Row) -> float | None:
+    n = swings(row)
+    return None if n is None else n / 2
+
+
+def per_paper_duration(count: float | None, row: Row) -> float | None:
+    """A count scaled to the paper's 300 s, so a shorter run still compares as a rate."""
+    sim_time = number(row, "sim_time")
+    return None if count is None or not sim_time else count * PAPER_DURATION / sim_time
+
+
+def _mm(key: str) -> Callable[[Row], float | None]:
+    return lambda row: None if number(row, key) is None else 1000 * number(row, key)  # type: ignore[operator]
+
+
+def _not_fallen(row: Row) -> bool | None:
+    fell = flag(row, "fell")
+    return None if fell is None else not fell
+
+
+def _impulse(row: Row) -> float | None:
+    """What the engine was given (force x whole ticks), else what the scenario asked for."""
+    applied = number(row, "push_impulse_applied")
+    return applied if applied is not None else number(row, "push_impulse")
+
+
+FIGURES: tuple[PaperFigure, ...] = (
+    PaperFigure("flat", "strides in 300 s (the paper's 717 'steps')", 717.0, lambda r: per_paper_duration(strides(r), r)),
+    PaperFigure(
+        "flat", "swings in 300 s (our 'steps')", "not reported (~1900 implied by 0.158 s swings)", lambda r: per_paper_duration(swings(r), r)
+    ),
+    PaperFigure("flat", "no fall", True, _not_fallen),
+    PaperFigure("flat", "z_CoM min", 0.9072, lambda r: number(r, "com_z_min"), "m"),
+    PaperFigure("flat", "z_CoM max", 0.9084, lambda r: number(r, "com_z_max"), "m"),
+    PaperFigure("flat", "z_CoM band (0.9 m desired)", 1.2, _mm("com_z_band"), "mm"),
+    PaperFigure("flat", "mean swing time, alpha 0.2 m", 0.158, lambda r: number(r, "swing_time_mean"), "s"),
+    PaperFigure("swing_high", "mean swing time, alpha 0.3 m", 0.177, lambda r: number(r, "swing_time_mean"), "s"),
+    PaperFigure("swing_high", "no fall", True, _not_fallen),
+    PaperFigure("push", "push impulse applied", 4.2, _impulse, "N*s"),
+    PaperFigure("push", "recovered", True, lambda r: flag(r, "recovered")),
+    PaperFigure("push", "steps to recover", "a few", lambda r: number(r, "steps_to_recover")),
+    PaperFigure("obstacle", "touchdowns on the obstacle", 2.0, lambda r: number(r, "obstacle_touchdowns")),
+    PaperFigure("obstacle", "no fall (keeps stepping)", True, _not_fallen),
+    PaperFigure("noise", "no fall (phase space bounded)", True, _not_fallen),
+)
+
+# The paper's mean swing time per swing height, drawn on the swing-time histograms (fig. 4).
+SWING_TIME_MEAN = {"flat": 0.158, "swing_high": 0.177}
+COM_Z_BAND = (0.9072, 0.9084)  # [m] fig. 5 / section V-A
+
+
+def difference(paper: float | bool | str, ours: float | bool | None) -> str | float | None:
+    """ours - paper for numbers, 'same'/'differs' for yes/no, nothing for text or a missing value."""
+    if ours is None or isinstance(paper, str):
+        return None
+    if isinstance(paper, bool):
+        return "same" if bool(ours) == paper else "differs"
+    return float(ours) - paper
+
+
+__all__ = ["FIGURES", "PaperFigure", "difference", "number", "flag", "swings", "strides", "SWING_TIME_MEAN", "COM_Z_BAND"]

@@ -1,0 +1,334 @@
+"""A run as a Rerun recording (`recording.rrd`): the robot in 3D, the world, the CoM, the planner's
+target, the swing foot and its reference, touchdowns, the push, and the time series, on one
+timeline of simulated seconds. Everything is sent in columns (`send_columns`), one call per entity,
+never one call per tick: recording a 300 s run must cost a small part of running it.
+
+    python -m reports.recording out/runs/mujoco__flat [...]   # (re)write the recordings of run folders
+    python -m reports.recording --compare out                 # out/compare/<scenario>.rrd: the engines overlaid
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pinocchio as pin
+import rerun as rr
+from rerun.chunk import RrdReader
+from scipy.spatial.transform import Rotation
+
+from core_controller.dynamics import BipedModel
+from core_controller.robot import ACTUATED_JOINTS, BipedDescription
+from scenarios.metrics import stance_changes
+
+from . import layout
+from .blueprint import blueprint
+from .steps import swing_times
+from .style import engine_color, shades
+
+BASE_COLUMNS = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
+PUSH_COLUMNS = ("push_x", "push_y", "push_z")
+OBSTACLE_COLOR = (205, 133, 63, 255)
+
+
+@dataclass(frozen=True)
+class RecordingParams:
+    pose_period: float = 0.005  # [s] robot poses, markers and phase points: 200 Hz, smooth at any playback speed
+    series_period: float = 0.005  # [s] time series; every tick would be 2.2x the file (126 MB for 300 s)
+    push_arrow_scale: float = 2.5e-4  # [m/N]: the paper's 2100 N draws a 0.5 m arrow
+    ground_margin: float = 1.0  # [m] of ground beyond the CoM's farthest excursion
+    robot_opacity: int = 170  # of 255: several engines' robots can stand in one place
+
+
+def write_recording(
+    path: Path, summary: dict, timeseries: pd.DataFrame, robot: BipedDescription, params: RecordingParams = RecordingParams()
+) -> float:
+    """Write the run's recording to `path` and return the seconds it took."""
+    start = time.perf_counter()
+    ts = timeseries.reset_index(drop=True)
+    _write_atomically(
+        Path(path), str(summary["scenario"]), str(summary["run"]), lambda rec: _log_run(rec, summary, ts, robot, params)
+    )
+    return time.perf_counter() - start
+
+
+def write_comparison(recordings: Sequence[Path], path: Path, scenario: str) -> Path:
+    """One recording made of several runs' recordings of a scenario, to overlay the engines in one
+    view: every entity that differs between engines has the engine in its path, so nothing is
+    overwritten. (`rerun rrd route --recording-id` would do it, but rerun 0.41 panics on files
+    that carry a footer.)"""
+    names = [p.parent.name for p in recordings]
+
+    def fill(rec: rr.RecordingStream) -> None:
+        rec.send_recording_name(f"{scenario}: {', '.join(names)}")
+        for recording in recordings:  # each run's own name would otherwise win
+            rec.send_chunks(RrdReader(recording).stream().drop(content="/__properties/**"))
+
+    _write_atomically(path, scenario, f"{scenario}__compared", fill)
+    return path
+
+
+def write_comparisons(out: Path) -> list[Path]:
+    """DIR/compare/<scenario>.rrd for every scenario with recordings in DIR/runs/."""
+    by_scenario: dict[str, list[Path]] = {}
+    for recording in sorted(out.glob("runs/*/recording.rrd")):
+        try:
+            scenario = str(json.loads((recording.parent / "summary.json").read_text())["scenario"])
+        except (OSError, ValueError, KeyError):
+            continue
+        by_scenario.setdefault(scenario, []).append(recording)
+    return [write_comparison(paths, out / "compare" / f"{scenario}.rrd", scenario) for scenario, paths in sorted(by_scenario.items())]
+
+
+def _write_atomically(path: Path, scenario: str, recording_id: str, fill: Callable[[rr.RecordingStream], None]) -> None:
+    """A recording with the blueprint as its default, under a temporary name until complete: the
+    file appears whole or not at all."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    rec = rr.RecordingStream(layout.application_id(scenario), recording_id=recording_id)
+    try:
+        try:
+            rec.save(tmp, default_blueprint=blueprint())
+            fill(rec)
+            rec.flush()
+        finally:
+            rec.disconnect()
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _log_run(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, robot: BipedDescription, params: RecordingParams) -> None:
+    engine = str(summary["engine"])
+    rec.send_recording_name(str(summary["run"]))
+    rec.log(layout.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_world(rec, summary, ts, params)
+    if len(ts):
+        t = ts["t"].to_numpy(dtype=float)
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else float(summary.get("dt") or 0.001)
+        poses = _every(len(ts), params.pose_period, dt)
+        _log_robot(rec, engine, ts, poses, robot, params)
+        _log_markers(rec, engine, ts, poses)
+        _log_series(rec, engine, ts, _every(len(ts), params.series_period, dt))
+        _log_phase(rec, engine, ts, poses)
+        _log_gait_events(rec, engine, ts)
+        _log_push(rec, engine, ts, summary, robot, params)
+    _log_fall(rec, engine, summary)
+
+
+def _every(rows: int, period: float, dt: float) -> np.ndarray:
+    """Row indices one `period` apart, always including the last row (where a fall is)."""
+    idx = np.arange(0, rows, max(1, int(round(period / dt))))
+    return idx if idx[-1] == rows - 1 else np.append(idx, rows - 1)
+
+
+def _time(ts: pd.DataFrame, rows: np.ndarray) -> list[rr.TimeColumn]:
+    return [rr.TimeColumn(layout.TIMELINE, duration=ts["t"].to_numpy(dtype=float)[rows])]
+
+
+def _at(t: float) -> rr.TimeColumn:
+    """One instant. Sent as a column too: `log` would add Rerun's log_time and log_tick timelines."""
+    return rr.TimeColumn(layout.TIMELINE, duration=[float(t)])
+
+
+def _xyz(ts: pd.DataFrame, prefix: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+    return ts[[f"{prefix}{a}" for a in "xyz"]].to_numpy(dtype=float)[rows]
+
+
+def _log_world(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, params: RecordingParams) -> None:
+    com_xy = ts[["com_x", "com_y"]].to_numpy(dtype=float) if len(ts) else np.zeros((1, 2))
+    half = float(np.nanmax(np.abs(com_xy))) + params.ground_margin
+    rec.log(
+        layout.GROUND,
+        rr.Boxes3D(centers=[(0.0, 0.0, -0.005)], sizes=[(2 * half, 2 * half, 0.01)], colors=[(150, 150, 150, 255)], fill_mode="solid"),
+        static=True,
+    )
+    scenario = (summary.get("params") or {}).get("scenario") or {}
+    for i, box in enumerate(scenario.get("boxes") or []):
+        rec.log(f"{layout.OBSTACLES}/{i}", _box(box["center"], box["size"]), static=True)
+    # The obstacle scenario places its box during the run, under a planned landing: it appears then.
+    obstacle, center, placed_at = scenario.get("obstacle"), summary.get("obstacle_center"), summary.get("obstacle_placed_at")
+    if obstacle and center is not None and placed_at is not None:
+        entity = f"{layout.OBSTACLES}/placed"
+        rec.log(entity, rr.Boxes3D.from_fields(colors=[OBSTACLE_COLOR], fill_mode="solid"), static=True)
+        half_size = (obstacle["length"] / 2, obstacle["width"] / 2, obstacle["height"] / 2)
+        rec.send_columns(entity, indexes=[_at(placed_at)], columns=rr.Boxes3D.columns(centers=[center], half_sizes=[half_size]))
+
+
+def _box(center, size) -> rr.Boxes3D:
+    return rr.Boxes3D(centers=[center], sizes=[size], colors=[OBSTACLE_COLOR], fill_mode="solid")
+
+
+def _log_robot(
+    rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray, robot: BipedDescription, params: RecordingParams
+) -> None:
+    """Each link a box from the description, posed by Pinocchio's forward kinematics of the recorded
+    base pose and joint angles (the same model every engine loaded)."""
+    model = BipedModel(robot)
+    links = robot.links()
+    frames = [model.model.getFrameId(name) for name in links]
+    q_all = ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows]
+    zero_v = np.zeros(model.nv)
+    translations = np.empty((len(frames), len(rows), 3))
+    rotations = np.empty((len(frames), len(rows), 3, 3))
+    for k, q in enumerate(q_all):
+        q_pin, _ = model.to_pinocchio(q, zero_v)
+        pin.framesForwardKinematics(model.model, model.data, q_pin)
+        for j, frame in enumerate(frames):
+            placement = model.data.oMf[frame]
+            translations[j, k] = placement.translation
+            rotations[j, k] = placement.rotation
+    color = (*engine_color(engine), params.robot_opacity)
+    times = _time(ts, rows)
+    for j, (name, link) in enumerate(links.items()):
+        entity = f"{layout.robot(engine)}/{name}"
+        rec.log(entity, rr.Boxes3D(centers=[link.com], sizes=[link.size], colors=[color], fill_mode="solid"), static=True)
+        quaternions = Rotation.from_matrix(rotations[j]).as_quat()  # xyzw, as Rerun wants
+        rec.send_columns(entity, indexes=times, columns=rr.Transform3D.columns(translation=translations[j], quaternion=quaternions))
+
+
+def _log_markers(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
+    root, times = layout.robot(engine), _time(ts, rows)
+    target = np.column_stack([ts[["target_x", "target_y"]].to_numpy(dtype=float)[rows], np.zeros(len(rows))])  # on the ground
+    markers = {
+        "com": (_xyz(ts, "com_", rows), (230, 30, 30), 0.03),
+        "foot_target": (target, (240, 200, 0), 0.025),
+        "swing_foot": (_xyz(ts, "swing_", rows), (30, 180, 230), 0.025),
+        "swing_ref": (_xyz(ts, "swing_ref_", rows), (140, 60, 200), 0.015),
+    }
+    for name, (positions, color, radius) in markers.items():
+        rec.log(f"{root}/{name}", rr.Points3D.from_fields(colors=[color], radii=[radius]), static=True)
+        rec.send_columns(f"{root}/{name}", indexes=times, columns=rr.Points3D.columns(positions=positions))
+    rec.log(f"{root}/com_path", rr.LineStrips3D([_xyz(ts, "com_", rows)], colors=[(230, 30, 30)], radii=rr.Radius.ui_points(1.0)), static=True)
+
+
+def _log_series(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
+    times, color = _time(ts, rows), engine_color(engine)
+    groups = {**layout.SCALAR_SERIES, layout.TORQUES: (tuple(f"tau_{j}" for j in ACTUATED_JOINTS), "")}
+    for quantity, (columns, _) in groups.items():
+        if not set(columns) <= set(ts.columns):
+            continue
+        entity = layout.series(quantity, engine)
+        names = [engine] if len(columns) == 1 else [f"{engine} {c.removeprefix(quantity + '_')}" for c in columns]
+        rec.log(entity, rr.SeriesLines(names=names, colors=shades(color, len(columns))), static=True)
+        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=ts[list(columns)].to_numpy(dtype=float)[rows]))
+
+
+def _log_phase(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
+    """CoM (position, velocity) per axis as a curve in the plane z = 0 of a 3D view: Rerun has no
+    x-y plot, and its 2D views point y down. A static scale maps each portrait's range to about
+    [-1, 1] so that millimetres against m/s stay visible; the values logged are the true ones."""
+    color, times = engine_color(engine), _time(ts, rows)
+    rec.log(layout.PHASE, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for axis in layout.PHASE_AXES:
+        points = np.column_stack([ts[[f"com_{axis}", f"com_v{axis}"]].to_numpy(dtype=float)[rows], np.zeros(len(rows))])
+        low, high = np.nanmin(points[:, :2], axis=0), np.nanmax(points[:, :2], axis=0)
+        scale = 2.0 / np.maximum(high - low, 1e-9)
+        rec.log(
+            layout.phase_normalized(axis),
+            rr.Transform3D(translation=(*(-scale * (low + high) / 2), 0.0), scale=(*scale, 1.0)),
+            static=True,
+        )
+        entity = f"{layout.phase_normalized(axis)}/{engine}"
+        rec.log(f"{entity}/curve", rr.LineStrips3D([points], colors=[color], radii=rr.Radius.ui_points(1.0)), static=True)
+        rec.log(f"{entity}/now", rr.Points3D.from_fields(colors=[(230, 30, 30)], radii=rr.Radius.ui_points(6.0)), static=True)
+        rec.send_columns(f"{entity}/now", indexes=times, columns=rr.Points3D.columns(positions=points))
+
+
+def _log_gait_events(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame) -> None:
+    """Touchdowns (stance changes) and contact changes, at the ticks they happen, not sampled."""
+    changes = stance_changes(ts)
+    color = engine_color(engine)
+    if len(changes):
+        landed = _xyz(ts, "swing_", changes - 1)  # the tick before the switch: the landing foot was the swing foot
+        stance = ts["stance"].astype(str).to_numpy()[changes]
+        rec.log(f"{layout.robot(engine)}/touchdown", rr.Points3D.from_fields(colors=[(255, 255, 255)], radii=[0.02]), static=True)
+        rec.send_columns(f"{layout.robot(engine)}/touchdown", indexes=_time(ts, changes), columns=rr.Points3D.columns(positions=landed))
+        touchdown, swing = swing_times(ts)
+        texts = [f"touchdown: {stance[0]} stance"] + [f"touchdown: {s} stance after a {d:.3f} s swing" for s, d in zip(stance[1:], swing)]
+        rec.send_columns(layout.events(engine), indexes=_time(ts, changes), columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)))
+        if len(swing):
+            entity = layout.series(layout.SWING_TIME, engine)
+            rec.log(entity, rr.SeriesPoints(names=[engine], colors=[color], marker_sizes=[3.0]), static=True)
+            rec.send_columns(entity, indexes=[rr.TimeColumn(layout.TIMELINE, duration=touchdown)], columns=rr.Scalars.columns(scalars=swing))
+    contact = ts[["contact_left", "contact_right"]].to_numpy(dtype=float)
+    flips = np.concatenate([[0], np.nonzero(np.any(np.diff(contact, axis=0) != 0, axis=1))[0] + 1])
+    entity = layout.series(layout.CONTACT, engine)
+    lines = rr.SeriesLines(names=[f"{engine} left", f"{engine} right"], colors=shades(color, 2), interpolation_mode="StepAfter")
+    rec.log(entity, lines, static=True)
+    rec.send_columns(entity, indexes=_time(ts, flips), columns=rr.Scalars.columns(scalars=contact[flips]))
+
+
+def _log_push(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, summary: dict, robot: BipedDescription, params: RecordingParams) -> None:
+    """An arrow into the pushed point of the torso on the ticks the force acts, cleared after."""
+    if not set(PUSH_COLUMNS) <= set(ts.columns):
+        return
+    force = ts[list(PUSH_COLUMNS)].to_numpy(dtype=float)
+    acting = np.linalg.norm(force, axis=1) > 0
+    if not acting.any():
+        return
+    push = ((summary.get("params") or {}).get("scenario") or {}).get("push") or {}
+    point = np.asarray(push.get("point") or robot.links()["torso"].com, dtype=float)  # torso frame
+    on = np.nonzero(acting)[0]
+    ends = np.nonzero(acting[:-1] & ~acting[1:])[0] + 1  # first tick without force after each push
+    rows = np.sort(np.concatenate([on, ends]))
+    pose = ts[list(BASE_COLUMNS)].to_numpy(dtype=float)[on]
+    target = pose[:, :3] + Rotation.from_quat(pose[:, 3:]).apply(point)
+    vectors = force[on] * params.push_arrow_scale
+    lengths = acting[rows].astype(int)  # an empty row clears the arrow
+    entity = f"{layout.robot(engine)}/push"
+    rec.log(entity, rr.Arrows3D.from_fields(colors=[(255, 0, 255)], radii=[0.015]), static=True)
+    rec.send_columns(
+        entity, indexes=_time(ts, rows), columns=rr.Arrows3D.columns(vectors=vectors, origins=target - vectors).partition(lengths)
+    )
+    starts = on[np.concatenate([[True], np.diff(on) > 1])]
+    texts = [f"push {np.linalg.norm(force[i]):.0f} N along {np.round(force[i] / np.linalg.norm(force[i]), 3).tolist()}" for i in starts]
+    rec.send_columns(layout.events(engine), indexes=_time(ts, starts), columns=rr.TextLog.columns(text=texts, level=["WARN"] * len(texts)))
+
+
+def _log_fall(rec: rr.RecordingStream, engine: str, summary: dict) -> None:
+    if summary.get("fell") and summary.get("fall_time") is not None:
+        rec.send_columns(layout.events(engine), indexes=[_at(summary["fall_time"])], columns=rr.TextLog.columns(text=["fell"], level=["ERROR"]))
+
+
+def robot_from_params(params: dict) -> BipedDescription:
+    """The run's robot from its summary's params (JSON turned tuples into lists)."""
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in (params.get("robot") or {}).items()}
+    return BipedDescription(**fields)
+
+
+def record_run_folder(folder: Path, params: RecordingParams = RecordingParams()) -> float:
+    """(Re)write `folder/recording.rrd` from the run's summary.json and timeseries.parquet."""
+    summary = json.loads((folder / "summary.json").read_text())
+    timeseries = pd.read_parquet(folder / "timeseries.parquet")
+    return write_recording(folder / "recording.rrd", summary, timeseries, robot_from_params(summary.get("params") or {}), params)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m reports.recording", description="Write the Rerun recordings of run folders.")
+    parser.add_argument("folders", nargs="*", type=Path, help="run folders to (re)record, e.g. out/runs/mujoco__flat")
+    parser.add_argument("--compare", type=Path, metavar="DIR", help="then merge DIR/runs/*/recording.rrd per scenario into DIR/compare/")
+    args = parser.parse_args(argv)
+    for folder in args.folders:
+        if not (folder / "timeseries.parquet").exists():
+            print(f"{folder}: no timeseries.parquet (a failed run?), skipped")
+            continue
+        seconds = record_run_folder(folder)
+        print(f"{folder / 'recording.rrd'}: {seconds:.2f} s, {(folder / 'recording.rrd').stat().st_size / 1e6:.1f} MB")
+    if args.compare:
+        for path in write_comparisons(args.compare):
+            print(f"{path}: {path.stat().st_size / 1e6:.1f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

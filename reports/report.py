@@ -1,0 +1,278 @@
+"""The comparison report of a results folder: `DIR/report/index.html` and `DIR/report/report.md`.
+
+Every number comes from the folder (results.parquet, runs/<run>/{summary.json, timeseries.parquet},
+validation/*.parquet); the only numbers typed in are the paper's, in `reports.paper`. A missing
+key is "n/a"; a missing run or file is said, not raised.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import paper, plots
+from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
+from .folder import ResultsFolder, Run, load
+from .reproduce import DIR, commands
+
+TITLE = "wbos-bench: one WBOS controller, three physics engines, and the paper"
+NA = "n/a"
+Row = dict[str, object]
+
+
+def fmt(value: object, spec: str = "{:.4g}") -> str:
+    """A cell: "n/a" for a missing value, yes/no for a flag, `spec` for a number."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return NA
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)) or hasattr(value, "dtype"):  # numpy scalars too
+        try:
+            return spec.format(float(value))
+        except (TypeError, ValueError):
+            return str(value)
+    return str(value)
+
+
+def outcome(row: Row) -> str:
+    if row.get("status") not in (None, "ok"):
+        return f"{row.get('status')}: {row.get('error') or 'no error recorded'}"
+    if paper.flag(row, "fell"):
+        return f"FELL at {fmt(row.get('fall_time'), '{:.2f}')} s"
+    return "ok" if row.get("status") == "ok" else NA
+
+
+Column = tuple[str, Callable[[Row], object], str]
+RESULT_COLUMNS: tuple[Column, ...] = (
+    ("outcome", outcome, "{}"),
+    ("sim time [s]", lambda r: r.get("sim_time"), "{:.1f}"),
+    ("swings (our steps)", paper.swings, "{:.0f}"),
+    ("strides", paper.strides, "{:.1f}"),
+    ("swing mean [s]", lambda r: r.get("swing_time_mean"), "{:.4f}"),
+    ("swing std [s]", lambda r: r.get("swing_time_std"), "{:.4f}"),
+    ("z_CoM min [m]", lambda r: r.get("com_z_min"), "{:.4f}"),
+    ("z_CoM max [m]", lambda r: r.get("com_z_max"), "{:.4f}"),
+    ("z_CoM band [mm]", lambda r: None if paper.number(r, "com_z_band") is None else 1000 * paper.number(r, "com_z_band"), "{:.2f}"),
+    ("CoM xy excursion [m]", lambda r: r.get("com_xy_max_excursion"), "{:.3f}"),
+    ("GRF eq. (13) pulling", lambda r: r.get("grf_model_pulling_fraction"), "{:.2%}"),
+    ("GRF eq. (13) outside friction cone", lambda r: r.get("grf_model_outside_cone_fraction"), "{:.2%}"),
+    ("push recovered", lambda r: r.get("recovered"), "{}"),
+    ("steps to recover", lambda r: r.get("steps_to_recover"), "{:.0f}"),
+    ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),
+)
+SPEED_COLUMNS: tuple[Column, ...] = (
+    ("controller tick median [us]", lambda r: r.get("tick_us_median"), "{:.1f}"),
+    ("controller tick p99 [us]", lambda r: r.get("tick_us_p99"), "{:.1f}"),
+    ("real-time factor", lambda r: r.get("real_time_factor"), "{:.2f}"),
+    ("wall time [s]", lambda r: r.get("wall_time"), "{:.1f}"),
+)
+
+
+def _ordered_rows(folder: ResultsFolder) -> list[Row]:
+    order = {e: i for i, e in enumerate(folder.engines())}
+    rows = folder.table.to_dict("records")
+    return sorted(rows, key=lambda r: (str(r.get("scenario")), order.get(str(r.get("engine")), len(order)), str(r.get("run"))))
+
+
+def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
+    records = [
+        {"engine": fmt(r.get("engine")), "scenario": fmt(r.get("scenario")), **{name: fmt(get(r), spec) for name, get, spec in columns}}
+        for r in _ordered_rows(folder)
+    ]
+    return pd.DataFrame(records, columns=["engine", "scenario", *(name for name, _, _ in columns)])
+
+
+def paper_table(folder: ResultsFolder) -> pd.DataFrame:
+    """The paper's figures beside each engine's, and ours - paper."""
+    by_key = {(str(r.get("engine")), str(r.get("scenario"))): r for r in folder.table.to_dict("records")}
+    engines = [e for e in folder.engines() if any(k[0] == e for k in by_key)]
+    records = []
+    for figure in paper.FIGURES:
+        record = {"scenario": figure.scenario, "figure": figure.label, "unit": figure.unit, "paper": fmt(figure.paper)}
+        for engine in engines:
+            row = by_key.get((engine, figure.scenario))
+            ours = figure.ours(row) if row is not None and row.get("status") == "ok" else None
+            record[engine] = fmt(ours)
+            difference = paper.difference(figure.paper, ours)
+            record[f"{engine} - paper"] = fmt(difference, "{:+.4g}")
+        records.append(record)
+    return pd.DataFrame(records)
+
+
+def _validation_table(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame.apply(lambda column: column.map(fmt)).astype(str)
+
+
+def _distinct(values: dict[str, object]) -> str:
+    """One value if every run agrees, else each value with the runs that have it."""
+    groups: dict[str, list[str]] = {}
+    for run, value in values.items():
+        groups.setdefault(fmt(value, "{}"), []).append(run)
+    if len(groups) == 1:
+        return next(iter(groups))
+    return "; ".join(f"{value} ({', '.join(runs)})" for value, runs in groups.items())
+
+
+def environment_blocks(folder: ResultsFolder) -> list[Block]:
+    """Versions, engine settings and machine, from the results table's rows (a run's folder may be gone)."""
+    rows = {str(r.get("run")): r for r in _ordered_rows(folder)}
+    packages = sorted({c for r in rows.values() for c in r if c.startswith("version_")})
+    versions = pd.DataFrame(
+        [{"package": c.removeprefix("version_"), "version": _distinct({n: r.get(c) for n, r in rows.items()})} for c in packages],
+        columns=["package", "version"],
+    )
+    engines: dict[str, dict[str, object]] = {e: {} for e in folder.engines()}
+    for name, r in rows.items():
+        if r.get("status") == "ok":
+            engines.setdefault(str(r.get("engine")), {})[name] = f"{r.get('engine_version')} {r.get('engine_settings_json')}"
+    engine_table = pd.DataFrame(
+        [{"engine": e, "version and settings": _distinct(v)} for e, v in engines.items() if v], columns=["engine", "version and settings"]
+    )
+    machines = {n: r.get("machine") for n, r in rows.items() if isinstance(r.get("machine"), str)}
+    return [
+        Heading("Versions and machine"),
+        Table(versions, "Packages, as each run recorded them"),
+        Table(engine_table, "Engines: version and solver settings"),
+        Paragraph(f"Machine: {_distinct(machines) if machines else NA}."),
+    ]
+
+
+@dataclass(frozen=True)
+class PaperPlot:
+    scenarios: tuple[str, ...]  # drawn when any of them has a run with a time series
+    draw: Callable[[dict[str, list[Run]], plots.PlotParams], bytes]
+    caption: str  # {window} is the zoom window's length
+
+
+PAPER_PLOTS: tuple[PaperPlot, ...] = (
+    PaperPlot(
+        ("flat", "noise"), plots.phase_portraits,
+        "Fig. 3: CoM phase portraits x, y, z after settling; flat (no noise) and with sensing noise.",
+    ),
+    PaperPlot(
+        ("flat", "swing_high"), plots.swing_time_histograms,
+        "Fig. 4: swing times, alpha = 0.2 m (flat) and 0.3 m (swing_high); dashed: the paper's means 0.158 s and 0.177 s.",
+    ),
+    PaperPlot(
+        ("flat",), lambda groups, params: plots.z_com(groups["flat"], params),
+        "Fig. 5: z_CoM, its velocity and its acceleration (differentiated from the velocity), flat: the whole run and {window:g} s of it.",
+    ),
+    PaperPlot(
+        ("flat",), lambda groups, params: plots.grf_y(groups["flat"], params),
+        "Fig. 6: GRF_y (wide, pale: eq. (13) on the stance foot; thin: the engine's, both feet), CoM y acceleration and velocity, "
+        "{window:g} s of flat stepping after settling; y axes clipped to the bulk of the data, so touchdown impacts run off the plot.",
+    ),
+    PaperPlot(("push",), lambda groups, params: plots.push_phase(groups["push"], params), "Fig. 8: CoM (y, dy/dt) after the push."),
+    PaperPlot(
+        ("obstacle",),
+        lambda groups, params: plots.swing_time_per_step(groups["obstacle"], params, "obstacle: swing time per step (dashed: the box is placed)"),
+        "Fig. 10: swing time per step with the obstacle.",
+    ),
+)
+
+
+def figure_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
+    """The paper's figures, then for any other scenario its phase portraits and swing times."""
+    blocks: list[Block] = [Heading("Figures (every engine of a scenario overlaid)")]
+    for plot in PAPER_PLOTS:
+        groups = {s: folder.runs_of(s) for s in plot.scenarios if folder.runs_of(s)}
+        if groups:
+            blocks.append(Image(plot.draw(groups, params), plot.caption.format(window=params.window)))
+    covered = {s for plot in PAPER_PLOTS for s in plot.scenarios}
+    for scenario in folder.scenarios():
+        runs = folder.runs_of(scenario)
+        if scenario in covered or not runs:
+            continue
+        blocks.append(Image(plots.phase_portraits({scenario: runs}, params), f"{scenario}: CoM phase portraits x, y, z after settling."))
+        title = f"{scenario}: swing time per step"
+        blocks.append(Image(plots.swing_time_per_step(runs, params, title), f"{title}."))
+    if len(blocks) == 1:
+        blocks.append(Paragraph("No run has a time series: no figures."))
+    return blocks
+
+
+def attention_blocks(folder: ResultsFolder) -> list[Block]:
+    """Failed or fallen runs and anything missing, first, so that nobody reads past them."""
+    items = [f"run {r.get('run')}: {outcome(r)}" for r in _ordered_rows(folder) if outcome(r) != "ok"]
+    items += folder.notes
+    if not items:
+        return [Heading("Status"), Paragraph("Every run is present, completed and did not fall.")]
+    return [Heading("Status: failed, fallen or missing runs"), Bullets(tuple(items))]
+
+
+def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
+    blocks: list[Block] = [
+        Paragraph(
+            f"Results folder `{folder.out}`, {len(folder.table)} runs, engines {', '.join(folder.engines())}, "
+            f"scenarios {', '.join(folder.scenarios()) or NA}. Built {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}."
+        ),
+        *attention_blocks(folder),
+        Heading("Results: engine x scenario"),
+        Paragraph(
+            "Our `steps` count swings: touchdowns that switch stance. A stride is two swings (left and right). "
+            "The paper's 717 steps in 300 s equal its nominal 2.38 Hz x 300 s, while its 0.158 s swings with "
+            "instantaneous double support mean about 6 swings a second: its 'step' is our stride, and it is compared "
+            "with our strides below (scaled to 300 s when a run is shorter)."
+        ),
+        Table(run_table(folder, RESULT_COLUMNS), "One row per run (results.parquet)"),
+        Heading("Against the paper"),
+        Table(paper_table(folder), "The paper's figures, ours per engine, and ours - paper (n/a: no such run, or a figure the run does not have)"),
+        *figure_blocks(folder, params),
+        Heading("Speed"),
+        Table(run_table(folder, SPEED_COLUMNS), "Controller time per tick (WBOS + planner) and the whole loop's real-time factor"),
+    ]
+    if folder.validation:
+        blocks.append(Heading("Cross-engine validation"))
+        captions = {
+            "model_agreement": "Model agreement: each engine's mass matrix, gravity and CoM against Pinocchio",
+            "open_loop_divergence": "Open-loop divergence: the same torques, no contact, state error between engines",
+            "closed_loop": "Closed loop: the flat scenario on each engine",
+        }
+        blocks += [Table(_validation_table(frame), captions.get(name, name)) for name, frame in folder.validation.items()]
+    else:
+        blocks.append(Paragraph(f"No cross-engine validation in this folder (`wbos-bench validate --out {DIR}` writes it)."))
+    blocks += environment_blocks(folder)
+    blocks += [
+        Heading("Reproduce"),
+        Paragraph(f"`make bench` runs the benchmark and writes this report; by hand, with {DIR} the results folder:"),
+        Code("\n".join(commands(folder))),
+        Paragraph(
+            f"Rerun recordings ({len(list(folder.out.glob('runs/*/recording.rrd')))} in this folder): `rerun {DIR}/runs/*/recording.rrd` "
+            f"opens each run (engines of a scenario share a layout); `python -m reports.recording --compare {DIR}` merges each "
+            f"scenario's engines into `{DIR}/compare/<scenario>.rrd`, overlaid: `rerun {DIR}/compare/*.rrd`."
+        ),
+    ]
+    return blocks
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def build_report(out: Path, params: plots.PlotParams = plots.PlotParams()) -> dict[str, Path]:
+    """Write out/report/index.html and out/report/report.md; prints and embeds the build time.
+    Raises ValueError only when `out` is not a folder; anything missing inside it is reported."""
+    start = time.perf_counter()
+    out = Path(out)
+    if not out.is_dir():
+        raise ValueError(f"no results folder {str(out)!r}")
+    folder = load(out, plots.COLUMNS)
+    blocks = build_blocks(folder, params)
+    target = out / "report"
+    target.mkdir(parents=True, exist_ok=True)
+    blocks.append(Paragraph(f"Report built in {time.perf_counter() - start:.1f} s."))
+    paths = {"html": target / "index.html", "markdown": target / "report.md"}
+    _write(paths["html"], to_html(TITLE, blocks))
+    _write(paths["markdown"], to_markdown(TITLE, blocks))
+    print(f"report: {paths['html']} and {paths['markdown']} in {time.perf_counter() - start:.1f} s")
+    return paths

@@ -1,0 +1,82 @@
+"""The commands that reproduce a results folder, read off the runs' own parameters: a run whose
+parameters differ from its scenario's defaults gets the `--duration`, `--seed`, `--dt` and
+`--set key=value` options that make them so."""
+
+from __future__ import annotations
+
+import shlex
+from collections.abc import Iterable, Mapping
+
+from backends import ENGINES
+from scenarios.definitions import SCENARIOS
+from scenarios.runner import RunConfig
+
+from .folder import ResultsFolder
+
+DIR = "DIR"  # placeholder for the results folder in the commands
+
+
+def _flatten(value: object, prefix: str = "") -> dict[str, object]:
+    if isinstance(value, Mapping):
+        out: dict[str, object] = {}
+        for key, item in value.items():
+            out |= _flatten(item, f"{prefix}{key}.")
+        return out
+    return {prefix[:-1]: list(value) if isinstance(value, tuple) else value}
+
+
+def _text(value: object) -> str:
+    return ",".join(str(v) for v in value) if isinstance(value, list) else str(value)
+
+
+def run_options(engine: str, scenario: str, params: Mapping[str, object]) -> list[str] | None:
+    """Options of `wbos-bench run` beyond --engine/--scenario/--out, or None for a scenario this
+    version does not define."""
+    if scenario not in SCENARIOS:
+        return None
+    default = _flatten(RunConfig(engine, SCENARIOS[scenario]).params())
+    actual = _flatten(params)
+    options: list[str] = []
+    for key in sorted(actual):
+        value = actual[key]
+        if key in ("engine", "scenario.name", "scenario.description") or default.get(key, object()) == value:
+            continue
+        if key == "scenario.duration":
+            options.append(f"--duration {value:g}")
+        elif key in ("seed", "dt"):
+            options.append(f"--{key} {value:g}")
+        elif key == "controller.swing.height":
+            continue  # follows scenario.swing_height
+        else:
+            name = key.removeprefix("scenario.")  # scenario keys are set bare, controller.* and robot.* with their prefix
+            options.append("--set " + shlex.quote(f"{name}={_text(value)}"))
+    return options
+
+
+def commands(folder: ResultsFolder) -> list[str]:
+    """`wbos-bench` command lines, one per scenario (or per engine where engines differ)."""
+    lines: list[str] = []
+    unknown: set[str] = set()
+    by_options: dict[tuple[str, tuple[str, ...]], list[str]] = {}
+    for run in folder.runs.values():
+        params = (run.summary or {}).get("params")
+        if not isinstance(params, Mapping):
+            continue
+        options = run_options(run.engine, run.scenario, params)
+        if options is None:
+            unknown.add(run.scenario)
+            continue
+        by_options.setdefault((run.scenario, tuple(options)), []).append(run.engine)
+    everything = {(scenario, ()) for scenario in SCENARIOS}
+    if everything <= set(by_options) and all(set(ENGINES) <= set(by_options[key]) for key in everything):
+        lines.append(f"wbos-bench run --engine all --scenario all --out {DIR}")  # the whole matrix at its defaults
+        by_options = {key: engines for key, engines in by_options.items() if key not in everything}
+    for (scenario, options), engines in sorted(by_options.items()):
+        targets: Iterable[str] = ["all"] if set(ENGINES) <= set(engines) else sorted(engines)
+        for engine in targets:
+            lines.append(" ".join(["wbos-bench run", f"--engine {engine}", f"--scenario {scenario}", *options, f"--out {DIR}"]))
+    if folder.validation:
+        lines.append(f"wbos-bench validate --out {DIR}")
+    lines.append(f"wbos-bench report {DIR}")
+    lines += [f"# scenario {s!r} is not defined in this version: its parameters are in {DIR}/runs/*__{s}/summary.json" for s in sorted(unknown)]
+    return lines

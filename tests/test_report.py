@@ -1,0 +1,94 @@
+"""The report of a results folder made of a short real run, written the way the runner writes."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+from pathlib import Path
+
+import pytest
+
+from reports.report import build_report
+from scenarios.definitions import get_scenario
+from scenarios.results import RESULTS_PARQUET, append_results, write_run
+from scenarios.runner import RunConfig, RunResult, failed_summary, simulate
+
+FLAT = dataclasses.replace(get_scenario("flat"), duration=2.0)
+
+
+@pytest.fixture(scope="module")
+def run() -> RunResult:
+    return simulate(RunConfig("mujoco", FLAT), progress=False)
+
+
+@pytest.fixture
+def out(run: RunResult, tmp_path: Path) -> Path:
+    write_run(tmp_path, run.summary, run.timeseries)
+    append_results(tmp_path, [run.summary])
+    return tmp_path
+
+
+def table_rows(markdown: str, caption: str) -> list[list[str]]:
+    """The body rows of the Markdown table under `caption`."""
+    lines = markdown.split(f"**{caption}**", 1)[1].strip().splitlines()
+    rows = []
+    for line in lines[2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([cell.strip() for cell in line.strip("|").split(" | ")])
+    return rows
+
+
+RUNS = "One row per run (results.parquet)"
+
+
+def test_table_is_built_from_the_results_files_and_follows_them(run: RunResult, out: Path) -> None:
+    paths = build_report(out)
+    markdown = paths["markdown"].read_text()
+    [row] = table_rows(markdown, RUNS)
+    steps = run.summary["steps"]
+    assert steps > 0
+    assert row[:6] == ["mujoco", "flat", "ok", "2.0", str(steps), f"{steps / 2:.1f}"]
+    assert row[6] == f"{run.summary['swing_time_mean']:.4f}"
+    html = paths["html"].read_text()
+    assert html.count("data:image/png;base64,") >= 4  # figs. 3, 4, 5, 6 from the flat run
+    assert "wbos-bench run --engine mujoco --scenario flat --duration 2 --out DIR" in markdown
+
+    changed = {**run.summary, "steps": 4321, "swing_time_mean": 0.1234}
+    append_results(out, [changed])  # the results table changes; the run folder does not
+    markdown = build_report(out)["markdown"].read_text()
+    [row] = table_rows(markdown, RUNS)
+    assert row[4:7] == ["4321", "2160.5", "0.1234"]
+    paper = {r[1]: r for r in table_rows(markdown, next(line[2:-2] for line in markdown.splitlines() if line.startswith("**The paper's figures")))}
+    strides = 4321 / 2 * 300 / run.summary["sim_time"]
+    assert paper["strides in 300 s (the paper's 717 'steps')"][3:6] == ["717", f"{strides:.4g}", f"{strides - 717:+.4g}"]
+    assert paper["mean swing time, alpha 0.2 m"][3:6] == ["0.158", "0.1234", f"{0.1234 - 0.158:+.4g}"]
+
+
+def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
+    shutil.rmtree(out / "runs" / "mujoco__flat")
+    markdown = build_report(out)["markdown"].read_text()
+    assert "run mujoco__flat is in results.parquet but its folder runs/mujoco__flat/ is missing" in markdown
+    for engine in ("pybullet", "dart"):  # expected engine x scenario combinations that were never run
+        assert f"run {engine}__flat is missing" in markdown
+    assert table_rows(markdown, RUNS)[0][:3] == ["mujoco", "flat", "ok"]  # the row is still reported
+    assert "No run has a time series: no figures." in markdown
+
+    (out / RESULTS_PARQUET).unlink()
+    markdown = build_report(out)["markdown"].read_text()
+    assert "results.parquet is missing" in markdown
+
+
+def test_failed_and_fallen_runs_are_shown_as_such(run: RunResult, out: Path) -> None:
+    failed = failed_summary(RunConfig("dart", FLAT), RuntimeError("engine exploded"))
+    fell = {**run.summary, "run": "pybullet__flat", "engine": "pybullet", "fell": True, "fall_time": 1.234}
+    write_run(out, failed, None)
+    write_run(out, fell, run.timeseries)
+    append_results(out, [failed, fell])
+    markdown = build_report(out)["markdown"].read_text()
+    rows = {r[0]: r for r in table_rows(markdown, RUNS)}
+    assert rows["dart"][2] == "failed: RuntimeError: engine exploded"
+    assert rows["dart"][4] == "n/a"  # a failed run has no figures: n/a, not an error
+    assert rows["pybullet"][2] == "FELL at 1.23 s"
+    assert "run dart__flat: failed: RuntimeError: engine exploded" in markdown
+    assert "is missing" not in markdown  # every engine of the scenario has its row
