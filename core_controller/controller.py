@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dynamics import BipedModel
+from .dynamics import BipedModel, Kinematics
 from .fall import FallCriterion
 from .gait import GaitState, SwingParams, swing_reference
 from .planner import PlannerParams, StrideVelocity, foot_target
@@ -65,6 +65,12 @@ class WalkingController:
         self.stride_velocity = StrideVelocity()
         self._started = False
 
+    def _reach_origin(self, kin: Kinematics, swing: str) -> np.ndarray:
+        if self.params.planner.reach_origin == "torso":
+            return kin.torso_position
+        hip = np.array([0.0, SIDE_SIGN[swing] * self.model.description.hip_width / 2, 0.0])
+        return kin.torso_position + kin.torso_rotation @ hip
+
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput:
         """One tick. q, v in Pinocchio's conventions, joints in ACTUATED_JOINTS order."""
         p = self.params
@@ -82,7 +88,7 @@ class WalkingController:
             self.stride_velocity.touchdown(t, com.pos[:2])
         target = foot_target(
             com.pos[:2], com.vel[:2], self.stride_velocity.value, self._home_xy, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
-            heading(kin.torso_rotation), kin.torso_position, feet_pos[stance][2], p.planner,
+            heading(kin.torso_rotation), self._reach_origin(kin, swing), feet_pos[stance], p.planner,
         )
         swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)
 
