@@ -37,12 +37,16 @@ class ControllerParams:
 
 @dataclass
 class ControlOutput:
+    """One tick's torques and what the controller saw and planned. The position and velocity arrays
+    are views into the model's buffers: copy them to keep them past the next step."""
+
     tau: np.ndarray  # in ACTUATED_JOINTS order
     stance: str
     switched: bool
     target_xy: np.ndarray
     swing_ref: np.ndarray
     swing_pos: np.ndarray
+    feet_pos: dict[str, np.ndarray]
     com_pos: np.ndarray
     com_vel: np.ndarray
     com_acc_cmd: float
@@ -113,6 +117,7 @@ class WalkingController:
             target_xy=target,
             swing_ref=swing_ref.pos,
             swing_pos=feet_pos[swing],
+            feet_pos=feet_pos,
             com_pos=com.pos,
             com_vel=com.vel,
             com_acc_cmd=self._com_zdd,

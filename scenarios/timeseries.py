@@ -16,6 +16,7 @@ COLUMNS: tuple[str, ...] = (
     "target_x", "target_y",
     "swing_x", "swing_y", "swing_z", "swing_ref_x", "swing_ref_y", "swing_ref_z",
     "contact_left", "contact_right",
+    *(f"foot_{side}_{axis}" for side in SIDES for axis in "xyz"),
     *(f"tau_{j}" for j in ACTUATED_JOINTS),
     "grf_model_x", "grf_model_y", "grf_model_z",  # eq. (13), on the stance foot
     *(f"grf_{side}_{axis}" for side in SIDES for axis in "xyz"),  # the engine's contact force
@@ -52,6 +53,7 @@ class TimeSeries:
             STANCE_CODE[out.stance],
             *out.target_xy, *out.swing_pos, *out.swing_ref,
             left.in_contact, right.in_contact,
+            *out.feet_pos["left"], *out.feet_pos["right"],
             *out.tau,
             *out.grf_model,
             *left.force, *right.force,
