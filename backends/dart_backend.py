@@ -172,15 +172,20 @@ class DartBackend(Backend):
             return
         inverse_mass, velocities = self.skeleton.getInvMassMatrix(), self.skeleton.getVelocities()
         for side, (load, axis) in loads.items():
-            if load <= 0.0:
+            length = math.sqrt(axis @ axis)
+            if load <= 0.0 or length < 1e-9:  # opposing normals (a foot wedged at a box edge): no single axis
                 continue
-            axis = axis / math.sqrt(axis @ axis)
+            axis = axis / length
             body = self._feet[side]
             j = axis @ self.skeleton.getAngularJacobian(body)  # spin rate about the normal = j v
-            spin_inertia = 1.0 / float(j @ inverse_mass @ j)
+            mobility = float(j @ inverse_mass @ j)
+            if not mobility > 1e-12:
+                continue
+            spin_inertia = 1.0 / mobility
             limit = self.robot.foot_torsional_friction * load
             torque = max(-limit, min(limit, -spin_inertia * float(j @ velocities) / self.dt))
-            body.addExtTorque(torque * axis, False)
+            if math.isfinite(torque):  # a diverging state is the runner's to report, not DART's to warn about
+                body.addExtTorque(torque * axis, False)
 
     def move_box(self, index: int, center: np.ndarray) -> None:
         # The weld joint places the box; the collision detector reads its new pose at the next step.

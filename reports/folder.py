@@ -86,6 +86,9 @@ def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:
     """The folder's runs; `columns` are the time-series columns the caller will read."""
     notes: list[str] = []
     table = _read_table(out, notes)
+    # sweep points are reported from their sweep tables (reports.envelope), not as bench runs
+    swept = set(table.loc[table["sweep_id"].notna(), "run"]) if "sweep_id" in table else set()
+    table = table[~table["run"].isin(swept)].reset_index(drop=True) if swept else table
     runs: dict[str, Run] = {}
     for row in table.to_dict("records"):
         name = str(row.get("run"))
@@ -96,7 +99,7 @@ def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:
         elif row.get("status") == "ok" and not runs[name].has_timeseries:
             notes.append(f"run {name}: runs/{name}/timeseries.parquet is missing or unreadable: no plots for it.")
     on_disk = {p.name for p in (out / "runs").iterdir() if p.is_dir() and not p.name.startswith(".")} if (out / "runs").is_dir() else set()
-    for name in sorted(on_disk - set(runs)):
+    for name in sorted(on_disk - set(runs) - swept):
         notes.append(f"folder runs/{name}/ has no row in {RESULTS_PARQUET}: not in the tables.")
     if not runs:
         notes.append("no runs in this folder.")

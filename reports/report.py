@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import paper, plots
+from . import envelope, paper, plots
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
 from .folder import ResultsFolder, Run, load
 from .reproduce import DIR, commands
@@ -208,6 +208,40 @@ def attention_blocks(folder: ResultsFolder) -> list[Block]:
     return [Heading("Status: failed, fallen or missing runs"), Bullets(tuple(items))]
 
 
+def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
+    """The newest sweep of each kind in DIR/sweeps (`wbos-bench sweep`): figures and tables."""
+    sweeps = envelope.sweep_tables(out)
+    if not sweeps:
+        return []
+    blocks: list[Block] = [Heading("Sweeps: where the controller stops coping")]
+    if "push" in sweeps:
+        sweep_id, table = sweeps["push"]
+        blocks += [
+            Image(
+                plots._png(envelope.push_envelope(table), params),
+                f"{sweep_id}: the largest impulse recovered per push direction and moment of the swing, engines overlaid; "
+                "hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
+            ),
+            Table(
+                envelope.envelope_table(table).map(fmt),
+                f"{sweep_id}: largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
+            ),
+        ]
+    for kind, level in (("obstacle", "obstacle_height"), ("noise", "noise_scale")):
+        if kind in sweeps:
+            sweep_id, table = sweeps[kind]
+            blocks += [
+                Image(plots._png(envelope.survival_curve(table, level), params), f"{sweep_id}: survival per level, raised until the first fall."),
+                Table(envelope.survival_limits(table, level).map(fmt), f"{sweep_id}: the highest level survived and the first that was not"),
+            ]
+    if "dt" in sweeps:
+        sweep_id, table = sweeps["dt"]
+        blocks.append(
+            Image(plots._png(envelope.speed_accuracy(table), params), f"{sweep_id}: flat scenario, real-time factor against CoM divergence from the finest time step.")
+        )
+    return blocks
+
+
 def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
     blocks: list[Block] = [
         Paragraph(
@@ -226,6 +260,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         Heading("Against the paper"),
         Table(paper_table(folder), "The paper's figures, ours per engine, and ours - paper (n/a: no such run, or a figure the run does not have)"),
         *figure_blocks(folder, params),
+        *sweep_blocks(folder.out, params),
         Heading("Speed"),
         Table(run_table(folder, SPEED_COLUMNS), "Controller time per tick (WBOS + planner) and the whole loop's real-time factor"),
     ]

@@ -14,6 +14,7 @@ from core_controller.robot import BipedDescription
 from core_controller.controller import ControllerParams
 
 from .definitions import SCENARIOS, Scenario, get_scenario
+from . import sweep_cli
 from .matrix import execute, run_matrix
 from .parameters import describe, override
 from .results import OutputNotWritable, append_results, check_writable, is_complete
@@ -68,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, meaning")
     report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md")
     report.add_argument("out", type=Path, nargs="?", default=Path("out"), help="results folder")
+    sweep_cli.register(commands)
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop")
     validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"])
     validate.add_argument("--out", type=Path, default=Path("out"), help="results folder (writes DIR/validation/)")
@@ -208,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report}[args.command](args)
+        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep}[args.command](args)
     except (ValueError, EngineUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2

@@ -1,11 +1,11 @@
-"""Many runs: each in its own process (one per core), each written atomically as it finishes; a
-run that crashes, or whose engine package is missing, becomes a failed row and the rest go on."""
+"""Many runs: each in its own process (one per core, scenarios.executors), each written atomically
+as it finishes; a run that crashes, or whose engine package is missing, becomes a failed row and
+the rest go on."""
 
 from __future__ import annotations
 
 import os
 import sys
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from tqdm import tqdm
@@ -39,40 +39,30 @@ def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
         summary["recording_seconds"] = seconds
         summary["recording_share"] = seconds / float(summary["wall_time"])
 
-    write_run(out, summary, timeseries, record if timeseries is not None else None)
+    write_run(out, summary, timeseries, record if timeseries is not None and config.recording else None)
     return summary
 
 
-def default_workers(count: int) -> int:
-    return max(1, min(count, os.cpu_count() or 1))
-
-
 def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None) -> list[dict[str, object]]:
-    """Run every config; results.{parquet,csv} gain each row as soon as its run ends."""
-    workers = workers or default_workers(len(configs))
-    if workers == 1 or len(configs) == 1:
-        summaries = []
+    """Run every config; results.{parquet,csv} gain each row as soon as its run ends. With one
+    worker the runs go one after another in this process, each with its own progress bar."""
+    workers = max(1, min(len(configs), workers or os.cpu_count() or 1))
+    summaries: list[dict[str, object]] = []
+    if workers == 1:
         for config in tqdm(configs, desc="runs", unit="run", disable=len(configs) == 1):
             summaries.append(execute(config, out, progress=True))
             append_results(out, summaries[-1:])
         return summaries
-    summaries = []
-    longest_first = sorted(configs, key=lambda c: -c.scenario.duration)  # packs the cores best
-    with ProcessPoolExecutor(max_workers=workers) as pool, tqdm(total=len(configs), desc="runs", unit="run") as bar:
-        pending: dict[Future, RunConfig] = {pool.submit(execute, c, out, False): c for c in longest_first}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                config = pending.pop(future)
-                try:
-                    summary = future.result()
-                except Exception as error:  # the worker process itself died
-                    summary = failed_summary(config, error)
-                    write_run(out, summary, None)
-                summaries.append(summary)
-                append_results(out, [summary])
-                bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
-                bar.update()
+    from .executors import LocalExecutor  # which itself runs execute() from here
+
+    with LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run") as bar:
+        for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
+            pool.submit(config)
+        for config, summary in pool.completed():
+            summaries.append(summary)
+            append_results(out, [summary])
+            bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
+            bar.update()
     return summaries
 
 

@@ -36,7 +36,8 @@ class RunConfig:
     controller: ControllerParams = field(default_factory=ControllerParams)
     robot: BipedDescription = field(default_factory=BipedDescription)
     tag: str = ""  # tells apart runs of one engine and scenario (sweep points); part of the name
-    sweep_id: str | None = None
+    sweep_id: str | None = None  # part of the name too: two sweeps never share a run folder
+    recording: bool = True  # write recording.rrd (an output choice, not a parameter of the run)
 
     def __post_init__(self) -> None:
         if not self.dt > 0:
@@ -46,7 +47,7 @@ class RunConfig:
 
     @property
     def name(self) -> str:
-        return f"{self.engine}__{self.scenario.name}" + (f"__{self.tag}" if self.tag else "")
+        return "__".join(part for part in (self.engine, self.scenario.name, self.sweep_id, self.tag) if part)
 
     def resolved_controller(self) -> ControllerParams:
         swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)

@@ -1,0 +1,163 @@
+"""Figures and tables of sweep tables (DIR/sweeps/<sweep id>.parquet, scenarios.sweep): the push
+envelope, survival against obstacle height and noise level, speed against accuracy. Figures are
+matplotlib Figures (object API, Agg, no pyplot state), engines in their report colours."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
+
+from scenarios.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
+
+from .style import engine_color_hex
+
+PAPER_DIRECTION = 90.0  # [deg] the paper's push: on the right side, towards +y
+LEVELS = {  # level column -> axis label, factor from the table's unit to the axis's
+    "obstacle_height": ("box height [cm]", 100.0),
+    "noise_scale": ("sensor noise [x the paper's 7 % / 10 %]", 1.0),
+}
+
+
+def sweep_tables(out: Path) -> dict[str, tuple[str, pd.DataFrame]]:
+    """The newest sweep table of each kind (push, obstacle, noise, dt) in DIR/sweeps: kind ->
+    (sweep id, table). A kind is told by its sweep id's prefix."""
+    found: dict[str, tuple[float, str]] = {}
+    for path in (out / SWEEPS).glob("*.parquet"):
+        for kind, sweep in KINDS.items():
+            if path.stem.startswith(f"{sweep.prefix}-") and path.stat().st_mtime >= found.get(kind, (-1.0, ""))[0]:
+                found[kind] = (path.stat().st_mtime, path.stem)
+    return {kind: (sweep_id, pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")) for kind, (_, sweep_id) in found.items()}
+
+
+def _moments(table: pd.DataFrame) -> list[str]:
+    order = list(MOMENTS.values())
+    return sorted(table["moment"].unique(), key=lambda m: order.index(m) if m in order else len(order))
+
+
+def push_envelope(table: pd.DataFrame, moments: Sequence[str] | None = None) -> Figure:
+    """One polar plot per moment of the gait, the engines overlaid: the largest recovered impulse
+    against the push direction, seen from above with the robot facing up (0 deg = pushed forward,
+    +x; 90 deg = pushed to its left, +y, the paper's push). A hollow ring marks a censored
+    direction (recovered at the sweep's cap: at least that much). Dashed: the paper's 4.2 N*s."""
+    moments = list(moments) if moments is not None else _moments(table)
+    fig = Figure(layout="constrained", figsize=(max(5.5, 4.3 * len(moments)), 5.2))
+    limit = max(float(table["largest_recovered_impulse"].max()), PAPER_IMPULSE) * 1.1
+    for i, moment in enumerate(moments):
+        ax = fig.add_subplot(1, len(moments), i + 1, projection="polar")
+        ax.set_theta_zero_location("N")
+        for engine, group in table[table["moment"] == moment].groupby("engine", sort=True):
+            group = group.sort_values("direction_deg")
+            theta = np.radians(group["direction_deg"].to_numpy(float))
+            impulse = group["largest_recovered_impulse"].to_numpy(float)
+            if len(theta) > 2:  # a closed outline
+                theta, impulse = np.append(theta, theta[0]), np.append(impulse, impulse[0])
+            color = engine_color_hex(str(engine))
+            ax.plot(theta, impulse, color=color, marker="o", ms=4, label=str(engine))
+            censored = group[group["censored"].astype(bool)]
+            ax.scatter(np.radians(censored["direction_deg"].to_numpy(float)), censored["largest_recovered_impulse"],
+                       s=110, facecolors="none", edgecolors=color, linewidths=1.5)
+        ring = np.linspace(0, 2 * np.pi, 181)
+        ax.plot(ring, np.full_like(ring, PAPER_IMPULSE), "k--", lw=0.9, label=f"paper: {PAPER_IMPULSE:.1f} N*s at {PAPER_DIRECTION:.0f} deg")
+        ax.set_ylim(0, limit)
+        ax.set_rlabel_position(157.5)  # between the pushed directions
+        ax.yaxis.set_major_locator(MaxNLocator(4))
+        ax.set_title(f"{moment} swing", fontsize="medium", pad=14)
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels) if len(moments) > 1 else 2, fontsize="small")
+    fig.suptitle("largest recovered impulse [N*s]; 0 deg = pushed forward, 90 deg = to the left", fontsize="medium")
+    return fig
+
+
+def envelope_table(table: pd.DataFrame, moment: str | None = None) -> pd.DataFrame:
+    """Largest recovered impulse [N*s] per direction (rows) and engine (columns): at `moment`, or
+    the smallest over the moments (what the robot survives wherever in the gait it is pushed).
+    A censored value is a lower bound (the sweep's cap). `paper` is the paper's 4.2 N*s, at the
+    one direction it pushed."""
+    rows = table if moment is None else table[table["moment"] == moment]
+    out = rows.pivot_table(index="direction_deg", columns="engine", values="largest_recovered_impulse", aggfunc="min")
+    out.columns.name = None
+    out["paper"] = [PAPER_IMPULSE if np.isclose(d, PAPER_DIRECTION) else np.nan for d in out.index]
+    return out.reset_index()
+
+
+def survival_curve(table: pd.DataFrame, level: str) -> Figure:
+    """Obstacle height or noise level (`level`: obstacle_height, noise_scale) against survival, one
+    row per engine: a filled dot survived, a cross fell (at the time written beside it), grey a
+    run that failed; levels above an engine's first fall were not run."""
+    label, scale = LEVELS[level]
+    engines = sorted(table["engine"].unique())
+    fig = Figure(layout="constrained", figsize=(7.5, 1.0 + 0.7 * len(engines)))
+    ax = fig.subplots()
+    for row, engine in enumerate(engines):
+        runs = table[table["engine"] == engine].sort_values(level)
+        x = runs[level].to_numpy(float) * scale
+        color = engine_color_hex(engine)
+        ok = runs["survived"].astype(bool).to_numpy()
+        crashed = (runs["status"] != "ok").to_numpy()
+        fell = ~ok & ~crashed
+        if ok.any():
+            ax.plot([x[0], x[ok].max()], [row, row], color=color, lw=2, alpha=0.5)
+        ax.scatter(x[ok], np.full(ok.sum(), row), color=color, s=40, zorder=3)
+        ax.scatter(x[fell], np.full(fell.sum(), row), color=color, marker="x", s=70, zorder=3)
+        ax.scatter(x[crashed], np.full(crashed.sum(), row), color="0.6", marker="s", s=40, zorder=3)
+        for xi, t in zip(x[fell], runs["fall_time"].to_numpy()[fell]):
+            ax.annotate(f"fell at {float(t):.1f} s", (xi, row), textcoords="offset points", xytext=(6, 6), fontsize="small")
+    ax.set(yticks=range(len(engines)), yticklabels=engines, xlabel=label, ylim=(-0.6, len(engines) - 0.4))
+    ax.set_title(f"survival until the first fall: {label}", fontsize="medium")
+    ax.grid(alpha=0.3, axis="x")
+    return fig
+
+
+def survival_limits(table: pd.DataFrame, level: str) -> pd.DataFrame:
+    """Per engine: the highest level survived and the first level not survived (None: none failed)."""
+    rows = []
+    for engine, runs in table.groupby("engine", sort=True):
+        ok = runs[runs["survived"].astype(bool)][level]
+        bad = runs[~runs["survived"].astype(bool)][level]
+        rows.append({"engine": engine, f"highest_{level}_survived": ok.max() if len(ok) else None,
+                     f"first_{level}_failed": bad.min() if len(bad) else None})
+    return pd.DataFrame(rows)
+
+
+def speed_accuracy(table: pd.DataFrame) -> Figure:
+    """Left: real-time factor against the time step. Right: CoM divergence from the finest step
+    (RMS over the run) against real-time factor, each point labelled with its step; a cross is a
+    run that fell. The reference run itself (divergence 0) is left off the log axis."""
+    fig = Figure(layout="constrained", figsize=(11, 4.2))
+    speed, accuracy = fig.subplots(1, 2)
+    for engine, runs in table[table["status"] == "ok"].groupby("engine", sort=True):
+        runs = runs.sort_values("dt")
+        color = engine_color_hex(str(engine))
+        fell = runs["fell"].astype(bool).to_numpy()
+        speed.plot(runs["dt_ms"], runs["real_time_factor"], color=color, marker="o", label=str(engine))
+        compared = runs[runs["dt"] > runs["reference_dt"]]
+        accuracy.plot(compared["real_time_factor"], compared["com_rms_divergence"], color=color, marker="o", label=str(engine))
+        falls = compared[compared["fell"].astype(bool)]
+        accuracy.scatter(falls["real_time_factor"], falls["com_rms_divergence"], color=color, marker="x", s=90, zorder=3)
+        speed.scatter(runs["dt_ms"][fell], runs["real_time_factor"][fell], color=color, marker="x", s=90, zorder=3)
+        for _, r in compared.iterrows():
+            accuracy.annotate(f"{r['dt_ms']:g} ms", (r["real_time_factor"], r["com_rms_divergence"]),
+                              textcoords="offset points", xytext=(4, 4), fontsize="x-small", color=color)
+    speed.set(xscale="log", yscale="log", xlabel="time step [ms]", ylabel="real-time factor", title="speed")
+    speed.set_xticks(sorted(table["dt_ms"].unique()))
+    reference = table["reference_dt"].dropna()
+    note = f" from the {1e3 * reference.min():g} ms run" if len(reference) else ""
+    accuracy.set(xscale="log", yscale="log", xlabel="real-time factor", ylabel=f"CoM RMS divergence{note} [m]", title="speed against accuracy")
+    for ax in (speed, accuracy):
+        for axis in (ax.xaxis, ax.yaxis):  # plain numbers at 1, 2, 5 x 10^n
+            if axis is not speed.xaxis:
+                axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+            axis.set_minor_formatter(NullFormatter())
+        ax.grid(alpha=0.3, which="both")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize="small")
+    return fig
+
+
+__all__ = ["sweep_tables", "push_envelope", "envelope_table", "survival_curve", "survival_limits", "speed_accuracy"]

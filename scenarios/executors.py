@@ -1,0 +1,243 @@
+"""Where the runs of a sweep execute: a process pool on this machine (default) or a Dask cluster.
+
+Both take runs one at a time (`submit`) and hand back summaries as runs end (`completed`), so a
+search can submit its next probe when the previous one returns. Every run goes through
+`execute()` in the worker (its folder is written there; with a remote Dask cluster DIR must
+therefore be a shared filesystem). A worker process that dies loses only the run it was
+executing: that run is retried once (on a remote Dask scheduler: as often as its allowed-failures
+says), and if it kills its worker again it becomes a failed row (`failed_summary`) written here;
+the rest of the sweep goes on. Both hold submitted runs back until a worker is free (see each).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import uuid
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import TYPE_CHECKING
+from urllib.parse import urlsplit
+
+from .matrix import execute
+from .results import write_run
+from .runner import RunConfig, failed_summary
+
+if TYPE_CHECKING:
+    from distributed import LocalCluster
+
+Summary = dict[str, object]
+Task = Callable[[RunConfig, Path], Summary]  # runs in the worker; must be picklable (module level)
+
+
+def run_quietly(config: RunConfig, out: Path) -> Summary:
+    return execute(config, out, progress=False)
+
+
+class ExecutorUnavailable(RuntimeError):
+    """The Dask scheduler cannot be reached, or has no workers."""
+
+
+class Executor(ABC):
+    retries = 0  # runs restarted after their worker died; Dask reschedules those itself, uncounted
+
+    def __init__(self, out: Path, task: Task):
+        self.out, self.task = out, task
+        self._waiting: deque[RunConfig] = deque()  # submitted, not yet handed to a worker
+
+    @property
+    @abstractmethod
+    def description(self) -> str:
+        """What ran the runs, for the runs-per-minute line."""
+
+    def submit(self, config: RunConfig) -> None:
+        self._waiting.append(config)
+
+    @abstractmethod
+    def completed(self) -> Iterator[tuple[RunConfig, Summary]]:
+        """Each submitted run's summary as it ends, including runs submitted while iterating;
+        stops when nothing is left."""
+
+    @abstractmethod
+    def close(self) -> None: ...
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _lost(self, config: RunConfig, error: BaseException) -> Summary:
+        summary = failed_summary(config, error)
+        write_run(self.out, summary, None)
+        return summary
+
+
+class LocalExecutor(Executor):
+    """A concurrent.futures process pool, one run per core.
+
+    A dying process breaks the whole pool (BrokenProcessPool fails every run in it, whichever
+    died), so the pool is recreated and every run that was in it is retried. A retry runs alone:
+    if it breaks the pool again, it was the one that died, and only it becomes a failed row.
+    Runs are handed to the pool only when a process is free, so "in the pool" means "running".
+    """
+
+    def __init__(self, out: Path, workers: int | None = None, task: Task = run_quietly):
+        super().__init__(out, task)
+        self.workers = workers or os.cpu_count() or 1
+        self._retrying: deque[RunConfig] = deque()
+        self._running: dict[Future, tuple[RunConfig, bool]] = {}  # -> (config, is a retry)
+        self._pool = self._new_pool()
+
+    @property
+    def description(self) -> str:
+        return f"local process pool, {self.workers} worker(s)"
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        # not fork: the pool is recreated mid-sweep, when this process runs threads (pyarrow's,
+        # tqdm's) that a fork would copy in an arbitrary state. The fork server is a clean process
+        # that imports the run code once; every worker, first or replacement, is a fork of it.
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["scenarios.matrix"])
+        return ProcessPoolExecutor(self.workers, mp_context=context)
+
+    def _next(self) -> tuple[RunConfig, bool] | None:
+        """The run to hand to the pool now, if any: a retry only into an empty pool, nothing beside it."""
+        if any(retry for _, retry in self._running.values()):
+            return None
+        if self._retrying:
+            return None if self._running else (self._retrying.popleft(), True)
+        return (self._waiting.popleft(), False) if self._waiting and len(self._running) < self.workers else None
+
+    def _start(self) -> None:
+        while (run := self._next()) is not None:
+            try:
+                future = self._pool.submit(self.task, run[0], self.out)
+            except BrokenProcessPool:  # a process died since the last wait: its run's future says so
+                (self._retrying if run[1] else self._waiting).appendleft(run[0])
+                if self._running:
+                    return
+                self._renew()  # no run of the old pool is left to report the break
+                continue
+            self._running[future] = run
+
+    def _renew(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+
+    def completed(self) -> Iterator[tuple[RunConfig, Summary]]:
+        while self._running or self._waiting or self._retrying:
+            self._start()
+            done, _ = wait(self._running, return_when=FIRST_COMPLETED)
+            if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
+                wait(self._running)  # the break fails every other run of the pool promptly
+                done = set(self._running)
+                self._renew()
+            for future in done:
+                config, retry = self._running.pop(future)
+                error = future.exception()
+                if isinstance(error, BrokenProcessPool) and not retry:
+                    self._retrying.append(config)
+                    self.retries += 1
+                    continue
+                yield config, (future.result() if error is None else self._lost(config, error))
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+def check_scheduler_address(address: str) -> None:
+    try:
+        parts = urlsplit(address)
+        valid = parts.scheme == "tcp" and bool(parts.hostname) and bool(parts.port) and parts.path in ("", "/")
+    except ValueError:  # a port that is not a number in 0..65535
+        valid = False
+    if not valid:
+        raise ValueError(f"bad scheduler address {address!r}: expected tcp://HOST:PORT")
+
+
+def local_cluster(workers: int) -> LocalCluster:
+    """A loopback LocalCluster of `workers` single-threaded processes whose scheduler reschedules a
+    run whose worker died once, then fails it with KilledWorker (allowed-failures = 1)."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):  # read when the in-process scheduler starts
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None)
+
+
+class DaskExecutor(Executor):
+    """Runs on a Dask cluster: the scheduler at `scheduler` (tcp://HOST:PORT; its own
+    allowed-failures decides how often a run whose worker died is rescheduled, Dask's default is
+    3), or a LocalCluster of `workers` processes started here. The connect timeout is Dask's
+    `distributed.comm.timeouts.connect`.
+
+    Runs are handed to Dask only while fewer are out than the cluster has threads (counted when
+    connecting). The scheduler assigns a task without dependencies to a worker at once, busy or
+    not, and a worker that dies makes every task assigned to it suspect: held back, a worker holds
+    only the run it executes, and its death is charged to that run alone. Not always after a
+    death: while the dead worker restarts, its run is rescheduled onto a busy worker, and a run
+    submitted meanwhile may land there too; if one of the two kills that worker, both are
+    charged, and with allowed-failures = 1 the innocent one becomes a failed row. That takes two
+    deaths in a row; the sweep goes on either way."""
+
+    def __init__(self, out: Path, scheduler: str | None = None, workers: int | None = None, task: Task = run_quietly):
+        from distributed import Client, as_completed  # the local pool never pays for importing Dask
+
+        super().__init__(out, task)
+        self.cluster = None
+        if scheduler:
+            if workers:
+                raise ValueError("--workers sizes a LocalCluster; a running scheduler has its own workers")
+            check_scheduler_address(scheduler)
+            try:
+                self.client = Client(scheduler)
+            except OSError as error:
+                raise ExecutorUnavailable(f"cannot reach the Dask scheduler at {scheduler}: {error}") from error
+        else:
+            self.cluster = local_cluster(workers or os.cpu_count() or 1)
+            self.client = Client(self.cluster)
+        self.threads = sum(self.client.nthreads().values())
+        if not self.threads:
+            self.close()
+            raise ExecutorUnavailable(f"the Dask scheduler at {scheduler} has no workers")
+        self._futures = as_completed(loop=self.client.loop)
+        self._configs: dict[str, RunConfig] = {}  # future key -> run, of the runs handed to Dask
+
+    @property
+    def description(self) -> str:
+        where = "LocalCluster" if self.cluster else f"scheduler {self.client.scheduler.address}"
+        return f"dask {where}, {len(self.client.nthreads())} worker(s), {self.threads} thread(s)"
+
+    def _start(self) -> None:
+        while self._waiting and len(self._configs) < self.threads:
+            config = self._waiting.popleft()
+            # a unique key: Dask would hand back an earlier future of the same key (another
+            # sweep's run of the same name on a shared cluster) instead of running this one
+            future = self.client.submit(self.task, config, self.out, key=f"{config.name}-{uuid.uuid4().hex}")
+            self._configs[future.key] = config
+            self._futures.add(future)
+
+    def completed(self) -> Iterator[tuple[RunConfig, Summary]]:
+        self._start()
+        for future in self._futures:
+            config = self._configs.pop(future.key)
+            try:
+                summary = future.result()
+            except Exception as error:  # KilledWorker: its workers died on every allowed attempt
+                summary = self._lost(config, error)
+            future.release()
+            yield config, summary
+            self._start()  # with what the caller submitted meanwhile
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+__all__ = ["Executor", "ExecutorUnavailable", "LocalExecutor", "DaskExecutor", "check_scheduler_address", "local_cluster", "run_quietly"]

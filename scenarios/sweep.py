@@ -1,0 +1,486 @@
+"""`wbos-bench sweep`: families of ordinary runs that map where the controller stops coping.
+
+Every point of a sweep is a normal run (`execute()`: its own folder, a row in DIR/results, keyed by
+its name), told apart by RunConfig.tag and grouped by RunConfig.sweep_id. A sweep is a list of
+searches, each deciding its next run from the results of its previous ones; the figures derived
+from them land in DIR/sweeps/<sweep_id>.{parquet,csv}.
+
+- push: per engine, horizontal direction and moment of the gait, the largest impulse recovered,
+  by bisection. The force acts where the line through the torso's CoM along the push direction
+  enters the torso box (the surface facing away from the push, at CoM height), so every push is a
+  pure linear impulse on the torso with no moment about its CoM; at 90 degrees this is the paper
+  scenario's point (0, -0.15, 0.25). Pushes come at push.time = 6 s, so that the 5 s pre-push
+  band `recovered` compares against starts after the 1 s settling, and the recovery window is
+  5 s instead of the paper scenario's 20 s: a shorter run per probe, and a push that is not
+  absorbed within 5 s is not a recovery in a few steps either.
+- obstacle, noise: box height / noise scale raised until the first fall, per engine.
+- dt: the flat scenario at several time steps: real-time factor against CoM divergence from the
+  finest step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from core_controller.controller import ControllerParams
+from core_controller.robot import BipedDescription
+from reports.tables import write_table
+
+from .definitions import SCENARIOS, Push, Scenario
+from .executors import Executor, Summary
+from .parameters import override, param
+from .results import append_results
+from .runner import RunConfig
+
+PAPER_IMPULSE = Push().impulse  # [N*s] 2100 N for 2 ms, on the right side of the torso
+MOMENTS = {0.2: "early", 0.5: "mid", 0.8: "late"}  # swing phase -> name in tags and tables
+COM = ("com_x", "com_y", "com_z")
+SWEEPS = "sweeps"  # DIR/sweeps/<sweep id>.{parquet,csv}
+
+
+def halvings(width: float, tolerance: float) -> int:
+    """Bisection steps that narrow `width` to at most `tolerance`."""
+    return math.ceil(math.log2(width / tolerance)) if width > tolerance else 0
+
+
+@dataclass
+class Bisection:
+    """The largest x an oracle accepts, for an oracle that accepts below some threshold and
+    rejects above it: x = 0 is taken as accepted, the ladder is climbed until a rung is rejected
+    (none rejected: the answer is at least the top rung, `censored`), then [lo, hi] is halved
+    until no wider than the tolerance."""
+
+    ladder: tuple[float, ...]
+    tolerance: float
+    lo: float = 0.0
+    hi: float | None = None
+    climbed: int = 0
+
+    def next_probe(self) -> float | None:
+        if self.hi is None:
+            return self.ladder[self.climbed] if self.climbed < len(self.ladder) else None
+        # on a 0.01 grid, so that a run's name states its impulse exactly
+        return round((self.lo + self.hi) / 2, 2) if self.hi - self.lo > self.tolerance else None
+
+    def record(self, x: float, accepted: bool) -> None:
+        if self.hi is None:
+            self.climbed += 1
+        if accepted:
+            self.lo = x
+        else:
+            self.hi = x
+
+    @property
+    def censored(self) -> bool:
+        return self.hi is None
+
+    def runs_left(self) -> int:
+        """Probes still to come, the next one included (the progress bar's estimate)."""
+        if self.hi is not None:
+            return halvings(self.hi - self.lo, self.tolerance)
+        rest = self.ladder[self.climbed :]
+        if not rest:
+            return 0
+        gaps = [b - a for a, b in zip((self.lo, *rest), rest)]
+        return len(rest) + halvings(max(gaps), self.tolerance)
+
+
+class Search(ABC):
+    """Runs that depend on each other's outcome."""
+
+    @abstractmethod
+    def proposals(self) -> list[RunConfig]:
+        """The runs to start now; none while waiting for a result, or when done."""
+
+    @abstractmethod
+    def record(self, summary: Summary) -> None:
+        """The summary of one of the proposed runs."""
+
+    @abstractmethod
+    def runs_left(self) -> int:
+        """Runs not yet recorded, running ones included (an estimate where the search adapts)."""
+
+    @abstractmethod
+    def rows(self, out: Path) -> list[dict[str, object]]:
+        """This search's rows of the sweep table."""
+
+
+@dataclass(frozen=True)
+class PushSweep:
+    directions: tuple[float, ...] = param(tuple(float(a) for a in range(0, 360, 45)), "deg", "horizontal push directions, (cos, sin, 0) in the world")
+    phases: tuple[float, ...] = param(tuple(MOMENTS), "", "moments of the gait, as push.swing_phase (early, mid, late swing)")
+    tolerance: float = param(0.5, "N*s", "the bisection stops when the bracket is this narrow")
+    verify: float = param(PAPER_IMPULSE, "N*s", "the first probe (0 is assumed recovered): the paper's impulse")
+    first_high: float = param(8.0, "N*s", "the next probe, doubled while recovered")
+    cap: float = param(64.0, "N*s", "the largest impulse tried; recovered there is reported as censored")
+    swing_allowance: float = param(1.0, "s", "run time after push.time for the gait to reach the swing phase")
+
+    def __post_init__(self) -> None:
+        if not self.directions or not self.phases or not all(0.0 <= p <= 1.0 for p in self.phases):
+            raise ValueError("sweep.directions and sweep.phases must not be empty; phases are in [0, 1]")
+        if not 0 < self.verify < self.first_high <= self.cap:
+            raise ValueError("need 0 < sweep.verify < sweep.first_high <= sweep.cap")
+        if self.tolerance < 0.05 or self.swing_allowance <= 0:
+            raise ValueError("sweep.tolerance must be >= 0.05 N*s (probes sit on a 0.01 N*s grid), sweep.swing_allowance > 0 s")
+
+    def ladder(self) -> tuple[float, ...]:
+        rungs, x = [self.verify], self.first_high
+        while x < self.cap:
+            rungs.append(x)
+            x *= 2
+        return (*rungs, self.cap)
+
+
+def far_side_point(direction: tuple[float, float, float], robot: BipedDescription) -> tuple[float, float, float]:
+    """Where the line through the torso CoM along `direction` enters the torso box (torso frame)."""
+    half = (robot.torso_size[0] / 2, robot.torso_size[1] / 2)
+    reach = min(h / abs(d) for h, d in zip(half, direction[:2]) if abs(d) > 1e-12)
+    return (round(-reach * direction[0], 12) + 0.0, round(-reach * direction[1], 12) + 0.0, robot.torso_com_height)
+
+
+def moment_name(phase: float) -> str:
+    return MOMENTS.get(phase, f"phase{phase:g}")
+
+
+@dataclass(frozen=True)
+class Probe:
+    impulse: float  # [N*s]
+    recovered: bool
+    valid: bool  # ran, and the push came: a crashed run, or a push never applied, proves nothing
+    fell: bool
+
+
+@dataclass
+class PushSearch(Search):
+    base: RunConfig  # its scenario's push holds time, duration and recovery window
+    direction: float  # [deg]
+    phase: float
+    bisection: Bisection
+    probes: list[Probe] = field(default_factory=list)
+    waiting: float | None = None
+
+    def config(self, impulse: float) -> RunConfig:
+        angle = math.radians(self.direction)
+        direction = (round(math.cos(angle), 12) + 0.0, round(math.sin(angle), 12) + 0.0, 0.0)
+        push = dataclasses.replace(
+            self.base.scenario.push,
+            force=impulse / self.base.scenario.push.duration,
+            direction=direction,
+            point=far_side_point(direction, self.base.robot),
+            swing_phase=self.phase,
+        )
+        tag = f"push_dir{self.direction:03g}_{moment_name(self.phase)}_imp{impulse:.2f}"
+        return dataclasses.replace(self.base, scenario=dataclasses.replace(self.base.scenario, push=push), tag=tag)
+
+    def proposals(self) -> list[RunConfig]:
+        impulse = None if self.waiting is not None else self.bisection.next_probe()
+        if impulse is None:
+            return []
+        self.waiting = impulse
+        return [self.config(impulse)]
+
+    def record(self, summary: Summary) -> None:
+        valid = summary["status"] == "ok" and bool(summary.get("push_impulse_applied"))
+        probe = Probe(self.waiting, valid and bool(summary.get("recovered")), valid, bool(summary["fell"]))
+        self.probes.append(probe)
+        self.bisection.record(probe.impulse, probe.recovered)  # an invalid probe counts as not recovered
+        self.waiting = None
+
+    def runs_left(self) -> int:
+        return self.bisection.runs_left()
+
+    def rows(self, out: Path) -> list[dict[str, object]]:
+        b = self.bisection
+        verify = self.probes[0] if self.probes else None
+        standing = [p.impulse for p in self.probes if p.valid and not p.fell]
+        return [{
+            "engine": self.base.engine,
+            "direction_deg": self.direction,
+            "moment": moment_name(self.phase),
+            "swing_phase": self.phase,
+            "largest_recovered_impulse": b.lo,
+            "smallest_failed_impulse": b.hi,
+            "censored": b.censored,
+            # not recovered is not fallen: still stepping at the end of the window, off the band
+            "largest_probe_not_fallen": max(standing, default=None),
+            "tolerance": b.tolerance,
+            "verify_impulse": verify.impulse if verify else None,
+            "verify_recovered": verify.recovered if verify else None,
+            "paper_impulse": PAPER_IMPULSE,
+            "runs": len(self.probes),
+            "invalid_runs": sum(not p.valid for p in self.probes),
+        }]
+
+
+def survived(summary: Summary) -> bool:
+    return summary["status"] == "ok" and summary["fell"] is False
+
+
+@dataclass
+class Ladder(Search):
+    """Ascending levels of one engine, one run at a time, up to the first that does not survive."""
+
+    level_name: str
+    levels: list[tuple[float, RunConfig]]
+    extras: tuple[str, ...]  # summary figures copied into the rows
+    results: list[dict[str, object]] = field(default_factory=list)
+    waiting: bool = False
+
+    @property
+    def stopped(self) -> bool:
+        return bool(self.results) and not self.results[-1]["survived"]
+
+    def proposals(self) -> list[RunConfig]:
+        if self.waiting or self.stopped or len(self.results) == len(self.levels):
+            return []
+        self.waiting = True
+        return [self.levels[len(self.results)][1]]
+
+    def record(self, summary: Summary) -> None:
+        level, config = self.levels[len(self.results)]
+        self.results.append({
+            "engine": config.engine,
+            self.level_name: level,
+            "survived": survived(summary),
+            "status": summary["status"],
+            "fell": summary["fell"],
+            "fall_time": summary.get("fall_time"),
+            "steps": summary.get("steps"),
+            **{key: summary.get(key) for key in self.extras},
+            "run": summary["run"],
+        })
+        self.waiting = False
+
+    def runs_left(self) -> int:
+        return 0 if self.stopped else len(self.levels) - len(self.results)
+
+    def rows(self, out: Path) -> list[dict[str, object]]:
+        return list(self.results)
+
+
+@dataclass
+class DtGrid(Search):
+    """One engine at every time step at once; each compared with the finest that ran."""
+
+    configs: list[RunConfig]
+    summaries: dict[str, Summary] = field(default_factory=dict)
+    started: bool = False
+
+    def proposals(self) -> list[RunConfig]:
+        if self.started:
+            return []
+        self.started = True
+        return list(self.configs)
+
+    def record(self, summary: Summary) -> None:
+        self.summaries[str(summary["run"])] = summary
+
+    def runs_left(self) -> int:
+        return len(self.configs) - len(self.summaries)
+
+    def rows(self, out: Path) -> list[dict[str, object]]:
+        ran = [c for c in sorted(self.configs, key=lambda c: c.dt) if self.summaries[c.name]["status"] == "ok"]
+        reference = pd.read_parquet(out / "runs" / ran[0].name / "timeseries.parquet", columns=["t", *COM]) if ran else None
+        rows = []
+        for config in self.configs:
+            s = self.summaries[config.name]
+            rms = peak = None
+            if s["status"] == "ok" and reference is not None:
+                rms, peak = com_divergence(pd.read_parquet(out / "runs" / config.name / "timeseries.parquet", columns=["t", *COM]), reference)
+            rows.append({
+                "engine": config.engine,
+                "dt": config.dt,
+                "dt_ms": config.dt * 1e3,
+                "status": s["status"],
+                "fell": s["fell"],
+                "fall_time": s.get("fall_time"),
+                "real_time_factor": s.get("real_time_factor"),
+                "tick_us_median": s.get("tick_us_median"),
+                "com_rms_divergence": rms,
+                "com_max_divergence": peak,
+                "reference_dt": ran[0].dt if ran else None,
+                "steps": s.get("steps"),
+                "swing_time_mean": s.get("swing_time_mean"),
+                "com_z_band": s.get("com_z_band"),
+                "run": config.name,
+            })
+        return rows
+
+
+def com_divergence(run: pd.DataFrame, reference: pd.DataFrame) -> tuple[float, float]:
+    """RMS and peak distance [m] between two CoM trajectories over the time both cover, the
+    reference interpolated at the run's ticks."""
+    t = run["t"].to_numpy()
+    keep = t <= reference["t"].iloc[-1]
+    gap = np.stack([run[c].to_numpy()[keep] - np.interp(t[keep], reference["t"], reference[c]) for c in COM], axis=1)
+    distance = np.linalg.norm(gap, axis=1)
+    return float(np.sqrt(np.mean(distance**2))), float(distance.max())
+
+
+@dataclass(frozen=True)
+class ObstacleSweep:
+    heights: tuple[float, ...] = param(tuple(h / 100 for h in range(9)), "m", "box heights, ascending; 0 = no box")
+
+
+@dataclass(frozen=True)
+class NoiseSweep:
+    scales: tuple[float, ...] = param((0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0), "", "multiples of the scenario's noise fractions (paper: 7 %, 10 %); 0 = no noise")
+
+
+@dataclass(frozen=True)
+class DtSweep:
+    steps: tuple[float, ...] = param((0.00025, 0.0005, 0.001, 0.002, 0.004), "s", "engine and control time steps; the finest is the reference")
+
+
+def push_searches(base: RunConfig, params: PushSweep) -> list[Search]:
+    push = base.scenario.push
+    scenario = dataclasses.replace(base.scenario, duration=push.time + params.swing_allowance + push.recovery_window)
+    base = dataclasses.replace(base, scenario=scenario)
+    return [
+        PushSearch(base, direction, phase, Bisection(params.ladder(), params.tolerance))
+        for direction in params.directions
+        for phase in params.phases
+    ]
+
+
+def obstacle_searches(base: RunConfig, params: ObstacleSweep) -> list[Search]:
+    def at(height: float) -> RunConfig:
+        obstacle = dataclasses.replace(base.scenario.obstacle, height=height) if height > 0 else None
+        return dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, obstacle=obstacle), tag=f"obstacle_h{100 * height:g}cm")
+
+    return [Ladder("obstacle_height", [(h, at(h)) for h in sorted(params.heights)], ("obstacle_touchdowns", "obstacle_placed_at"))]
+
+
+def noise_searches(base: RunConfig, params: NoiseSweep) -> list[Search]:
+    noise = base.scenario.noise
+
+    def at(scale: float) -> RunConfig:
+        scaled = None
+        if scale > 0:
+            scaled = dataclasses.replace(
+                noise, position_fraction=round(scale * noise.position_fraction, 12), velocity_fraction=round(scale * noise.velocity_fraction, 12)
+            )
+        return dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, noise=scaled), tag=f"noise_x{scale:g}")
+
+    return [Ladder("noise_scale", [(k, at(k)) for k in sorted(params.scales)], ("noise_position_amplitude", "noise_velocity_amplitude"))]
+
+
+def dt_searches(base: RunConfig, params: DtSweep) -> list[Search]:
+    return [DtGrid([dataclasses.replace(base, dt=dt, tag=f"dt_{1000 * dt:g}ms") for dt in sorted(params.steps)])]
+
+
+@dataclass(frozen=True)
+class SweepKind:
+    prefix: str  # of the sweep id
+    scenario: Scenario  # before --set
+    params: Any  # the sweep's own parameters, --set sweep.KEY=VALUE
+    swept: tuple[str, ...]  # scenario keys the sweep sets itself, not to be --set
+    searches: Callable[[RunConfig, Any], list[Search]]  # of one engine
+
+
+KINDS: dict[str, SweepKind] = {
+    "push": SweepKind(
+        "push-envelope",
+        dataclasses.replace(SCENARIOS["push"], push=Push(time=6.0, recovery_window=5.0)),
+        PushSweep(),
+        ("duration", "push", "push.force", "push.direction", "push.point", "push.swing_phase"),
+        push_searches,
+    ),
+    "obstacle": SweepKind("obstacle-height", dataclasses.replace(SCENARIOS["obstacle"], duration=10.0), ObstacleSweep(), ("obstacle", "obstacle.height"), obstacle_searches),
+    "noise": SweepKind("noise-level", dataclasses.replace(SCENARIOS["noise"], duration=10.0), NoiseSweep(), ("noise",), noise_searches),
+    "dt": SweepKind("dt-accuracy", dataclasses.replace(SCENARIOS["flat"], duration=10.0), DtSweep(), (), dt_searches),
+}
+
+
+def plan(
+    kind: str,
+    engines: list[str],
+    groups: dict[str, dict[str, str]],
+    seed: int = 0,
+    dt: float | None = None,
+    sweep_id: str | None = None,
+) -> tuple[str, list[Search]]:
+    """The sweep id and the searches of a sweep. `groups` are --set assignments as
+    scenarios.cli.parse_assignments groups them; scenario keys `sweep.KEY` set the sweep's own
+    parameters."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown sweep {kind!r}; choose from {', '.join(KINDS)}")
+    sweep = KINDS[kind]
+    if kind == "dt" and dt is not None:
+        raise ValueError("the dt sweep sets the time step itself: --set sweep.steps=...")
+    scenario_keys = {k: v for k, v in groups["scenario"].items() if not k.startswith("sweep.")}
+    clashes = [k for k in scenario_keys if k in sweep.swept]
+    if clashes:
+        raise ValueError(f"the {kind} sweep sets {', '.join(clashes)} itself (it sets: {', '.join(sweep.swept)})")
+    params = override(sweep.params, {k.removeprefix("sweep."): v for k, v in groups["scenario"].items() if k.startswith("sweep.")})
+    scenario = override(sweep.scenario, scenario_keys)
+    controller = override(ControllerParams(), groups["controller"])
+    robot = override(BipedDescription(), groups["robot"])
+    sweep_id = f"{sweep.prefix}-{sweep_id or time.strftime('%Y%m%dT%H%M%S')}"
+    searches = []
+    for engine in engines:
+        # sweeps make hundreds of runs: their recordings (5-50 MB each) are left out
+        base = RunConfig(engine, scenario, seed=seed, dt=dt or 0.001, controller=controller, robot=robot, sweep_id=sweep_id, recording=False)
+        searches += sweep.searches(base, params)
+    return sweep_id, searches
+
+
+@dataclass
+class SweepOutcome:
+    sweep_id: str
+    table: pd.DataFrame
+    summaries: list[Summary]
+    wall_time: float  # [s]
+
+    @property
+    def runs_per_minute(self) -> float:
+        return 60.0 * len(self.summaries) / self.wall_time if self.wall_time > 0 else float("nan")
+
+
+def sweep_table_stem(out: Path, sweep_id: str) -> Path:
+    return out / SWEEPS / sweep_id
+
+
+def run_sweep(sweep_id: str, searches: list[Search], executor: Executor, out: Path, progress: bool = True) -> SweepOutcome:
+    """Drive the searches on the executor: each run's row joins DIR/results as it ends, the sweep
+    table is written once all searches are done."""
+    owners: dict[str, Search] = {}
+    summaries: list[Summary] = []
+
+    def launch(search: Search) -> None:
+        for config in search.proposals():
+            owners[config.name] = search
+            executor.submit(config)
+
+    started = time.perf_counter()
+    with tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar:
+        for search in searches:
+            launch(search)
+        for config, summary in executor.completed():
+            search = owners.pop(config.name)
+            search.record(summary)
+            append_results(out, [summary])
+            summaries.append(summary)
+            launch(search)
+            bar.total = bar.n + 1 + sum(s.runs_left() for s in searches)
+            bar.set_postfix_str(f"{60 * len(summaries) / (time.perf_counter() - started):.1f} runs/min", refresh=False)
+            bar.update()
+    wall_time = time.perf_counter() - started
+    table = pd.DataFrame([row for s in searches for row in s.rows(out)])
+    table.insert(0, "sweep_id", sweep_id)
+    write_table(table, sweep_table_stem(out, sweep_id))
+    return SweepOutcome(sweep_id, table, summaries, wall_time)
+
+
+__all__ = ["Bisection", "KINDS", "PAPER_IMPULSE", "SWEEPS", "SweepOutcome", "far_side_point", "plan", "run_sweep", "sweep_table_stem"]

@@ -1,0 +1,96 @@
+"""`wbos-bench sweep {push,obstacle,noise,dt}`: the command line of scenarios.sweep."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from backends import ENGINES, EngineUnavailable, backend_class
+
+from . import cli  # at call time only: cli imports this module while it loads
+from .executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
+from .results import RESULTS_CSV, OutputNotWritable, check_writable
+from .sweep import KINDS, plan, run_sweep, sweep_table_stem
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    sweep = commands.add_parser(
+        "sweep", help="map the controller's limits: push envelope, obstacle height, noise level, time step",
+        description="Each point is an ordinary run (DIR/runs, DIR/results) tagged with the point and the sweep id; "
+        "the derived figures go to DIR/sweeps/<sweep id>.{parquet,csv}.",
+    )
+    sweep.add_argument("kind", choices=list(KINDS), help="push: largest recovered impulse per direction and gait moment; "
+                       "obstacle, noise: raised until the first fall; dt: real-time factor against divergence")
+    sweep.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
+    sweep.add_argument("--out", type=Path, default=Path("out"), help="results folder")
+    sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a running Dask scheduler (else a LocalCluster is started); DIR must be shared with its workers")
+    sweep.add_argument("--workers", type=cli._positive_int, help="processes of the local pool or LocalCluster (default: one per core)")
+    sweep.add_argument("--sweep-id", help="names the sweep: <kind prefix>-ID (default: a timestamp)")
+    sweep.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
+        help="a scenario, controller.KEY or robot.KEY parameter as for `run`, or the sweep's own sweep.KEY "
+        "(push: sweep.directions, sweep.phases, sweep.tolerance, sweep.verify, sweep.first_high, sweep.cap, sweep.swing_allowance; "
+        "obstacle: sweep.heights; noise: sweep.scales; dt: sweep.steps)",
+    )
+    sweep.add_argument("--seed", type=cli._non_negative_int, default=0)
+    sweep.add_argument("--dt", type=cli._positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def command_sweep(args: argparse.Namespace) -> int:
+    try:
+        return _sweep(args)
+    except (ValueError, EngineUnavailable, OutputNotWritable, ExecutorUnavailable) as error:
+        print(f"wbos-bench: error: {error}", file=sys.stderr)
+        return 2
+
+
+def _engines(choice: str) -> list[str]:
+    if choice != "all":
+        backend_class(choice)  # a missing engine package fails here, before anything runs
+        return [choice]
+    engines = []
+    for engine in sorted(ENGINES):
+        try:
+            backend_class(engine)
+            engines.append(engine)
+        except EngineUnavailable as error:
+            print(f"skipping {engine}: {error}", file=sys.stderr)
+    return engines
+
+
+def _executor(kind: str, args: argparse.Namespace) -> Executor:
+    if kind == "local":
+        return LocalExecutor(args.out, args.workers)
+    return DaskExecutor(args.out, args.scheduler, args.workers)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    if args.sweep_id is not None and (not args.sweep_id or not all(c.isalnum() or c in "-_." for c in args.sweep_id)):
+        raise ValueError(f"--sweep-id names files: letters, digits, '-', '_', '.' only, got {args.sweep_id!r}")
+    if args.scheduler:
+        if args.executor == "local":
+            raise ValueError("--scheduler is a Dask scheduler: use it with --executor dask")
+        check_scheduler_address(args.scheduler)
+    kind = args.executor or ("dask" if args.scheduler else "local")
+    sweep_id, searches = plan(args.kind, _engines(args.engine), cli.parse_assignments(args.assignments), args.seed, args.dt, args.sweep_id)
+    check_writable(args.out)
+    setup = time.perf_counter()
+    with _executor(kind, args) as executor:
+        setup = time.perf_counter() - setup
+        outcome = run_sweep(sweep_id, searches, executor, args.out, progress=not args.no_progress)
+        description = executor.description
+        retries = executor.retries
+    print(outcome.table.to_string(index=False))
+    failed = sum(s["status"] != "ok" for s in outcome.summaries)
+    print(
+        f"{len(outcome.summaries)} run(s) in {outcome.wall_time:.1f} s: {outcome.runs_per_minute:.1f} runs/min on {description}"
+        f" (started in {setup:.1f} s{'; its processes start with the first runs' if kind == 'local' else ''})"
+        + (f"; {retries} retried after a worker died" if retries else "")
+        + (f"; {failed} failed" if failed else "")
+    )
+    print(f"sweep table {sweep_table_stem(args.out, sweep_id)}.csv; runs in {args.out / RESULTS_CSV}")
+    return 0 if not failed else 1

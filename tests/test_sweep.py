@@ -1,0 +1,210 @@
+"""Sweeps: the search logic on synthetic oracles, the same rows from the local pool and from Dask,
+a dying worker that loses only its run, bad input, and the envelope figures."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import io
+import math
+import os
+import socket
+from pathlib import Path
+
+import dask
+import numpy as np
+import pandas as pd
+import pytest
+
+from reports import envelope
+from scenarios import sweep_cli
+from scenarios.cli import parse_assignments
+from scenarios.definitions import Push
+from scenarios.executors import DaskExecutor, LocalExecutor, run_quietly
+from scenarios.runner import RunConfig
+from scenarios.sweep import PAPER_IMPULSE, Bisection, PushSweep, far_side_point, plan, run_sweep
+
+# A push bisection of a few 1.6 s runs: pushed 0.8 s in, 0.4 s to recover, tolerance 2 N*s.
+TINY_PUSH = [
+    "--set", "sweep.directions=90", "--set", "sweep.phases=0.5", "--set", "sweep.tolerance=2", "--set", "sweep.cap=8",
+    "--set", "push.time=0.8", "--set", "push.recovery_window=0.4", "--set", "sweep.swing_allowance=0.4",
+]
+TINY_DT = ["--set", "duration=0.5", "--set", "sweep.steps=0.001,0.002"]
+TIMING = ("real_time_factor", "tick_us_median")  # sweep-table figures that differ between identical runs
+KEY_FIGURES = [  # of a run's row: all but timing, versions and paths are deterministic given the config
+    "run", "sweep_id", "tag", "status", "fell", "fall_time", "steps", "swing_time_mean", "com_z_min", "com_z_max",
+    "com_xy_max_excursion", "push_impulse_applied", "momentum_change_along_push", "push_peak_excursion", "recovered", "steps_to_recover",
+]
+
+
+def sweep(*args: str) -> int:
+    parser = argparse.ArgumentParser(prog="wbos-bench")
+    sweep_cli.register(parser.add_subparsers(dest="command", required=True))
+    return sweep_cli.command_sweep(parser.parse_args(["sweep", *args]))
+
+
+@pytest.mark.parametrize("threshold", [0.3, 2.0, PAPER_IMPULSE, 5.0, 11.7, 32.0, 63.9, 100.0])
+def test_bisection_brackets_the_threshold_within_tolerance(threshold):
+    params = PushSweep()
+    search = Bisection(params.ladder(), params.tolerance)
+    estimate, probes = search.runs_left(), []
+    while (x := search.next_probe()) is not None:
+        probes.append(x)
+        search.record(x, x <= threshold)
+    assert probes[0] == PAPER_IMPULSE and len(set(probes)) == len(probes) <= estimate
+    if threshold >= params.cap:
+        assert search.censored and search.lo == params.cap
+    else:
+        assert search.lo <= threshold < search.hi and search.hi - search.lo <= params.tolerance
+
+
+def test_bisection_ladder_doubles_from_first_high_to_the_cap():
+    assert PushSweep().ladder() == (PAPER_IMPULSE, 8.0, 16.0, 32.0, 64.0)
+    assert PushSweep(first_high=10.0, cap=30.0).ladder() == (PAPER_IMPULSE, 10.0, 20.0, 30.0)
+
+
+def test_push_point_is_where_the_line_through_the_com_enters_the_torso(robot):
+    assert far_side_point((0.0, 1.0, 0.0), robot) == Push().point  # the paper scenario's point
+    half = np.array(robot.torso_size[:2]) / 2
+    for degrees in range(0, 360, 45):
+        d = np.array([math.cos(math.radians(degrees)), math.sin(math.radians(degrees))])
+        p = np.array(far_side_point((*d, 0.0), robot))
+        assert p[2] == robot.torso_com_height
+        assert np.isclose(np.max(np.abs(p[:2]) / half), 1.0)  # on the surface
+        assert np.isclose(p[0] * d[1] - p[1] * d[0], 0.0) and p[:2] @ d < 0  # behind the CoM, on the push line
+
+
+def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
+    _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0,0.02,0.04,0.06"]), sweep_id="x")
+    seen = []
+    for fell in (False, False, True):
+        (config,) = obstacle.proposals()
+        assert obstacle.proposals() == []  # one at a time
+        seen.append(config)
+        obstacle.record({"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None})
+    assert obstacle.proposals() == [] and obstacle.runs_left() == 0
+    assert seen[0].scenario.obstacle is None and seen[2].scenario.obstacle.height == 0.04
+    assert [c.tag for c in seen] == ["obstacle_h0cm", "obstacle_h2cm", "obstacle_h4cm"]
+    assert all(c.sweep_id == "obstacle-height-x" for c in seen)
+    assert [r["survived"] for r in obstacle.rows(Path())] == [True, True, False]
+    _, (noise,) = plan("noise", ["dart"], parse_assignments(["sweep.scales=0,2"]), sweep_id="x")
+    quiet, = noise.proposals()
+    noise.record({"run": quiet.name, "status": "ok", "fell": False})
+    loud, = noise.proposals()
+    assert quiet.scenario.noise is None
+    assert (loud.scenario.noise.position_fraction, loud.scenario.noise.velocity_fraction) == (0.14, 0.2)
+
+
+def _sweep_figures(table: pd.DataFrame) -> pd.DataFrame:
+    return table.drop(columns=list(TIMING), errors="ignore")
+
+
+def test_local_pool_and_dask_give_the_same_rows(tmp_path):
+    tables, results = {}, {}
+    for executor in ("local", "dask"):
+        out = tmp_path / executor
+        common = ["--engine", "mujoco", "--out", str(out), "--executor", executor, "--workers", "2", "--sweep-id", "same", "--no-progress"]
+        assert sweep("push", *common, *TINY_PUSH) == 0
+        assert sweep("dt", *common, *TINY_DT) == 0
+        tables[executor] = {kind: pd.read_parquet(out / "sweeps" / f"{kind}-same.parquet") for kind in ("push-envelope", "dt-accuracy")}
+        results[executor] = pd.read_parquet(out / "results.parquet")
+    for kind, table in tables["local"].items():
+        pd.testing.assert_frame_equal(_sweep_figures(table), _sweep_figures(tables["dask"][kind]))
+    push = tables["local"]["push-envelope"].iloc[0]
+    assert push["runs"] >= 2 and push["verify_impulse"] == PAPER_IMPULSE and push["smallest_failed_impulse"] - push["largest_recovered_impulse"] <= 2
+    pd.testing.assert_frame_equal(results["local"][KEY_FIGURES], results["dask"][KEY_FIGURES])
+    rows = results["local"]
+    assert set(rows["sweep_id"]) == {"push-envelope-same", "dt-accuracy-same"}
+    assert "mujoco__push__push-envelope-same__push_dir090_mid_imp4.20" in set(rows["run"])  # the sweep id is in the name
+    assert len(rows) == push["runs"] + 2
+
+
+def crash(config: RunConfig, out: Path, markers: Path) -> dict[str, object]:
+    """The crash test's task: the 2 ms run kills its worker process the first time, the 4 ms run
+    every time. A module-level function: worker processes import it, they see no monkeypatching."""
+    marker = markers / config.name
+    if config.tag == "dt_4ms" or (config.tag == "dt_2ms" and not marker.exists()):
+        marker.touch()
+        os._exit(3)
+    return run_quietly(config, out)
+
+
+@pytest.mark.parametrize("kind", ["local", "dask"])
+def test_a_dying_worker_loses_only_its_run(tmp_path, kind):
+    """Two local processes; one Dask worker: with two, Dask may hand a rescheduled run and a new
+    one to the same worker after a death and charge the second death to both (DaskExecutor)."""
+    out = tmp_path / "out"
+    task = functools.partial(crash, markers=tmp_path)
+    sweep_id, searches = plan("dt", ["mujoco"], parse_assignments(["duration=0.3", "sweep.steps=0.001,0.002,0.004"]), sweep_id="crash")
+    executor = LocalExecutor(out, 2, task) if kind == "local" else DaskExecutor(out, workers=1, task=task)
+    with executor:
+        outcome = run_sweep(sweep_id, searches, executor, out, progress=False)
+    status = dict(zip(outcome.table["dt_ms"], outcome.table["status"]))
+    assert status == {1.0: "ok", 2.0: "ok", 4.0: "failed"}  # the 2 ms run was retried; 4 ms died twice
+    assert (tmp_path / f"mujoco__flat__{sweep_id}__dt_2ms").exists()
+    rows = pd.read_parquet(out / "results.parquet").set_index("run")
+    assert rows.loc[f"mujoco__flat__{sweep_id}__dt_4ms", "error"].startswith("BrokenProcessPool" if kind == "local" else "KilledWorker")
+    assert (out / "runs" / f"mujoco__flat__{sweep_id}__dt_4ms" / "summary.json").exists()
+    if kind == "local":
+        assert executor.retries >= 2  # 2 ms and 4 ms, and 1 ms if it was running beside 2 ms
+
+
+def test_unknown_sweep_is_an_argparse_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        sweep("moon", "--engine", "mujoco")
+    assert exit_info.value.code == 2 and "invalid choice: 'moon'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["push", "--scheduler", "http://127.0.0.1:8786"], "bad scheduler address"),
+        (["push", "--scheduler", "tcp://127.0.0.1"], "bad scheduler address"),
+        (["push", "--executor", "local", "--scheduler", "tcp://127.0.0.1:8786"], "use it with --executor dask"),
+        (["push", "--set", "push.force=10"], "sets push.force itself"),
+        (["push", "--set", "sweep.cap=1"], "sweep.verify < sweep.first_high <= sweep.cap"),
+        (["push", "--set", "sweep.nope=1"], "unknown parameter 'nope'"),
+        (["dt", "--dt", "0.002"], "sets the time step itself"),
+        (["obstacle", "--sweep-id", "a/b"], "--sweep-id"),
+    ],
+)
+def test_bad_input_is_a_message_and_exit_code_2(tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    assert sweep(*args, "--engine", "mujoco", "--out", str(out)) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_unreachable_scheduler_is_exit_code_2(tmp_path, capsys):
+    with socket.socket() as s:  # a loopback port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        assert sweep("dt", "--engine", "mujoco", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path)) == 2
+    assert "cannot reach the Dask scheduler" in capsys.readouterr().err
+
+
+def _png(fig) -> bytes:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=40)
+    return buffer.getvalue()
+
+
+def test_envelope_figures_and_table_from_sweep_tables():
+    push = pd.DataFrame([
+        {"engine": e, "direction_deg": float(d), "moment": m, "largest_recovered_impulse": 4.0 + d / 45 + i,
+         "censored": d == 0, "smallest_failed_impulse": None}
+        for i, e in enumerate(("mujoco", "dart")) for d in range(0, 360, 45) for m in ("early", "mid")
+    ])
+    table = envelope.envelope_table(push)
+    assert list(table.columns) == ["direction_deg", "dart", "mujoco", "paper"]
+    assert table.set_index("direction_deg").loc[90.0, "paper"] == PAPER_IMPULSE and table["paper"].isna().sum() == 7
+    assert len(envelope.push_envelope(push).axes) == 2
+    ladder = pd.DataFrame({"engine": ["mujoco"] * 3, "obstacle_height": [0.0, 0.01, 0.02], "survived": [True, True, False],
+                           "status": ["ok"] * 3, "fall_time": [None, None, 7.5]})
+    assert envelope.survival_limits(ladder, "obstacle_height").iloc[0].tolist() == ["mujoco", 0.01, 0.02]
+    dt = pd.DataFrame({"engine": ["mujoco"] * 3, "dt": [0.00025, 0.001, 0.004], "dt_ms": [0.25, 1.0, 4.0], "status": ["ok"] * 3,
+                       "fell": [False, False, True], "real_time_factor": [0.5, 2.0, 6.0], "com_rms_divergence": [0.0, 1e-3, 2e-2],
+                       "reference_dt": [0.00025] * 3})
+    for fig in (envelope.push_envelope(push, ["mid"]), envelope.survival_curve(ladder, "obstacle_height"), envelope.speed_accuracy(dt)):
+        assert _png(fig).startswith(b"\x89PNG")
