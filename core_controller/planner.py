@@ -34,27 +34,22 @@ class PlannerParams:
     # starting point. Eq. (11) alone regulates velocity, not position: on MuJoCo the CoM wandered
     # ~1.3 m in 30 s (about 4 cm/s forward); 0.1 kept it within 0.1 m. 0 is the paper's planner.
     position_gain: float = 0.1
-    # Options that widen the push envelope (not in the paper; the defaults are the paper's):
-    # the reachable set centred on the swing leg's own hip instead of the torso origin (at the
-    # standing height |r_foot - r_torso| <= 0.88 m allows only 0.11 m horizontally, the leg ~0.2 m),
-    # and a gain on lambda that steps beyond the capture point to brake faster.
+    # An option that widens the push envelope (not in the paper; "torso" is the paper's): the
+    # reachable set centred on the swing leg's own hip. At the standing height |r_foot - r_torso|
+    # <= 0.88 m allows only 0.11 m horizontally, the leg's own reach ~0.2 m; on DART the largest
+    # lateral impulse recovered (mid swing) rose from 17.0 to 22.0 N*s.
     reach_origin: str = "torso"
-    capture_gain: float = 1.0
-    # Crossover guard: the swing foot lands at least this far on its own side of the stance foot
-    # (heading frame). A hard push towards the swing leg's side otherwise asks the other leg to
-    # cross over the stance leg; with the guard it takes a short step and the next one goes wide.
-    min_lateral_gap: float = 0.0  # [m] 0: off, the paper's planner
 
     def __post_init__(self) -> None:
-        if self.step_width < 0 or self.max_reach <= 0 or self.capture_gain <= 0 or self.min_lateral_gap < 0:
-            raise ValueError("planner: step_width and min_lateral_gap must be >= 0, max_reach and capture_gain > 0")
+        if self.step_width < 0 or self.max_reach <= 0:
+            raise ValueError("planner: step_width must be >= 0 and max_reach > 0")
         if self.reach_origin not in REACH_ORIGINS:
             raise ValueError(f"planner.reach_origin must be one of {REACH_ORIGINS}, got {self.reach_origin!r}")
 
 
 def capture_point(com_xy: np.ndarray, com_vel_xy: np.ndarray, com_z: float, com_zdd: float, p: PlannerParams) -> np.ndarray:
     omega = math.sqrt(max(p.gravity + com_zdd, (1 + p.min_vertical_acceleration) * p.gravity) / com_z)
-    return com_xy + p.capture_gain * com_vel_xy / omega
+    return com_xy + com_vel_xy / omega
 
 
 class StrideVelocity:
@@ -93,10 +88,6 @@ def foot_target(
         rho = rho + p.velocity_gain * (stride_velocity - desired)
     if p.position_gain:
         rho = rho + p.position_gain * (com_xy - home_xy)
-    if p.min_lateral_gap:
-        shortfall = p.min_lateral_gap - side_sign * float((rho - stance_foot[:2]) @ lateral)
-        if shortfall > 0:
-            rho = rho + side_sign * shortfall * lateral
     return clamp_to_reach(rho, reach_origin, stance_foot[2], p.max_reach)
 
 

@@ -4,6 +4,7 @@ matplotlib Figures (object API, Agg, no pyplot state), engines in their report c
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,6 +13,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
+from core_controller.controller import ControllerParams
+from scenarios.parameters import describe, override
 from scenarios.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
 
 from .style import engine_color_hex
@@ -23,15 +26,58 @@ LEVELS = {  # level column -> axis label, factor from the table's unit to the ax
 }
 
 
-def sweep_tables(out: Path) -> dict[str, tuple[str, pd.DataFrame]]:
-    """The newest sweep table of each kind (push, obstacle, noise, dt) in DIR/sweeps: kind ->
-    (sweep id, table). A kind is told by its sweep id's prefix."""
-    found: dict[str, tuple[float, str]] = {}
+def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
+    """Every sweep table in DIR/sweeps by kind (push, obstacle, noise, dt), oldest first: kind ->
+    [(sweep id, table)]. A kind is told by its sweep id's prefix."""
+    found: dict[str, list[tuple[float, str]]] = {}
     for path in (out / SWEEPS).glob("*.parquet"):
         for kind, sweep in KINDS.items():
-            if path.stem.startswith(f"{sweep.prefix}-") and path.stat().st_mtime >= found.get(kind, (-1.0, ""))[0]:
-                found[kind] = (path.stat().st_mtime, path.stem)
-    return {kind: (sweep_id, pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")) for kind, (_, sweep_id) in found.items()}
+            if path.stem.startswith(f"{sweep.prefix}-"):
+                found.setdefault(kind, []).append((path.stat().st_mtime, path.stem))
+    return {
+        kind: [(sweep_id, pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")) for _, sweep_id in sorted(stems)]
+        for kind, stems in found.items()
+    }
+
+
+def controller_variant(out: Path, sweep_id: str) -> str:
+    """The controller options a sweep ran with, as `--set` keys that differ from the defaults
+    (the paper's configuration): read from the sweep's rows in DIR/results.parquet."""
+    try:
+        rows = pd.read_parquet(out / "results.parquet", columns=["sweep_id", "params_json"])
+    except (OSError, ValueError, KeyError):
+        return "unknown"
+    rows = rows[rows["sweep_id"] == sweep_id]
+    if rows.empty:
+        return "unknown"
+    used = json.loads(rows["params_json"].iloc[0]).get("controller") or {}
+    defaults = {r["key"]: r["default"] for r in describe(ControllerParams())}
+    flat = {r["key"]: r["default"] for r in describe(override(ControllerParams(), _leaves(used)))}
+    changed = [f"controller.{k}={v}" for k, v in flat.items() if defaults.get(k) != v and k != "swing.height"]
+    return ", ".join(changed) or "reference (the paper's configuration)"
+
+
+def _leaves(tree: dict, prefix: str = "") -> dict[str, str]:
+    leaves: dict[str, str] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            leaves |= _leaves(value, f"{prefix}{key}.")
+        else:
+            leaves[f"{prefix}{key}"] = ",".join(map(str, value)) if isinstance(value, list) else str(value)
+    return leaves
+
+
+def envelope_comparison(sweeps: list[tuple[str, pd.DataFrame]]) -> pd.DataFrame:
+    """Largest recovered impulse per direction (rows) and engine x sweep (columns), each the
+    smallest over the moments of the gait the sweep pushed at."""
+    columns = []
+    for sweep_id, table in sweeps:
+        wide = table.pivot_table(index="direction_deg", columns="engine", values="largest_recovered_impulse", aggfunc="min")
+        wide.columns = [f"{engine} ({sweep_id})" for engine in wide.columns]
+        columns.append(wide)
+    out = pd.concat(columns, axis=1).sort_index(axis=1)
+    out["paper"] = [PAPER_IMPULSE if np.isclose(d, PAPER_DIRECTION) else np.nan for d in out.index]
+    return out.reset_index()
 
 
 def _moments(table: pd.DataFrame) -> list[str]:
@@ -160,4 +206,7 @@ def speed_accuracy(table: pd.DataFrame) -> Figure:
     return fig
 
 
-__all__ = ["sweep_tables", "push_envelope", "envelope_table", "survival_curve", "survival_limits", "speed_accuracy"]
+__all__ = [
+    "sweep_tables", "controller_variant", "envelope_comparison", "push_envelope", "envelope_table",
+    "survival_curve", "survival_limits", "speed_accuracy",
+]

@@ -209,33 +209,34 @@ def attention_blocks(folder: ResultsFolder) -> list[Block]:
 
 
 def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
-    """The newest sweep of each kind in DIR/sweeps (`wbos-bench sweep`): figures and tables."""
+    """The sweeps in DIR/sweeps (`wbos-bench sweep`): figures and tables, each push sweep named by
+    the controller options it ran with, and the push sweeps side by side."""
     sweeps = envelope.sweep_tables(out)
     if not sweeps:
         return []
     blocks: list[Block] = [Heading("Sweeps: where the controller stops coping")]
-    if "push" in sweeps:
-        sweep_id, table = sweeps["push"]
+    for sweep_id, table in sweeps.get("push", []):
+        variant = envelope.controller_variant(out, sweep_id)
         blocks += [
             Image(
                 plots._png(envelope.push_envelope(table), params),
-                f"{sweep_id}: the largest impulse recovered per push direction and moment of the swing, engines overlaid; "
-                "hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
+                f"{sweep_id} (controller: {variant}): the largest impulse recovered per push direction and moment of the swing, "
+                "engines overlaid; hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
             ),
             Table(
                 envelope.envelope_table(table).map(fmt),
-                f"{sweep_id}: largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
+                f"{sweep_id} (controller: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
             ),
         ]
+    if len(sweeps.get("push", [])) > 1:
+        blocks.append(Table(envelope.envelope_comparison(sweeps["push"]).map(fmt), "every push sweep side by side: largest recovered impulse [N*s]"))
     for kind, level in (("obstacle", "obstacle_height"), ("noise", "noise_scale")):
-        if kind in sweeps:
-            sweep_id, table = sweeps[kind]
+        for sweep_id, table in sweeps.get(kind, []):
             blocks += [
                 Image(plots._png(envelope.survival_curve(table, level), params), f"{sweep_id}: survival per level, raised until the first fall."),
                 Table(envelope.survival_limits(table, level).map(fmt), f"{sweep_id}: the highest level survived and the first that was not"),
             ]
-    if "dt" in sweeps:
-        sweep_id, table = sweeps["dt"]
+    for sweep_id, table in sweeps.get("dt", []):
         blocks.append(
             Image(plots._png(envelope.speed_accuracy(table), params), f"{sweep_id}: flat scenario, real-time factor against CoM divergence from the finest time step.")
         )

@@ -65,24 +65,10 @@ def test_station_keeping_and_stride_velocity_terms():
     np.testing.assert_allclose(stride.value, [0.2, 0.0])
 
 
-def test_envelope_options_step_further_than_the_paper_planner():
-    vel = np.array([0.0, 1.5])  # a hard sideways push
-    wide = PlannerParams(position_gain=0.0, capture_gain=1.5)
-    np.testing.assert_allclose(
-        capture_point(np.zeros(2), vel, 0.9, 0.0, wide), 1.5 * capture_point(np.zeros(2), vel, 0.9, 0.0, PAPER)
-    )
+def test_hip_centred_reach_steps_further_than_the_paper_planner():
     # the reachable disc around a hip 0.1 m to the left reaches further left than the torso's
     torso, hip = np.array([0.0, 0.0, 0.87]), np.array([0.0, 0.1, 0.87])
     far_left = np.array([0.0, 1.0])
     assert clamp_to_reach(far_left, hip, 0.0, 0.88)[1] > clamp_to_reach(far_left, torso, 0.0, 0.88)[1] + 0.09
     with pytest.raises(ValueError, match="reach_origin"):
         PlannerParams(reach_origin="knee")
-
-
-def test_crossover_guard_keeps_the_swing_foot_on_its_side_of_the_stance_foot():
-    guard = PlannerParams(position_gain=0.0, min_lateral_gap=0.1)
-    # pushed hard to the left while the LEFT foot stands at y = 0.05: the right foot would cross
-    crossing = target([0.0, 0.0], [0.0, 1.2], -1.0, PAPER, stance=(0.0, 0.05, 0.0))
-    assert crossing[1] > 0.05
-    guarded = target([0.0, 0.0], [0.0, 1.2], -1.0, guard, stance=(0.0, 0.05, 0.0))
-    assert guarded[1] == pytest.approx(0.05 - 0.1)

@@ -208,3 +208,7 @@ def test_envelope_figures_and_table_from_sweep_tables():
                        "reference_dt": [0.00025] * 3})
     for fig in (envelope.push_envelope(push, ["mid"]), envelope.survival_curve(ladder, "obstacle_height"), envelope.speed_accuracy(dt)):
         assert _png(fig).startswith(b"\x89PNG")
+    wider = push.assign(largest_recovered_impulse=push["largest_recovered_impulse"] + 3.0)
+    both = envelope.envelope_comparison([("push-envelope-ref", push), ("push-envelope-hip", wider)]).set_index("direction_deg")
+    assert both.loc[90.0, "mujoco (push-envelope-hip)"] - both.loc[90.0, "mujoco (push-envelope-ref)"] == pytest.approx(3.0)
+    assert both.loc[90.0, "paper"] == PAPER_IMPULSE
