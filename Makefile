@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: venv test bench view clean
+.PHONY: venv test bench sweep view clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,17 @@ test: $(STAMP)
 bench: $(STAMP)
 	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report $(OUT) && exit $$status
+
+# Where the controller stops coping (about 2 hours on 2 cores): the push envelope for the paper's
+# controller and for the option that widens it, obstacle height, noise level, time step; then the
+# report, which shows every sweep in OUT/sweeps.
+sweep: $(STAMP)
+	$(BIN)/wbos-bench sweep push --engine all --sweep-id reference --out $(OUT)
+	$(BIN)/wbos-bench sweep push --engine all --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)
+	$(BIN)/wbos-bench sweep obstacle --engine all --out $(OUT)
+	$(BIN)/wbos-bench sweep noise --engine all --out $(OUT)
+	$(BIN)/wbos-bench sweep dt --engine all --out $(OUT)
+	$(BIN)/wbos-bench report $(OUT)
 
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one
 # file with every engine overlaid (out/compare/).
