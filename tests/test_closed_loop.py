@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from backends import ENGINES
 from scenarios.definitions import get_scenario
 from scenarios.runner import RunConfig, simulate
 from scenarios.timeseries import COLUMNS
@@ -48,10 +49,11 @@ def test_record_is_complete_and_steps_agree_with_the_time_series(flat_run):
         assert ts.at[i, f"contact_{ts.at[i, 'stance']}"]
 
 
-def test_same_inputs_give_the_same_result():
-    scenario = dataclasses.replace(get_scenario("flat"), duration=2.0)
-    a = simulate(RunConfig(engine="mujoco", scenario=scenario), progress=False)
-    b = simulate(RunConfig(engine="mujoco", scenario=scenario), progress=False)
+@pytest.mark.parametrize("engine", sorted(ENGINES))
+def test_same_inputs_give_the_same_result(engine):
+    scenario = dataclasses.replace(get_scenario("flat"), duration=1.5)
+    a = simulate(RunConfig(engine=engine, scenario=scenario), progress=False)
+    b = simulate(RunConfig(engine=engine, scenario=scenario), progress=False)
     columns = [c for c in a.timeseries.columns if c != "tick_us"]
     assert a.timeseries[columns].equals(b.timeseries[columns])
 
