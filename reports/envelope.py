@@ -4,6 +4,7 @@ matplotlib Figures (object API, Agg, no pyplot state), engines in their report c
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,7 +15,6 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from core_controller.controller import ControllerParams
-from scenarios.parameters import describe, override
 from scenarios.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
 
 from .style import engine_color_hex
@@ -42,7 +42,8 @@ def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
 
 def controller_variant(out: Path, sweep_id: str) -> str:
     """The controller options a sweep ran with, as `--set` keys that differ from the defaults
-    (the paper's configuration): read from the sweep's rows in DIR/results.parquet."""
+    (the paper's configuration): read from the sweep's rows in DIR/results.parquet. Keys this
+    version does not know (results of an older one) are listed too."""
     try:
         rows = pd.read_parquet(out / "results.parquet", columns=["sweep_id", "params_json"])
     except (OSError, ValueError, KeyError):
@@ -50,10 +51,9 @@ def controller_variant(out: Path, sweep_id: str) -> str:
     rows = rows[rows["sweep_id"] == sweep_id]
     if rows.empty:
         return "unknown"
-    used = json.loads(rows["params_json"].iloc[0]).get("controller") or {}
-    defaults = {r["key"]: r["default"] for r in describe(ControllerParams())}
-    flat = {r["key"]: r["default"] for r in describe(override(ControllerParams(), _leaves(used)))}
-    changed = [f"controller.{k}={v}" for k, v in flat.items() if defaults.get(k) != v and k != "swing.height"]
+    used = _leaves(json.loads(rows["params_json"].iloc[0]).get("controller") or {})
+    defaults = _leaves(dataclasses.asdict(ControllerParams()))
+    changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and k != "swing.height"]
     return ", ".join(changed) or "reference (the paper's configuration)"
 
 
@@ -63,7 +63,7 @@ def _leaves(tree: dict, prefix: str = "") -> dict[str, str]:
         if isinstance(value, dict):
             leaves |= _leaves(value, f"{prefix}{key}.")
         else:
-            leaves[f"{prefix}{key}"] = ",".join(map(str, value)) if isinstance(value, list) else str(value)
+            leaves[f"{prefix}{key}"] = ",".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value)
     return leaves
 
 

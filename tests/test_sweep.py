@@ -212,3 +212,24 @@ def test_envelope_figures_and_table_from_sweep_tables():
     both = envelope.envelope_comparison([("push-envelope-ref", push), ("push-envelope-hip", wider)]).set_index("direction_deg")
     assert both.loc[90.0, "mujoco (push-envelope-hip)"] - both.loc[90.0, "mujoco (push-envelope-ref)"] == pytest.approx(3.0)
     assert both.loc[90.0, "paper"] == PAPER_IMPULSE
+
+
+def test_a_sweep_is_named_by_the_controller_options_it_ran_with(tmp_path):
+    import dataclasses
+    import json
+
+    from core_controller.controller import ControllerParams
+
+    params = dataclasses.asdict(ControllerParams())
+    hip = json.loads(json.dumps(params))
+    hip["planner"]["reach_origin"] = "hip"
+    old = json.loads(json.dumps(params))
+    old["planner"]["retired_option"] = 2.0  # results written by an older version
+    pd.DataFrame({
+        "sweep_id": ["push-envelope-a", "push-envelope-b", "push-envelope-c"],
+        "params_json": [json.dumps({"controller": p}) for p in (params, hip, old)],
+    }).to_parquet(tmp_path / "results.parquet")
+    assert envelope.controller_variant(tmp_path, "push-envelope-a") == "reference (the paper's configuration)"
+    assert envelope.controller_variant(tmp_path, "push-envelope-b") == "controller.planner.reach_origin=hip"
+    assert envelope.controller_variant(tmp_path, "push-envelope-c") == "controller.planner.retired_option=2.0"
+    assert envelope.controller_variant(tmp_path, "push-envelope-missing") == "unknown"
