@@ -115,10 +115,6 @@ class BipedModel:
         pin.centerOfMass(self.model, self.data, q_pin, v_pin)
         return self.data.com[0].copy(), self.data.vcom[0].copy()
 
-    def foot_positions(self, q: np.ndarray) -> dict[str, np.ndarray]:
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return {side: self.data.oMf[f].translation.copy() for side, f in self.foot_frame.items()}
-
     def standing_configuration(self, com_height: float) -> np.ndarray:
         """Level torso, feet under the hips touching z = 0, knees bent until the CoM is at `com_height`.
 

@@ -89,7 +89,12 @@ class BipedDescription:
         return self.thigh_length + self.shank_length + self.foot_radius
 
     def joint_range(self, joint: str) -> tuple[float, float]:
+        """Limits of a joint kind (hip_roll, hip_pitch, knee)."""
         return {"hip_roll": self.hip_roll_range, "hip_pitch": self.hip_pitch_range, "knee": self.knee_range}[joint]
+
+    def actuated_joint_range(self, name: str) -> tuple[float, float]:
+        """Limits of an actuated joint by its full name, e.g. left_knee."""
+        return self.joint_range(name.split("_", 1)[1])
 
     def to_urdf(self) -> str:
         links = self.links()

@@ -16,6 +16,8 @@ import pinocchio as pin
 from backends import EngineUnavailable, World, backend_class
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, BipedDescription
+from scenarios.definitions import get_scenario
+from scenarios.runner import RunConfig, failed_summary, simulate
 
 REFERENCE = "pinocchio"  # ABA with semi-implicit Euler: the model's own trajectory
 
@@ -38,7 +40,7 @@ def random_configuration(robot: BipedDescription, rng: np.random.Generator, heig
     quat = rng.normal(size=4)
     q[3:7] = quat / np.linalg.norm(quat)
     for i, name in enumerate(ACTUATED_JOINTS):
-        lo, hi = robot.joint_range(name.split("_", 1)[1])
+        lo, hi = robot.actuated_joint_range(name)
         q[7 + i] = rng.uniform(lo + 0.05, hi - 0.05)
     return q
 
@@ -86,7 +88,7 @@ def initial_state(model: BipedModel, p: ValidationParams) -> tuple[np.ndarray, n
     rng = np.random.default_rng(p.seed + 1)
     robot = model.description
     q = np.zeros(7 + len(ACTUATED_JOINTS))
-    q[7:] = [np.mean(robot.joint_range(j.split("_", 1)[1])) for j in ACTUATED_JOINTS]
+    q[7:] = [np.mean(robot.actuated_joint_range(j)) for j in ACTUATED_JOINTS]
     q[2] = 2.0 + 0.5 * 9.81 * p.open_loop_duration**2
     quat = rng.normal(size=4)
     q[3:7] = quat / np.linalg.norm(quat)
@@ -139,9 +141,6 @@ CLOSED_LOOP_FIGURES = (
 def closed_loop(engine: str, p: ValidationParams, out: Path | None = None) -> dict[str, object]:
     """The flat scenario, same controller, this engine: how it walks. Taken from the flat run in
     `out` when there is one (the benchmark's own), else from a run of closed_loop_duration."""
-    from scenarios.definitions import get_scenario
-    from scenarios.runner import RunConfig, failed_summary, simulate
-
     existing = out / "runs" / f"{engine}__flat" / "summary.json" if out else None
     if existing and existing.exists():
         summary = json.loads(existing.read_text())
@@ -166,8 +165,7 @@ def validate(engines: list[str], robot: BipedDescription, p: ValidationParams, o
             unavailable[engine] = str(error)
             agreement.append({"engine": engine, "error": str(error)})
     joints = trajectories[REFERENCE][0][:, model.q_index]
-    lo = np.array([robot.joint_range(j.split("_", 1)[1])[0] for j in ACTUATED_JOINTS])
-    hi = np.array([robot.joint_range(j.split("_", 1)[1])[1] for j in ACTUATED_JOINTS])
+    lo, hi = np.array([robot.actuated_joint_range(j) for j in ACTUATED_JOINTS]).T
     inside_limits = bool(((joints > lo) & (joints < hi)).all())
     pairs = [
         {"a": a, "b": b, **divergence(model, trajectories[a], trajectories[b]), "reference_inside_joint_limits": inside_limits}

@@ -19,7 +19,7 @@ def summarize(
     start_xy = ts[["com_x", "com_y"]].iloc[0].to_numpy()
     excursion = np.hypot(settled["com_x"] - start_xy[0], settled["com_y"] - start_xy[1])
     swings = np.asarray(swing_durations, dtype=float)
-    switches = int((ts["stance"].cat.codes.diff().fillna(0) != 0).sum())
+    switches = len(stance_changes(ts))
     sim_time = float(ts["t"].iloc[-1] - ts["t"].iloc[0]) if len(ts) > 1 else 0.0
     grf_z = ts["grf_model_z"]
     figures: dict[str, object] = {

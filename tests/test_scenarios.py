@@ -58,7 +58,8 @@ def test_joint_noise_touches_only_joint_readings_and_is_seeded():
     noise = SensorNoise()
     q_seen, v_seen = JointNoise(noise, 1.0, 10.0, seed=3).corrupt(q, v)
     np.testing.assert_array_equal(q, np.arange(13.0))  # the state itself is untouched
-    np.testing.assert_array_equal(q_seen[:7], q[:7]) and np.testing.assert_array_equal(v_seen[:6], v[:6])
+    np.testing.assert_array_equal(q_seen[:7], q[:7])
+    np.testing.assert_array_equal(v_seen[:6], v[:6])
     assert 0 < np.abs(q_seen[7:] - q[7:]).max() <= 0.07 and 0 < np.abs(v_seen[6:] - v[6:]).max() <= 1.0
     again = JointNoise(noise, 1.0, 10.0, seed=3).corrupt(q, v)
     other = JointNoise(noise, 1.0, 10.0, seed=4).corrupt(q, v)
