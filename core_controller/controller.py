@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,6 +16,7 @@ from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TorsoTiltT
 from .wbos import contact_force, project_contact, wbos_torques
 
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
+KERNELS = ("compiled", "python")
 
 
 @dataclass(frozen=True)
@@ -27,10 +29,17 @@ class ControllerParams:
     planner: PlannerParams = field(default_factory=PlannerParams)
     fall: FallCriterion = field(default_factory=FallCriterion)
     first_stance: str = "right"
+    # "compiled": the C++ tick (core_controller/kernel); "python": this module, its specification.
+    kernel: str = "python"
+    rate: float = 1000.0  # [Hz] control rate; the engine step must divide its period
 
     def __post_init__(self) -> None:
         if self.com_height <= 0:
             raise ValueError(f"com_height must be > 0, got {self.com_height}")
+        if self.kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {KERNELS}, got {self.kernel!r}")
+        if not (self.rate > 0 and math.isfinite(self.rate)):
+            raise ValueError(f"rate must be a finite number of Hz > 0, got {self.rate}")
         if self.first_stance not in SIDES:
             raise ValueError(f"first_stance must be one of {SIDES}, got {self.first_stance!r}")
 
@@ -124,3 +133,12 @@ class WalkingController:
             grf_model=contact_force(c, kin.nle, stance_foot.dJv, tau),
             fell=p.fall.has_fallen(com.pos[2], kin.torso_rotation),
         )
+
+
+def make_controller(model: BipedModel, params: ControllerParams) -> WalkingController:
+    """The controller `params.kernel` names; both have the same `step` and `gait`."""
+    if params.kernel == "python":
+        return WalkingController(model, params)
+    from .compiled import CompiledController  # imports the built extension, or says how to build it
+
+    return CompiledController(model, params)

@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from backends import backend_class
 from backends.base import SimulationDiverged, rotation_from_xyzw
-from core_controller.controller import ControllerParams, WalkingController
+from core_controller.controller import ControllerParams, make_controller
 from core_controller.dynamics import BipedModel
 from core_controller.robot import SIDES, BipedDescription
 
@@ -113,7 +113,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
         v0 = np.zeros(model.nv)
         v0[:3] = scenario.initial_base_velocity  # the standing pose has a level, unrotated base
         backend.set_state(q0, v0)
-        controller = WalkingController(model, controller_params)
+        controller = make_controller(model, controller_params)
         n_ticks = int(round(scenario.duration / dt))
         series = TimeSeries(n_ticks)
         fell, fall_time = False, None

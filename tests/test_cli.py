@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 import backends
-from scenarios import runner
+from core_controller.controller import WalkingController
 from scenarios.cli import main
 
 
@@ -76,7 +76,7 @@ def test_missing_engine_package_names_the_package(tmp_path, capsys, monkeypatch)
 
 
 def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch):
-    original = runner.WalkingController.step
+    original = WalkingController.step
 
     def nan_after_half_a_second(self, t, q, v, contact):
         out = original(self, t, q, v, contact)
@@ -84,7 +84,7 @@ def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch
             out.tau[:] = float("nan")
         return out
 
-    monkeypatch.setattr(runner.WalkingController, "step", nan_after_half_a_second)
+    monkeypatch.setattr(WalkingController, "step", nan_after_half_a_second)
     out = tmp_path / "out"
     assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "2", "--out", str(out)) == 1
     summary = json.loads((out / "runs" / "mujoco__flat" / "summary.json").read_text())
