@@ -7,9 +7,15 @@ OUT ?= out
 
 .PHONY: venv test bench sweep view clean
 
-$(STAMP): pyproject.toml constraints.txt
+KERNEL := core_controller/kernel
+PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt
+
+# The compiled controller kernel is built against the environment's own Pinocchio (no build
+# isolation), with a C++17 compiler and CMake; its build folder is kept, so a rebuild is incremental.
+$(STAMP): pyproject.toml constraints.txt $(KERNEL)/pyproject.toml $(KERNEL)/CMakeLists.txt $(wildcard $(KERNEL)/src/*)
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test]'
+	$(PIP) -e '.[test,build]'
+	$(PIP) --no-build-isolation --no-deps ./$(KERNEL)
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -78,8 +78,12 @@ class GaitState:
         """Switch stance on touchdown of the swing foot; returns True when it switched."""
         if not swing_in_contact or t - self.liftoff_time < p.min_swing_time:
             return False
+        self.switch(t, feet_pos)
+        return True
+
+    def switch(self, t: float, feet_pos: dict[str, np.ndarray]) -> None:
+        """Touchdown of the swing foot at t: it becomes the stance foot, the other one lifts off."""
         self.swing_durations.append(t - self.liftoff_time)
         self.touchdowns.append(t)
         self.stance = self.swing
         self.start(t, feet_pos[self.swing])
-        return True

@@ -1,0 +1,105 @@
+#include "controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace wbos {
+
+namespace {
+
+double side_sign(int side) { return side == LEFT ? 1.0 : -1.0; }
+
+double heading(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
+
+bool has_fallen(const FallCriterion& f, double com_z, const Eigen::Matrix3d& R) {
+  const double tilt = std::acos(std::max(-1.0, std::min(1.0, R(2, 2))));
+  return !(com_z >= f.min_com_height && tilt <= f.max_tilt);  // NaN counts as a fall
+}
+
+// Torso [pitch, roll] error: the rotation vector of the smallest rotation bringing the torso's up
+// axis back to world z (TorsoTiltTask in tasks.py).
+Eigen::Vector2d tilt_error(const Eigen::Matrix3d& R) {
+  const double a = R(0, 2), b = R(1, 2), c = R(2, 2);
+  const double s = std::hypot(a, b);
+  const double k = s > 1e-12 ? std::atan2(s, c) / s : 1.0;
+  return {-a * k, b * k};
+}
+
+template <int N>
+Eigen::Matrix<double, N, 1> command(const Gains& g, const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N, 1>& edot) {
+  return g.kp * e + g.kd * edot;  // u = acc_ref + kp e + kd edot, acc_ref = 0 for every task here
+}
+
+void put(double* buffer, int at, const Eigen::Ref<const Eigen::VectorXd>& values) {
+  std::copy(values.data(), values.data() + values.size(), buffer + at);
+}
+
+}  // namespace
+
+WalkingController::WalkingController(BipedModel model, const ControllerParams& params, const RobotGeometry& robot)
+    : model_(std::move(model)), p_(params), robot_(robot) {
+  if (params.first_stance != "left" && params.first_stance != "right") throw std::invalid_argument("first_stance must be left or right");
+  if (params.planner.reach_origin != "torso" && params.planner.reach_origin != "hip")
+    throw std::invalid_argument("planner.reach_origin must be torso or hip");
+  gait_.stance = params.first_stance == "left" ? LEFT : RIGHT;
+}
+
+Vector3 WalkingController::reach_origin(const Kinematics& k, int swing) const {
+  if (p_.planner.reach_origin == "torso") return k.torso_position;
+  return k.torso_position + k.torso_rotation * Vector3(0.0, side_sign(swing) * robot_.hip_width / 2, 0.0);
+}
+
+TickFlags WalkingController::step(double t, const double* q, const double* v, bool left_in_contact, bool right_in_contact) {
+  const Kinematics& k = model_.kinematics(q, v);
+  if (!started_) {
+    gait_.start(t, k.feet[gait_.swing()].pos);
+    home_xy_ = k.com.pos.head<2>();
+    started_ = true;
+  }
+  const bool in_contact[2] = {left_in_contact, right_in_contact};
+  const bool switched = gait_.update(t, in_contact[gait_.swing()], k.feet, p_.swing);
+  const int stance = gait_.stance, swing = gait_.swing();
+  if (switched) stride_velocity_.touchdown(t, k.com.pos.head<2>());
+  const Vector2 target = foot_target(k.com.pos.head<2>(), k.com.vel.head<2>(), stride_velocity_.value, home_xy_, k.com.pos[2], com_zdd_,
+                                     side_sign(swing), heading(k.torso_rotation), reach_origin(k, swing), k.feet[stance].pos, p_.planner);
+  const SwingReference swing_ref = swing_reference(t - gait_.liftoff_time, gait_.liftoff_pos, target, p_.swing);
+
+  // Tasks [z_CoM, torso pitch (world y), torso roll (world x), swing foot x, y, z].
+  TaskJacobian J;
+  Vector6 dJ_v, u;
+  J.row(0) = k.com.J.row(2);
+  dJ_v[0] = k.com.dJv[2];
+  u[0] = command<1>(p_.com_gains, Eigen::Matrix<double, 1, 1>(p_.com_height - k.com.pos[2]), Eigen::Matrix<double, 1, 1>(-k.com.vel[2]))[0];
+  J.row(1) = k.torso_angular.J.row(1);
+  J.row(2) = k.torso_angular.J.row(0);
+  dJ_v.segment<2>(1).setZero();
+  u.segment<2>(1) = command<2>(p_.posture_gains, tilt_error(k.torso_rotation), -Eigen::Vector2d(k.torso_angular.vel[1], k.torso_angular.vel[0]));
+  const PointKinematics& foot = k.feet[swing];
+  J.bottomRows<3>() = foot.J;
+  dJ_v.tail<3>() = foot.dJv;
+  u.tail<3>() = command<3>(p_.swing_gains, swing_ref.pos - foot.pos, swing_ref.vel - foot.vel);
+  com_zdd_ = u[0];
+
+  const PointKinematics& stance_foot = k.feet[stance];
+  const ContactProjection c = project_contact(k.A_inv, stance_foot.J);
+  Vector6 tau = wbos_torques(c, k.nle, stance_foot.dJv, J, dJ_v, u);
+  for (double& torque : tau) {
+    if (!std::isnan(torque)) torque = std::clamp(torque, -robot_.max_torque, robot_.max_torque);  // NaN stays a NaN
+  }
+
+  double* o = outputs_.data();
+  model_.torques_to_joint_order(tau, o + out::TAU);
+  put(o, out::TARGET, target);
+  put(o, out::SWING_REF, swing_ref.pos);
+  put(o, out::SWING_POS, foot.pos);
+  put(o, out::FOOT_LEFT, k.feet[LEFT].pos);
+  put(o, out::FOOT_RIGHT, k.feet[RIGHT].pos);
+  put(o, out::COM_POS, k.com.pos);
+  put(o, out::COM_VEL, k.com.vel);
+  o[out::COM_ACC_CMD] = com_zdd_;
+  put(o, out::GRF_MODEL, contact_force(c, k.nle, stance_foot.dJv, tau));
+  return {stance, switched, has_fallen(p_.fall, k.com.pos[2], k.torso_rotation)};
+}
+
+}  // namespace wbos

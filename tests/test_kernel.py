@@ -1,0 +1,98 @@
+"""The compiled controller tick against its specification, the Python controller: the same WBOS
+law (the KKT identity), and the same torques and switches tick by tick in a closed loop."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import sys
+
+import numpy as np
+import pytest
+
+from backends import ENGINES, World, backend_class
+from core_controller.controller import ControllerParams, WalkingController, make_controller
+from core_controller.robot import SIDES
+
+from .conftest import random_state
+from .test_wbos import N_ACTUATED, constrained_dynamics, states, walking_tasks
+
+wbos_kernel = pytest.importorskip("wbos_kernel", reason="the compiled kernel is built by `make venv`")
+from core_controller.compiled import CompiledController  # noqa: E402
+
+
+@pytest.mark.parametrize("stance", SIDES)
+def test_compiled_wbos_makes_the_tasks_accelerate_as_commanded(model, stance):
+    swing = "right" if stance == "left" else "left"
+    for q, v, kin, M, rng in states(model, 20, seed=11):
+        J, dJv = walking_tasks(kin, swing)
+        u = rng.normal(scale=5.0, size=N_ACTUATED)
+        foot = kin.feet[stance]
+        tau = wbos_kernel.wbos_torques(kin.A_inv, kin.nle, foot.J, foot.dJv, J, dJv, u)
+        qdd, f = constrained_dynamics(M, kin.nle, foot.J, foot.dJv, tau)
+        np.testing.assert_allclose(J @ qdd + dJv, u, atol=1e-8)
+        np.testing.assert_allclose(foot.J @ qdd + foot.dJv, 0.0, atol=1e-8)
+        np.testing.assert_allclose(wbos_kernel.contact_force(kin.A_inv, kin.nle, foot.J, foot.dJv, tau), f, rtol=1e-8, atol=1e-8)
+
+
+def assert_same_tick(python, compiled) -> None:
+    assert (compiled.stance, compiled.switched, compiled.fell) == (python.stance, python.switched, python.fell)
+    for name in ("tau", "target_xy", "swing_ref", "swing_pos", "com_pos", "com_vel", "grf_model"):
+        expected = np.asarray(getattr(python, name))
+        np.testing.assert_allclose(getattr(compiled, name), expected, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(expected).max()), err_msg=name)
+    for side in SIDES:
+        np.testing.assert_allclose(compiled.feet_pos[side], python.feet_pos[side], rtol=1e-9, atol=1e-12)
+    assert compiled.com_acc_cmd == pytest.approx(python.com_acc_cmd, rel=1e-9, abs=1e-9)
+
+
+def test_both_kernels_agree_on_random_states_with_every_option(model):
+    """Options off by default (velocity bias, hip-centred reach, swing feed-forward) take other branches."""
+    planner = dataclasses.replace(ControllerParams().planner, velocity_gain=0.2, desired_velocity=(0.3, -0.1), reach_origin="hip")
+    swing = dataclasses.replace(ControllerParams().swing, velocity_feedforward=True, touchdown_depth=0.2)
+    params = ControllerParams(planner=planner, swing=swing, first_stance="left")
+    python, compiled = WalkingController(model, params), CompiledController(model, params)
+    rng = np.random.default_rng(12)
+    for i in range(300):
+        q, v = random_state(model.description, rng)
+        contact = {side: bool(rng.integers(2)) for side in SIDES}
+        assert_same_tick(python.step(0.01 * i, q, v, contact), compiled.step(0.01 * i, q, v, contact))
+    assert len(compiled.gait.swing_durations) > 10
+    assert compiled.gait.swing_durations == python.gait.swing_durations
+
+
+@pytest.mark.parametrize("engine", sorted(ENGINES))
+def test_both_kernels_give_the_same_ticks_in_a_closed_loop(model, engine):
+    """The compiled kernel drives the engine for 2 s; the Python one sees every same state beside it."""
+    params = ControllerParams()
+    python, compiled = WalkingController(model, params), CompiledController(model, params)
+    backend = backend_class(engine)(model.description, World(), 0.001)
+    q, v = model.standing_configuration(params.com_height), np.zeros(model.nv)
+    v[1] = 0.1  # a sway, so that both feet step
+    backend.set_state(q, v)
+    switches = 0
+    for k in range(2000):
+        q, v = backend.state()
+        contacts = backend.contacts()
+        contact = {side: contacts[side].in_contact for side in SIDES}
+        expected, out = python.step(k * 0.001, q, v, contact), compiled.step(k * 0.001, q, v, contact)
+        assert_same_tick(expected, out)
+        assert not out.fell
+        switches += out.switched
+        backend.step(out.tau)
+    backend.close()
+    assert switches > 5  # it stepped
+    assert compiled.gait.swing_durations == python.gait.swing_durations
+
+
+def test_the_kernel_selects_the_controller(model):
+    assert isinstance(make_controller(model, ControllerParams(kernel="python")), WalkingController)
+    assert isinstance(make_controller(model, ControllerParams(kernel="compiled")), CompiledController)
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        ControllerParams(kernel="fortran")
+
+
+def test_a_missing_kernel_says_how_to_build_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "wbos_kernel", None)  # import of it fails
+    monkeypatch.delitem(sys.modules, "core_controller.compiled")
+    with pytest.raises(ImportError, match="make venv"):
+        importlib.import_module("core_controller.compiled")
