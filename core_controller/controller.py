@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass, field
 
@@ -30,7 +31,7 @@ class ControllerParams:
     fall: FallCriterion = field(default_factory=FallCriterion)
     first_stance: str = "right"
     # "compiled": the C++ tick (core_controller/kernel); "python": this module, its specification.
-    kernel: str = "python"
+    kernel: str = "compiled"
     rate: float = 1000.0  # [Hz] control rate; the engine step must divide its period
 
     def __post_init__(self) -> None:
@@ -133,6 +134,19 @@ class WalkingController:
             grf_model=contact_force(c, kin.nle, stance_foot.dJv, tau),
             fell=p.fall.has_fallen(com.pos[2], kin.torso_rotation),
         )
+
+
+class KernelUnavailable(RuntimeError):
+    """The compiled kernel was asked for and is not built."""
+
+
+def require_kernel(kernel: str) -> None:
+    """Fail before anything runs when `kernel` cannot be loaded; never fall back to the other one."""
+    if kernel == "compiled":
+        try:
+            importlib.import_module(f"{__package__}.compiled")
+        except ImportError as error:
+            raise KernelUnavailable(str(error)) from error
 
 
 def make_controller(model: BipedModel, params: ControllerParams) -> WalkingController:

@@ -11,7 +11,7 @@ from pathlib import Path
 from backends import ENGINES, EngineUnavailable, backend_class
 from core_controller.robot import BipedDescription
 
-from core_controller.controller import ControllerParams
+from core_controller.controller import ControllerParams, KernelUnavailable, require_kernel
 
 from .definitions import SCENARIOS, Scenario, get_scenario
 from . import sweep_cli
@@ -126,6 +126,7 @@ def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
 def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     groups = parse_assignments(args.assignments)
     controller = override(ControllerParams(), groups["controller"])
+    require_kernel(controller.kernel)
     robot = override(BipedDescription(), groups["robot"])
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
     engines = sorted(ENGINES) if args.engine == "all" else [args.engine]
@@ -211,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep}[args.command](args)
-    except (ValueError, EngineUnavailable, OutputNotWritable) as error:
+    except (ValueError, EngineUnavailable, KernelUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
 

@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from core_controller.controller import ControllerParams
+from core_controller.controller import ControllerParams, require_kernel
 from core_controller.robot import BipedDescription
 from reports.tables import write_table
 
@@ -426,6 +426,7 @@ def plan(
     params = override(sweep.params, {k.removeprefix("sweep."): v for k, v in groups["scenario"].items() if k.startswith("sweep.")})
     scenario = override(sweep.scenario, scenario_keys)
     controller = override(ControllerParams(), groups["controller"])
+    require_kernel(controller.kernel)
     robot = override(BipedDescription(), groups["robot"])
     sweep_id = f"{sweep.prefix}-{sweep_id or time.strftime('%Y%m%dT%H%M%S')}"
     searches = []

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, backend_class
+from core_controller.controller import KernelUnavailable
 
 from . import cli  # at call time only: cli imports this module while it loads
 from .executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
@@ -43,7 +44,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 def command_sweep(args: argparse.Namespace) -> int:
     try:
         return _sweep(args)
-    except (ValueError, EngineUnavailable, OutputNotWritable, ExecutorUnavailable) as error:
+    except (ValueError, EngineUnavailable, KernelUnavailable, OutputNotWritable, ExecutorUnavailable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
 

@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 
 import backends
-from core_controller.controller import WalkingController
+from core_controller.controller import make_controller
+from scenarios import runner
 from scenarios.cli import main
 
 
@@ -76,15 +77,20 @@ def test_missing_engine_package_names_the_package(tmp_path, capsys, monkeypatch)
 
 
 def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch):
-    original = WalkingController.step
+    def controller_that_blows_up(model, params):
+        controller = make_controller(model, params)
+        step = controller.step
 
-    def nan_after_half_a_second(self, t, q, v, contact):
-        out = original(self, t, q, v, contact)
-        if t > 0.5:
-            out.tau[:] = float("nan")
-        return out
+        def nan_after_half_a_second(t, q, v, contact):
+            out = step(t, q, v, contact)
+            if t > 0.5:
+                out.tau[:] = float("nan")
+            return out
 
-    monkeypatch.setattr(WalkingController, "step", nan_after_half_a_second)
+        controller.step = nan_after_half_a_second
+        return controller
+
+    monkeypatch.setattr(runner, "make_controller", controller_that_blows_up)
     out = tmp_path / "out"
     assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "2", "--out", str(out)) == 1
     summary = json.loads((out / "runs" / "mujoco__flat" / "summary.json").read_text())

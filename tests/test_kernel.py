@@ -96,3 +96,14 @@ def test_a_missing_kernel_says_how_to_build_it(monkeypatch):
     monkeypatch.delitem(sys.modules, "core_controller.compiled")
     with pytest.raises(ImportError, match="make venv"):
         importlib.import_module("core_controller.compiled")
+
+
+def test_a_run_asking_for_a_missing_kernel_stops_before_writing(tmp_path, capsys, monkeypatch):
+    from scenarios.cli import main
+
+    monkeypatch.setitem(sys.modules, "wbos_kernel", None)
+    monkeypatch.delitem(sys.modules, "core_controller.compiled")
+    out = tmp_path / "out"
+    assert main(["run", "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--out", str(out)]) == 2
+    assert "make venv" in capsys.readouterr().err
+    assert not out.exists()
