@@ -25,7 +25,7 @@ class ControllerParams:
     com_height: float = 0.9  # [m] desired z_CoM
     com_gains: Gains = Gains(400.0, 40.0)
     posture_gains: Gains = Gains(400.0, 40.0)
-    swing_gains: Gains = Gains(400.0, 40.0)  # ~900 s^-2 breaks unilaterality (DESIGN.md section 9)
+    swing_gains: Gains = Gains(400.0, 40.0)  # ~900 s^-2 breaks unilaterality (docs/design.md §3)
     swing: SwingParams = field(default_factory=SwingParams)
     planner: PlannerParams = field(default_factory=PlannerParams)
     fall: FallCriterion = field(default_factory=FallCriterion)

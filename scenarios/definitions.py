@@ -1,4 +1,4 @@
-"""Scenarios as data (DESIGN.md section 6): what the world holds and what happens to the robot,
+"""Scenarios as data (docs/design.md §6): what the world holds and what happens to the robot,
 the same on every engine. Every field has a unit and a meaning (`wbos-bench scenarios` lists
 them) and can be overridden with `--set key=value`."""
 
