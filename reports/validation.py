@@ -134,7 +134,7 @@ def divergence(model: BipedModel, a: tuple[np.ndarray, np.ndarray], b: tuple[np.
 
 CLOSED_LOOP_FIGURES = (
     "status", "fell", "fall_time", "steps", "step_frequency", "swing_time_mean", "swing_time_std",
-    "com_z_min", "com_z_max", "com_z_band", "com_xy_max_excursion", "tick_us_median", "real_time_factor",
+    "com_z_min", "com_z_max", "com_z_band", "com_xy_max_excursion", "controller_us_median", "engine_step_us_median", "overhead_us_median", "real_time_factor",
 )
 
 

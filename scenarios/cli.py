@@ -19,6 +19,7 @@ from .matrix import execute, run_matrix
 from .parameters import describe, override
 from .results import OutputNotWritable, append_results, check_writable, is_complete
 from .runner import RunConfig
+from .timeseries import TIMING_COLUMNS
 
 
 def _positive_float(text: str) -> float:
@@ -92,7 +93,9 @@ FIGURES = (
     ("obstacle_placed_at", "{:.3f} s"), ("obstacle_touchdowns", "{}"),
     ("swing_time_on_obstacle_mean", "{:.4f} s"), ("swing_time_off_obstacle_mean", "{:.4f} s"),
     ("noise_position_amplitude", "{:.4f} rad"), ("noise_velocity_amplitude", "{:.4f} rad/s"),
-    ("tick_us_median", "{:.1f} us"), ("tick_us_p99", "{:.1f} us"), ("real_time_factor", "{:.2f}"),
+    ("control_rate", "{:g} Hz"),
+    *((f"{column}_{stat}", "{:.1f} us") for column in TIMING_COLUMNS for stat in ("median", "p99")),
+    ("real_time_factor", "{:.2f}"),
     ("wall_time", "{:.1f} s"), ("recording_seconds", "{:.2f} s"), ("recording_share", "{:.1%} of the run's wall time"),
 )
 

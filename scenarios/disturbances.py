@@ -13,38 +13,52 @@ from .definitions import Obstacle, Push, SensorNoise
 
 
 class PushSchedule:
-    """A constant force for a whole number of ticks (engines clear forces each step), from push.time
-    or, with push.swing_phase, from that point of the first swing after push.time."""
+    """A constant force for a whole number of engine steps (engines clear forces each step), from
+    push.time or, with push.swing_phase, from that point of the first swing after push.time. It
+    counts engine steps; the runner consults it at control ticks and applies it at every step."""
 
     def __init__(self, push: Push, dt: float):
         self.push, self.dt = push, dt
         self.first: int | None = None if push.swing_phase is not None else int(round(push.time / dt))
-        self.ticks = max(1, int(round(push.duration / dt)))
+        self.steps = max(1, int(round(push.duration / dt)))
         self.force = np.array(push.force_vector())
         self.point = np.array(push.point)
-        self.impulse_applied = float(np.linalg.norm(self.force)) * self.ticks * dt
+        self.impulse_applied = float(np.linalg.norm(self.force)) * self.steps * dt
+        self.momentum: dict[str, np.ndarray] = {}  # the robot's linear momentum "before" and "after" the push
 
     @property
     def start_time(self) -> float | None:
         return None if self.first is None else self.first * self.dt
 
-    def arm(self, tick: int, t: float, gait: GaitState, nominal_swing: float) -> None:
-        """Fix the start tick once the gait reaches push.swing_phase of a swing begun after push.time."""
+    def arm(self, step: int, t: float, gait: GaitState, nominal_swing: float) -> None:
+        """Fix the start step once the gait reaches push.swing_phase of a swing begun after push.time."""
         if self.first is not None or gait.liftoff_time < self.push.time:
             return
         expected = gait.swing_durations[-1] if gait.swing_durations else nominal_swing
         if t - gait.liftoff_time >= self.push.swing_phase * expected:
-            self.first = tick
+            self.first = step
 
-    def active(self, tick: int) -> bool:
-        return self.first is not None and self.first <= tick < self.first + self.ticks
+    def observe(self, step: int, substeps: int, mass: float, com_velocity: np.ndarray) -> None:
+        """Keep the momentum at the control tick in which the push begins and at the first one after it."""
+        if self.first is None:
+            return
+        end = self.first + self.steps
+        moment = "before" if step <= self.first < step + substeps else "after" if end <= step < end + substeps else None
+        if moment:
+            self.momentum[moment] = mass * np.asarray(com_velocity, dtype=float).copy()
 
-    def apply(self, tick: int, backend: Backend) -> np.ndarray:
-        """Apply this tick's force, if any; returns it (zeros when none) for the record."""
-        if not self.active(tick):
-            return np.zeros(3)
-        backend.apply_force(self.push.body, self.force, self.point)
-        return self.force
+    def tick_force(self, step: int, substeps: int) -> np.ndarray | None:
+        """The force averaged over a control tick's engine steps [step, step + substeps), for the
+        record; None when it pushes in none of them."""
+        if self.first is None:
+            return None
+        pushed = min(step + substeps, self.first + self.steps) - max(step, self.first)
+        return self.force * (pushed / substeps) if pushed > 0 else None
+
+    def apply(self, step: int, backend: Backend) -> None:
+        """Give the backend this engine step's force, if any."""
+        if self.first is not None and self.first <= step < self.first + self.steps:
+            backend.apply_force(self.push.body, self.force, self.point)
 
 
 class ObstaclePlacer:

@@ -1,4 +1,4 @@
-"""What a run measures (DESIGN.md section 7), computed from its time series."""
+"""What a run measures (docs/design.md §7), computed from its time series."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ import numpy as np
 import pandas as pd
 
 from core_controller.robot import SIDES
+
+from .timeseries import TIMING_COLUMNS
 
 
 def summarize(
@@ -48,9 +50,16 @@ def summarize(
     }
     for side in SIDES:
         figures[f"grf_{side}_z_peak"] = float(ts[f"grf_{side}_z"].max())
-    ticks = ts["tick_us"].to_numpy()
-    figures["tick_us_median"] = float(np.median(ticks))
-    figures["tick_us_p99"] = float(np.percentile(ticks, 99))
+    return figures | timing_figures(ts)
+
+
+def timing_figures(ts: pd.DataFrame) -> dict[str, float]:
+    """Median and p99 per tick [us] of the controller, the engine steps and the rest of the loop."""
+    figures = {}
+    for column in TIMING_COLUMNS:
+        values = ts[column].to_numpy()
+        figures[f"{column}_median"] = float(np.median(values))
+        figures[f"{column}_p99"] = float(np.percentile(values, 99))
     return figures
 
 
@@ -64,7 +73,7 @@ PHASE = ("com_x", "com_vx", "com_y", "com_vy")
 PHASE_FLOOR = (0.01, 0.05, 0.01, 0.05)  # [m, m/s] least widening of the pre-push band
 
 
-def push_figures(ts: pd.DataFrame, schedule, momentum: dict[str, np.ndarray], fall_time: float | None) -> dict[str, object]:
+def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[str, object]:
     """Push recovery: impulse, momentum change, excursion, and the steps until the CoM state is
     back inside the band it had in the 5 s before the push and stays there for 2 s. The band is
     widened on each side by a quarter of its width plus 1 cm / 0.05 m/s: stepping in place, the
@@ -78,6 +87,7 @@ def push_figures(ts: pd.DataFrame, schedule, momentum: dict[str, np.ndarray], fa
     window = ts[(ts["t"] >= t_push) & (ts["t"] <= t_end)]
     figures: dict[str, object] = {"push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied, "push_start": t_push}
     direction = np.asarray(push.direction, float) / np.linalg.norm(push.direction)
+    momentum = schedule.momentum
     if "before" in momentum and "after" in momentum:
         change = momentum["after"] - momentum["before"]
         figures |= {"momentum_change": change.tolist(), "momentum_change_along_push": float(change @ direction)}

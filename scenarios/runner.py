@@ -3,27 +3,31 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata
+from typing import Protocol
 
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
 from backends import backend_class
-from backends.base import SimulationDiverged, rotation_from_xyzw
-from core_controller.controller import ControllerParams, make_controller
+from backends.base import Backend, SimulationDiverged, rotation_from_xyzw
+from core_controller.controller import ControllerParams, ControlOutput, make_controller
 from core_controller.dynamics import BipedModel
+from core_controller.gait import GaitState
 from core_controller.robot import SIDES, BipedDescription
 
+from . import control_rate
 from .definitions import Scenario
 from .disturbances import JointNoise, ObstaclePlacer, PushSchedule
 from .metrics import obstacle_figures, push_figures, summarize
 from .timeseries import TimeSeries
 
-NO_FORCE = np.zeros(3)
 PACKAGES = ("pin", "mujoco", "pybullet", "dartpy", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
 
 
@@ -44,6 +48,17 @@ class RunConfig:
             raise ValueError(f"dt must be > 0 s, got {self.dt}")
         if self.seed < 0:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
+        control_rate.substeps(self.controller.rate, self.dt)  # a dt that does not divide the control period is refused here
+
+    @property
+    def substeps(self) -> int:
+        """Engine steps per control tick."""
+        return control_rate.substeps(self.controller.rate, self.dt)
+
+    @property
+    def control_period(self) -> float:
+        """[s] between control ticks, as run."""
+        return self.substeps * self.dt
 
     @property
     def name(self) -> str:
@@ -65,6 +80,14 @@ class RunConfig:
             "controller": dataclasses.asdict(self.resolved_controller()),
             "robot": dataclasses.asdict(self.robot),
         }
+
+
+class Controller(Protocol):
+    """What the loop needs of a controller, whichever kernel `make_controller` built."""
+
+    gait: GaitState
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput: ...
 
 
 @dataclass
@@ -99,68 +122,34 @@ def calibrate_noise(config: RunConfig) -> tuple[float, float]:
 def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     """Run the closed loop for the scenario's duration or until the robot falls."""
     backend_type = backend_class(config.engine)
-    scenario, dt = config.scenario, config.dt
+    scenario, period = config.scenario, config.control_period
     noise = JointNoise(scenario.noise, *calibrate_noise(config), config.seed) if scenario.noise else None
     model = BipedModel(config.robot)
-    truth = BipedModel(config.robot) if noise else None  # the controller's model sees the noisy state
     controller_params = config.resolved_controller()
-    push = PushSchedule(scenario.push, dt) if scenario.push else None
+    push = PushSchedule(scenario.push, config.dt) if scenario.push else None
     placer = ObstaclePlacer(scenario.obstacle) if scenario.obstacle else None
-    momentum: dict[str, np.ndarray] = {}
-    backend = backend_type(config.robot, scenario.world(), dt)
+    backend = backend_type(config.robot, scenario.world(), config.dt)
     try:
         q0 = model.standing_configuration(controller_params.com_height)
         v0 = np.zeros(model.nv)
         v0[:3] = scenario.initial_base_velocity  # the standing pose has a level, unrotated base
         backend.set_state(q0, v0)
         controller = make_controller(model, controller_params)
-        n_ticks = int(round(scenario.duration / dt))
-        series = TimeSeries(n_ticks)
-        fell, fall_time = False, None
         bar = tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False)
-        report_every = max(1, int(round(0.5 / dt)))
-        wall_start = time.perf_counter()
-        for k in range(n_ticks):
-            t = k * dt
-            q, v = backend.state()
-            if not (np.isfinite(q).all() and np.isfinite(v).all()):
-                raise SimulationDiverged(f"non-finite state at t = {t:.3f} s")
-            contacts = backend.contacts()
-            q_seen, v_seen = noise.corrupt(q, v) if noise else (q, v)
-            tick_start = time.perf_counter()
-            out = controller.step(t, q_seen, v_seen, {side: contacts[side].in_contact for side in SIDES})
-            tick_us = (time.perf_counter() - tick_start) * 1e6
-            if truth:
-                com = truth.com_state(q, v)
-                out.fell = controller_params.fall.has_fallen(float(com[0][2]), rotation_from_xyzw(q[3:7]))
-            else:
-                com = (out.com_pos, out.com_vel)
-            if push:
-                push.arm(k, t, controller.gait, controller_params.swing.nominal_duration)
-                if push.first is not None and k in (push.first, push.first + push.ticks):
-                    momentum["before" if k == push.first else "after"] = model.mass * np.asarray(com[1], dtype=float).copy()
-            if placer:
-                placer.update(t, out, backend)
-            force = push.apply(k, backend) if push else NO_FORCE
-            series.record(t, out, contacts, q, v, com, force, tick_us)
-            if out.fell:
-                fell, fall_time = True, t
-                break
-            backend.step(out.tau)
-            if k % report_every == report_every - 1:
-                bar.update(report_every * dt)
-        wall_time = time.perf_counter() - wall_start
+        series, fall_time, wall_time = closed_loop(
+            config, backend, controller, model, (noise, push, placer), bar.update, int(round(scenario.duration / period))
+        )
         bar.close()
         engine_version, engine_settings = backend.version(), backend.settings()
     finally:
         backend.close()
 
     ts = series.frame()
-    sim_time = float(ts["t"].iloc[-1]) + dt
+    sim_time = float(ts["t"].iloc[-1]) + period
     friction = min(config.robot.foot_friction, scenario.ground_friction)
     figures = summarize(ts, controller.gait.swing_durations, controller_params.com_height, scenario.settle_time, friction)
     if push:
-        figures |= push_figures(ts, push, momentum, fall_time)
+        figures |= push_figures(ts, push, fall_time)
     if placer:
         figures |= obstacle_figures(ts, placer, controller.gait.swing_durations, config.robot.foot_radius)
     if noise:
@@ -175,10 +164,11 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
         "tag": config.tag,
         "sweep_id": config.sweep_id,
         "seed": config.seed,
-        "dt": dt,
+        "dt": config.dt,
+        "control_rate": 1.0 / period,  # the controller's rate as run: the engine step's when dt > 1 / controller.rate
         "duration": scenario.duration,
         "sim_time": sim_time,
-        "fell": fell,
+        "fell": fall_time is not None,
         "fall_time": fall_time,
         **figures,
         "real_time_factor": sim_time / wall_time,
@@ -189,6 +179,69 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
         "params": config.params(),
     }
     return RunResult(summary, ts)
+
+
+def closed_loop(
+    config: RunConfig,
+    backend: Backend,
+    controller: Controller,
+    model: BipedModel,
+    disturbances: tuple[JointNoise | None, PushSchedule | None, ObstaclePlacer | None],
+    progress: Callable[[float], object],
+    n_ticks: int,
+) -> tuple[TimeSeries, float | None, float]:
+    """The closed loop of one run: per control tick, state -> (noise) -> controller -> record, then
+    the torque held over the tick's engine steps, the push applied at each step it covers.
+    Returns the time series, the fall time (None: no fall) and the loop's wall time [s];
+    `progress` is told the simulated seconds every half second of them."""
+    noise, push, placer = disturbances
+    params = config.resolved_controller()
+    truth = BipedModel(config.robot) if noise else None  # the controller's model sees the noisy state
+    dt, substeps = config.dt, config.substeps
+    series = TimeSeries(n_ticks)
+    report_every = max(1, int(round(0.5 / (substeps * dt))))
+    clock = time.perf_counter
+    wall_start = tick_start = clock()
+    for k in range(n_ticks):
+        step = k * substeps
+        t = step * dt
+        q, v = backend.state()
+        if not math.isfinite(q @ q + v @ v):  # cheaper than isfinite().all(); beyond 1e154 is diverged too
+            raise SimulationDiverged(f"non-finite state at t = {t:.3f} s")
+        contacts = backend.contacts()
+        q_seen, v_seen = noise.corrupt(q, v) if noise else (q, v)
+        control_start = clock()
+        out = controller.step(t, q_seen, v_seen, {side: contacts[side].in_contact for side in SIDES})
+        controller_s = clock() - control_start
+        if truth:
+            com = truth.com_state(q, v)
+            out.fell = params.fall.has_fallen(float(com[0][2]), rotation_from_xyzw(q[3:7]))
+        else:
+            com = (out.com_pos, out.com_vel)
+        if push:
+            push.arm(step, t, controller.gait, params.swing.nominal_duration)
+            push.observe(step, substeps, model.mass, com[1])
+        if placer:
+            placer.update(t, out, backend)
+        series.record(t, out, contacts, q, v, com)
+        if push and (force := push.tick_force(step, substeps)) is not None:
+            series.push(force)
+        engine_s = 0.0
+        if not out.fell:
+            for s in range(step, step + substeps):
+                if push:
+                    push.apply(s, backend)
+                engine_start = clock()
+                backend.step(out.tau)
+                engine_s += clock() - engine_start
+        if k % report_every == report_every - 1:
+            progress(report_every * substeps * dt)
+        tick_end = clock()
+        series.timing(1e6 * controller_s, 1e6 * engine_s, 1e6 * (tick_end - tick_start - controller_s - engine_s))
+        tick_start = tick_end
+        if out.fell:
+            return series, t, clock() - wall_start
+    return series, None, clock() - wall_start
 
 
 def failed_summary(config: RunConfig, error: BaseException) -> dict[str, object]:

@@ -1,14 +1,23 @@
-"""Per-tick record of a run: preallocated columns, filled row by row, saved as Parquet."""
+"""Per-tick record of a run: preallocated columns, filled row by row, saved as Parquet.
+
+One row per control tick. `record` writes each quantity as one slice of the row (a ~80-element
+tuple built with * unpacking every tick cost about three times as much); the push and the
+timings are written by their own methods, so a scenario without a push writes nothing for it.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
+from backends.base import FootContact
 from core_controller.controller import ControlOutput
 from core_controller.robot import ACTUATED_JOINTS, SIDES
-from backends.base import FootContact
 
+PUSH_COLUMNS = ("push_x", "push_y", "push_z")  # external force on the torso during this tick [N], world frame
+# Where the tick's wall time went [us]: the controller's step, the engine's steps (all sub-steps of
+# the tick) and everything else in the loop. They differ between identical runs.
+TIMING_COLUMNS = ("controller_us", "engine_step_us", "overhead_us")
 COLUMNS: tuple[str, ...] = (
     "t",
     "com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "com_az_cmd",
@@ -23,16 +32,34 @@ COLUMNS: tuple[str, ...] = (
     "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw",
     *(f"q_{j}" for j in ACTUATED_JOINTS),
     *(f"dq_{j}" for j in ACTUATED_JOINTS),
-    "push_x", "push_y", "push_z",  # external force on the torso during this tick [N], world frame
-    "tick_us",
+    *PUSH_COLUMNS,
+    *TIMING_COLUMNS,
 )
 STANCE_CODE = {"left": 0.0, "right": 1.0}
 STANCE_NAME = {0: "left", 1: "right"}
 
 
+def _span(first: str, count: int) -> slice:
+    start = COLUMNS.index(first)
+    return slice(start, start + count)
+
+
+T, COM_AZ, STANCE = COLUMNS.index("t"), COLUMNS.index("com_az_cmd"), COLUMNS.index("stance")
+CONTACT = {side: COLUMNS.index(f"contact_{side}") for side in SIDES}
+COM_POS, COM_VEL = _span("com_x", 3), _span("com_vx", 3)
+TARGET, SWING, SWING_REF = _span("target_x", 2), _span("swing_x", 3), _span("swing_ref_x", 3)
+FOOT = {side: _span(f"foot_{side}_x", 3) for side in SIDES}
+GRF = {side: _span(f"grf_{side}_x", 3) for side in SIDES}
+TAU, GRF_MODEL = _span(f"tau_{ACTUATED_JOINTS[0]}", len(ACTUATED_JOINTS)), _span("grf_model_x", 3)
+Q = _span("base_x", 7 + len(ACTUATED_JOINTS))  # base pose and joint angles: q as it is
+DQ = _span(f"dq_{ACTUATED_JOINTS[0]}", len(ACTUATED_JOINTS))
+PUSH, TIMING = _span(PUSH_COLUMNS[0], 3), _span(TIMING_COLUMNS[0], 3)
+
+
 class TimeSeries:
     def __init__(self, capacity: int):
         self._data = np.full((capacity, len(COLUMNS)), np.nan)
+        self._data[:, PUSH] = 0.0  # no push unless `push` says otherwise
         self.rows = 0
 
     def record(
@@ -43,26 +70,26 @@ class TimeSeries:
         q: np.ndarray,
         v: np.ndarray,
         com: tuple[np.ndarray, np.ndarray],
-        push: np.ndarray,
-        tick_us: float,
     ) -> None:
-        """One tick; q, v and com (position, velocity) are the true state, not what the controller saw."""
-        left, right = contacts["left"], contacts["right"]
-        self._data[self.rows] = (
-            t, *com[0], *com[1], out.com_acc_cmd,
-            STANCE_CODE[out.stance],
-            *out.target_xy, *out.swing_pos, *out.swing_ref,
-            left.in_contact, right.in_contact,
-            *out.feet_pos["left"], *out.feet_pos["right"],
-            *out.tau,
-            *out.grf_model,
-            *left.force, *right.force,
-            *q,
-            *v[6:],
-            *push,
-            tick_us,
-        )
+        """Start a row; q, v and com (position, velocity) are the true state, not what the controller saw."""
+        row = self._data[self.rows]
+        row[T], row[COM_AZ], row[STANCE] = t, out.com_acc_cmd, STANCE_CODE[out.stance]
+        row[COM_POS], row[COM_VEL] = com
+        row[TARGET], row[SWING], row[SWING_REF] = out.target_xy, out.swing_pos, out.swing_ref
+        for side in SIDES:
+            contact = contacts[side]
+            row[CONTACT[side]], row[GRF[side]], row[FOOT[side]] = contact.in_contact, contact.force, out.feet_pos[side]
+        row[TAU], row[GRF_MODEL] = out.tau, out.grf_model
+        row[Q], row[DQ] = q, v[6:]
         self.rows += 1
+
+    def push(self, force: np.ndarray) -> None:
+        """The external force of the row just recorded."""
+        self._data[self.rows - 1, PUSH] = force
+
+    def timing(self, controller_us: float, engine_step_us: float, overhead_us: float) -> None:
+        """Where the wall time of the row just recorded went."""
+        self._data[self.rows - 1, TIMING] = controller_us, engine_step_us, overhead_us
 
     def frame(self) -> pd.DataFrame:
         df = pd.DataFrame(self._data[: self.rows], columns=list(COLUMNS))

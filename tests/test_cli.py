@@ -33,7 +33,7 @@ def test_run_writes_summary_timeseries_and_results(tmp_path, capsys):
         assert list(table["run"]) == ["mujoco__flat"]
         assert int(table["steps"].iloc[0]) == summary["steps"]
     printed = capsys.readouterr().out
-    assert "tick_us_median" in printed and "real_time_factor" in printed
+    assert "engine_step_us_median" in printed and "real_time_factor" in printed
     # a second run replaces its row, it does not add one
     assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--out", str(out)) == 0
     assert len(pd.read_parquet(out / "results.parquet")) == 1

@@ -10,12 +10,12 @@ import pytest
 from backends import ENGINES
 from scenarios.definitions import get_scenario
 from scenarios.runner import RunConfig, simulate
-from scenarios.timeseries import COLUMNS
+from scenarios.timeseries import COLUMNS, TIMING_COLUMNS
 
 REQUIRED_SUMMARY = (
     "engine", "engine_version", "scenario", "seed", "dt", "duration", "sim_time", "fell", "fall_time", "steps",
     "swing_time_mean", "swing_time_std", "com_z_min", "com_z_max", "com_z_target", "com_xy_max_excursion",
-    "tick_us_median", "tick_us_p99", "real_time_factor", "wall_time", "params",
+    *(f"{c}_{s}" for c in TIMING_COLUMNS for s in ("median", "p99")), "control_rate", "real_time_factor", "wall_time", "params",
 )
 
 
@@ -49,12 +49,23 @@ def test_record_is_complete_and_steps_agree_with_the_time_series(flat_run):
         assert ts.at[i, f"contact_{ts.at[i, 'stance']}"]
 
 
+def test_where_the_time_goes_adds_up_to_the_wall_time(flat_run):
+    s, ts = flat_run.summary, flat_run.timeseries
+    spent = ts[list(TIMING_COLUMNS)].to_numpy()
+    assert (spent >= 0).all() and (spent[:, :2] > 0).all()  # every tick ran the controller and stepped the engine
+    assert spent.sum() / 1e6 == pytest.approx(s["wall_time"], rel=0.01)  # controller + engine + overhead, tick by tick
+    for column in TIMING_COLUMNS:
+        assert s[f"{column}_median"] == pytest.approx(float(np.median(ts[column])))
+        assert s[f"{column}_median"] <= s[f"{column}_p99"]
+    assert s["real_time_factor"] == pytest.approx(s["sim_time"] / s["wall_time"])
+
+
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_same_inputs_give_the_same_result(engine):
     scenario = dataclasses.replace(get_scenario("flat"), duration=1.5)
     a = simulate(RunConfig(engine=engine, scenario=scenario), progress=False)
     b = simulate(RunConfig(engine=engine, scenario=scenario), progress=False)
-    columns = [c for c in a.timeseries.columns if c != "tick_us"]
+    columns = [c for c in a.timeseries.columns if c not in TIMING_COLUMNS]
     assert a.timeseries[columns].equals(b.timeseries[columns])
 
 

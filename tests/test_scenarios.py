@@ -18,6 +18,7 @@ from scenarios.disturbances import JointNoise
 from scenarios.matrix import run_matrix
 from scenarios.parameters import override
 from scenarios.runner import RunConfig, simulate
+from scenarios.timeseries import TIMING_COLUMNS
 
 CORE = Path(__file__).resolve().parents[1] / "core_controller"
 
@@ -70,7 +71,7 @@ def test_joint_noise_touches_only_joint_readings_and_is_seeded():
 def noisy(seed: int, fraction: float = 0.07) -> pd.DataFrame:
     noise = SensorNoise(position_fraction=fraction, velocity_fraction=fraction, calibration_duration=0.5)
     config = dataclasses.replace(short("noise", duration=1.5, noise=noise), seed=seed)
-    return simulate(config, progress=False).timeseries.drop(columns="tick_us")
+    return simulate(config, progress=False).timeseries.drop(columns=list(TIMING_COLUMNS))
 
 
 def test_noise_run_is_reproducible_per_seed_and_reaches_only_the_controller():
@@ -78,7 +79,7 @@ def test_noise_run_is_reproducible_per_seed_and_reaches_only_the_controller():
     assert a.equals(b)
     assert not a.equals(c)
     silent = noisy(0, fraction=0.0)
-    flat = simulate(short("flat", duration=1.5), progress=False).timeseries.drop(columns="tick_us")
+    flat = simulate(short("flat", duration=1.5), progress=False).timeseries.drop(columns=list(TIMING_COLUMNS))
     pd.testing.assert_frame_equal(silent, flat)  # no other path from noise into the simulation
 
 

@@ -30,7 +30,7 @@ TINY_PUSH = [
     "--set", "push.time=0.8", "--set", "push.recovery_window=0.4", "--set", "sweep.swing_allowance=0.4",
 ]
 TINY_DT = ["--set", "duration=0.5", "--set", "sweep.steps=0.001,0.002"]
-TIMING = ("real_time_factor", "tick_us_median")  # sweep-table figures that differ between identical runs
+TIMING = ("real_time_factor", "controller_us_median", "engine_step_us_median", "overhead_us_median")  # sweep-table figures that differ between identical runs
 KEY_FIGURES = [  # of a run's row: all but timing, versions and paths are deterministic given the config
     "run", "sweep_id", "tag", "status", "fell", "fall_time", "steps", "swing_time_mean", "com_z_min", "com_z_max",
     "com_xy_max_excursion", "push_impulse_applied", "momentum_change_along_push", "push_peak_excursion", "recovered", "steps_to_recover",
