@@ -13,7 +13,7 @@ from .fall import FallCriterion
 from .gait import GaitState, SwingParams, swing_reference
 from .planner import PlannerParams, StrideVelocity, foot_target
 from .robot import SIDES
-from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TorsoTiltTask, heading
+from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TaskStack, TorsoTiltTask, heading
 from .wbos import contact_force, project_contact, wbos_torques
 
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
@@ -73,8 +73,7 @@ class WalkingController:
         self.gait = GaitState(stance=params.first_stance)
         self._com_ref = Reference(np.array([params.com_height]), np.zeros(1), np.zeros(1))
         self._tilt_ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
-        n_tasks = self.com_task.dim + self.tilt_task.dim + FootPositionTask.dim
-        self._J, self._dJ_v, self._u = np.zeros((n_tasks, model.nv)), np.zeros(n_tasks), np.zeros(n_tasks)
+        self._stack = TaskStack.zeros(self.com_task.dim + self.tilt_task.dim + FootPositionTask.dim, model.nv)
         self._com_zdd = 0.0
         self.stride_velocity = StrideVelocity()
         self._started = False
@@ -106,18 +105,12 @@ class WalkingController:
         )
         swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)
 
-        J, dJ_v, u = self._J, self._dJ_v, self._u
-        row = 0
-        for task, ref in ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref)):
-            rows = slice(row, row + task.dim)
-            J[rows], dJ_v[rows] = task.jacobian(kin)
-            u[rows] = task.command(kin, ref)
-            row += task.dim
-        self._com_zdd = float(u[0])
+        tasks = self._stack.fill(kin, ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref)))
+        self._com_zdd = float(tasks.u[0])
 
         stance_foot = kin.feet[stance]
         c = project_contact(kin.A_inv, stance_foot.J)
-        tau = wbos_torques(c, kin.nle, stance_foot.dJv, J, dJ_v, u, self.model.n_actuated)
+        tau = wbos_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated)
         limit = self.model.description.max_torque
         np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
         return ControlOutput(

@@ -15,5 +15,6 @@ class FallCriterion:
     max_tilt: float = 0.8  # [rad] between torso z axis and world z
 
     def has_fallen(self, com_z: float, torso_rotation: np.ndarray) -> bool:
-        tilt = math.acos(max(-1.0, min(1.0, float(torso_rotation[2, 2]))))
+        up = float(torso_rotation[2, 2])  # cos(tilt); min/max would turn a NaN into upright
+        tilt = math.acos(max(-1.0, min(1.0, up))) if math.isfinite(up) else math.inf
         return not (com_z >= self.min_com_height and tilt <= self.max_tilt)  # NaN counts as a fall

@@ -64,7 +64,6 @@ class GaitState:
     stance: str = "right"
     liftoff_time: float = 0.0
     liftoff_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    touchdowns: list[float] = field(default_factory=list)  # times of stance switches
     swing_durations: list[float] = field(default_factory=list)
 
     @property
@@ -84,6 +83,5 @@ class GaitState:
     def switch(self, t: float, feet_pos: dict[str, np.ndarray]) -> None:
         """Touchdown of the swing foot at t: it becomes the stance foot, the other one lifts off."""
         self.swing_durations.append(t - self.liftoff_time)
-        self.touchdowns.append(t)
         self.stance = self.swing
         self.start(t, feet_pos[self.swing])

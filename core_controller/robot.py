@@ -79,15 +79,6 @@ class BipedDescription:
             links[foot_link(side)] = Link(self.foot_mass, (d, d, d), (0.0, 0.0, 0.0))
         return links
 
-    @property
-    def total_mass(self) -> float:
-        return sum(link.mass for link in self.links().values())
-
-    @property
-    def leg_length(self) -> float:
-        """Hip pitch axis to the bottom of the foot, knee straight."""
-        return self.thigh_length + self.shank_length + self.foot_radius
-
     def joint_range(self, joint: str) -> tuple[float, float]:
         """Limits of a joint kind (hip_roll, hip_pitch, knee)."""
         return {"hip_roll": self.hip_roll_range, "hip_pitch": self.hip_pitch_range, "knee": self.knee_range}[joint]

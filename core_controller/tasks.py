@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,6 +92,29 @@ class FootPositionTask(Task):
     def error(self, kin: Kinematics, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
         foot = kin.feet[self.side]
         return ref.pos - foot.pos, ref.vel - foot.vel
+
+
+@dataclass
+class TaskStack:
+    """The tasks' rows one under the other: the WBOS law makes J qddot + dJv = u hold."""
+
+    J: np.ndarray
+    dJv: np.ndarray
+    u: np.ndarray
+
+    @classmethod
+    def zeros(cls, n_tasks: int, nv: int) -> TaskStack:
+        return cls(np.zeros((n_tasks, nv)), np.zeros(n_tasks), np.zeros(n_tasks))
+
+    def fill(self, kin: Kinematics, tasks: Sequence[tuple[Task, Reference]]) -> TaskStack:
+        """Stack `tasks` (each with its reference) at this state, in order, in place."""
+        row = 0
+        for task, ref in tasks:
+            rows = slice(row, row + task.dim)
+            self.J[rows], self.dJv[rows] = task.jacobian(kin)
+            self.u[rows] = task.command(kin, ref)
+            row += task.dim
+        return self
 
 
 def heading(R: np.ndarray) -> float:

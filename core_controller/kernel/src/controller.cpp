@@ -13,7 +13,8 @@ double side_sign(int side) { return side == LEFT ? 1.0 : -1.0; }
 double heading(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
 
 bool has_fallen(const FallCriterion& f, double com_z, const Eigen::Matrix3d& R) {
-  const double tilt = std::acos(std::max(-1.0, std::min(1.0, R(2, 2))));
+  const double up = R(2, 2);  // cos(tilt); min/max would turn a NaN into upright
+  const double tilt = std::isfinite(up) ? std::acos(std::max(-1.0, std::min(1.0, up))) : INFINITY;
   return !(com_z >= f.min_com_height && tilt <= f.max_tilt);  // NaN counts as a fall
 }
 
