@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import tempfile
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
@@ -139,12 +140,16 @@ def write_urdf(robot: BipedDescription) -> Path:
     return path.resolve()
 
 
-def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
-    return np.array([q[1], q[2], q[3], q[0]])
-
-
 def quat_xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
     return np.array([q[3], q[0], q[1], q[2]])
+
+
+def as_slice(indices: Sequence[int]) -> slice | np.ndarray:
+    """Consecutive indices as a slice, which numpy reads and writes through about 3x faster than
+    through an index array (and without a copy); other indices as they are."""
+    indices = np.asarray(indices)
+    first = int(indices[0]) if len(indices) else 0
+    return slice(first, first + len(indices)) if np.array_equal(indices, np.arange(first, first + len(indices))) else indices
 
 
 def rotation_from_xyzw(q: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ frame and angular velocity in the BODY frame. Static links are kept (fusestatic 
 stay bodies of their own. Feet use condim 4: sliding plus torsional friction (the passive foot's
 yaw friction), no rolling friction (that would be an ankle torque). Feet do not collide with each
 other, as in the other engines. Integrator: implicitfast. Torques go through qfrc_applied;
-xfrc_applied persists, so it is zeroed after every step.
+xfrc_applied persists, so it is zeroed after a step that had a force.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, SimulationDiverged, World, base_velocity_map, quat_wxyz_to_xyzw, quat_xyzw_to_wxyz, rotation_from_xyzw
+from .base import Backend, FootContact, SimulationDiverged, World, as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotation_from_xyzw
 
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
 
@@ -62,10 +62,19 @@ class MujocoBackend(Backend):
         m = self.model
         self._qpos = np.array([m.joint(j).qposadr[0] for j in ACTUATED_JOINTS])
         self._dof = np.array([m.joint(j).dofadr[0] for j in ACTUATED_JOINTS])
-        self._foot_body = {side: m.body(foot_link(side)).id for side in SIDES}
-        self._body_side = {b: side for side, b in self._foot_body.items()}
+        self._joint_forces = as_slice(self._dof)
+        # q and v in the contract's order, one gather each: base xyz, the quaternion's wxyz read as
+        # xyzw, joints; base linear and angular velocity, joint rates.
+        self._q_from = np.concatenate([[0, 1, 2, 4, 5, 6, 3], self._qpos])
+        self._v_from = np.concatenate([np.arange(6), self._dof])
+        foot_bodies = {m.body(foot_link(side)).id: side for side in SIDES}
+        self._geom_side = {g: foot_bodies[b] for g, b in enumerate(m.geom_bodyid) if b in foot_bodies}
         self._wrench = np.zeros(6)
-        mujoco.mj_forward(m, self.data)
+        self._pushed = False  # xfrc_applied holds a force to clear after the next step
+        d = self.data
+        self._qpos_view, self._qvel_view = d.qpos, d.qvel  # MjData's own buffers: no wrapper per read
+        self._bad_acceleration = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live, read after each step
+        mujoco.mj_forward(m, d)
 
     @staticmethod
     def _static(geom: object, friction: float) -> None:
@@ -83,20 +92,19 @@ class MujocoBackend(Backend):
         mujoco.mj_forward(self.model, d)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        d = self.data
-        quat = quat_wxyz_to_xyzw(d.qpos[3:7])
-        R = rotation_from_xyzw(quat)
-        q = np.concatenate([d.qpos[:3], quat, d.qpos[self._qpos]])
-        v = np.concatenate([R.T @ d.qvel[:3], d.qvel[3:6], d.qvel[self._dof]])
+        q, v = self._qpos_view[self._q_from], self._qvel_view[self._v_from]
+        v[:3] = rotation_from_xyzw(q[3:7]).T @ v[:3]  # the free joint's world linear velocity, in the base frame
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
         d = self.data
-        d.qfrc_applied[self._dof] = tau
-        bad_acceleration = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        d.qfrc_applied[self._joint_forces] = tau
+        bad_accelerations = self._bad_acceleration.number
         mujoco.mj_step(self.model, d)
-        d.xfrc_applied[:] = 0.0
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number != bad_acceleration:
+        if self._pushed:
+            d.xfrc_applied[:] = 0.0
+            self._pushed = False
+        if self._bad_acceleration.number != bad_accelerations:
             # MuJoCo resets the state silently after a non-finite acceleration: stop here instead.
             raise SimulationDiverged(f"MuJoCo: non-finite or huge acceleration at t = {d.time:.4f} s")
 
@@ -106,26 +114,28 @@ class MujocoBackend(Backend):
         # xfrc_applied acts at the body's CoM: carry the moment of the offset.
         d.xfrc_applied[body, :3] += force
         d.xfrc_applied[body, 3:] += np.cross(point_world - d.xipos[body], force)
+        self._pushed = True
 
     def contacts(self) -> dict[str, FootContact]:
         m, d = self.model, self.data
         out = {side: FootContact() for side in SIDES}
-        wrench = self._wrench
+        wrench, geom_side = self._wrench, self._geom_side
+        found = d.contact  # one wrapper for all contacts; its fields are arrays over them
+        geoms, frames, points = found.geom, found.frame, found.pos
         for i in range(d.ncon):
-            contact = d.contact[i]
-            b1, b2 = m.geom_bodyid[contact.geom1], m.geom_bodyid[contact.geom2]
-            side = self._body_side.get(b1) or self._body_side.get(b2)
+            side2 = geom_side.get(geoms[i, 1])
+            side = geom_side.get(geoms[i, 0]) or side2
             if side is None:
                 continue
             mujoco.mj_contactForce(m, d, i, wrench)
-            frame = contact.frame.reshape(3, 3)
-            # The contact force acts on geom2 along the normal from geom1 to geom2.
-            force = frame.T @ wrench[:3] * (1.0 if self._body_side.get(b2) == side else -1.0)
+            force = frames[i].reshape(3, 3).T @ wrench[:3]
+            if side2 != side:  # the contact force acts on geom2 along the normal from geom1 to geom2
+                force = -force
             foot = out[side]
             foot.in_contact = True
             foot.normal_force += float(wrench[0])
             foot.force = foot.force + force
-            foot.point = contact.pos.copy()
+            foot.point = points[i].copy()
         return out
 
     def move_box(self, index: int, center: np.ndarray) -> None:
