@@ -31,6 +31,7 @@ last stepSimulation (none before the first step). Solver: PyBullet's defaults (s
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from importlib import metadata
 
 import numpy as np
@@ -52,14 +53,47 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of xyzw quaternions, in double precision (p.multiplyTransforms loses ~1e-8)."""
-    va, vb = a[:3], b[:3]
-    return np.concatenate([a[3] * vb + b[3] * va + _cross(va, vb), [a[3] * b[3] - va @ vb]])
+def _quat_multiply(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
+    """Hamilton product of xyzw quaternions, in double precision (p.multiplyTransforms loses ~1e-8):
+    w_a v_b + w_b v_a + v_a x v_b, w_a w_b - v_a . v_b, on scalars (the same roundings as on arrays)."""
+    (ax, ay, az, aw), (bx, by, bz, bw) = a, b
+    return (
+        aw * bx + bw * ax + (ay * bz - az * by),
+        aw * by + bw * ay + (az * bx - ax * bz),
+        aw * bz + bw * az + (ax * by - ay * bx),
+        aw * bw - float(np.dot(a[:3], b[:3])),  # numpy's dot, as before: its rounding, not a Python sum's
+    )
 
 
 def _quat_conjugate(a: np.ndarray) -> np.ndarray:
     return np.array([-a[0], -a[1], -a[2], a[3]])
+
+
+def _foot_contact(points: list[tuple]) -> FootContact:
+    """One foot's contact from its contact points, summed on scalars (a few numpy calls per point
+    cost more than the engine's query)."""
+    if not points:
+        return FootContact()
+    normal_force, fx, fy, fz, px, py, pz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for point in points:
+        # Fields: 6 position on B (the support), 7 normal from B to A (into the foot), 9 normal
+        # force, 10-13 the two lateral friction forces and their directions.
+        normal, (nx, ny, nz), (sx, sy, sz) = point[9], point[7], point[6]
+        f1, (ax, ay, az), f2, (bx, by, bz) = point[10:14]
+        friction = (f1 * ax + f2 * bx, f1 * ay + f2 * by, f1 * az + f2 * bz)
+        # PyBullet flips the normal when it swaps A and B for the query, but not the friction:
+        # the friction acts on Bullet's internal body A, whose normal is d1 x d2 (a unit vector
+        # along the normal: only the sign of this product counts).
+        if (ay * bz - az * by) * nx + (az * bx - ax * bz) * ny + (ax * by - ay * bx) * nz < 0.0:
+            friction = (-friction[0], -friction[1], -friction[2])
+        normal_force += normal
+        fx, fy, fz = fx + normal * nx + friction[0], fy + normal * ny + friction[1], fz + normal * nz + friction[2]
+        px, py, pz = px + normal * sx, py + normal * sy, pz + normal * sz
+    if normal_force > 0.0:
+        point = np.array([px / normal_force, py / normal_force, pz / normal_force])
+    else:
+        point = np.mean([pt[6] for pt in points], axis=0)
+    return FootContact(True, float(normal_force), np.array([fx, fy, fz]), point)
 
 
 class PybulletBackend(Backend):
@@ -86,6 +120,7 @@ class PybulletBackend(Backend):
         self._com_local = [np.array(info[3]) for info in dynamics]
         self._com_local_quat = [np.array(info[4]) for info in dynamics]
         self._com_local_R_T = [rotation_from_xyzw(quat).T for quat in self._com_local_quat]
+        self._base_from_com_quat = tuple(_quat_conjugate(self._com_local_quat[0]).tolist())  # floats: scalar algebra
         for link in self._links:
             p.changeDynamics(b, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
         p.setJointMotorControlArray(b, self._joints, p.VELOCITY_CONTROL, forces=[0.0] * len(self._joints), physicsClientId=c)
@@ -143,19 +178,21 @@ class PybulletBackend(Backend):
             p.resetJointState(b, joint, q[7 + i], v[6 + i], physicsClientId=c)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        com, com_quat, com_velocity, angular = self._com_state(BASE)
-        position, R = self._link_frame(BASE, com, com_quat)
-        quat = _quat_multiply(com_quat, _quat_conjugate(self._com_local_quat[0]))
-        omega = R.T @ angular
-        linear = R.T @ com_velocity - _cross(omega, self._com_local[0])
-        joints = p.getJointStates(self._body, self._joints, physicsClientId=self._client)
-        q = np.concatenate([position, quat, [s[0] for s in joints]])
-        v = np.concatenate([linear, omega, [s[1] for s in joints]])
+        b, c = self._body, self._client  # three calls: base pose, base velocity, joints
+        com, com_quat = p.getBasePositionAndOrientation(b, physicsClientId=c)
+        com_velocity, angular = p.getBaseVelocity(b, physicsClientId=c)
+        joints = p.getJointStates(b, self._joints, physicsClientId=c)
+        position, R = self._link_frame(BASE, np.array(com), np.array(com_quat))
+        omega = R.T @ np.array(angular)
+        linear = R.T @ np.array(com_velocity) - _cross(omega, self._com_local[0])
+        q, v = np.empty(7 + len(joints)), np.empty(6 + len(joints))
+        q[:3], q[3:7], q[7:] = position, _quat_multiply(com_quat, self._base_from_com_quat), [s[0] for s in joints]
+        v[:3], v[3:6], v[6:] = linear, omega, [s[1] for s in joints]
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
         b, c = self._body, self._client
-        p.setJointMotorControlArray(b, self._joints, p.TORQUE_CONTROL, forces=list(tau), physicsClientId=c)
+        p.setJointMotorControlArray(b, self._joints, p.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=c)
         for index, force, point in self._forces:
             com, com_quat, _, _ = self._com_state(index)
             origin, R = self._link_frame(index, com, com_quat)
@@ -168,34 +205,13 @@ class PybulletBackend(Backend):
         self._forces.append((self._link_index[link], np.array(force, dtype=float), np.array(point, dtype=float)))
 
     def contacts(self) -> dict[str, FootContact]:
-        out = {side: FootContact() for side in SIDES}
-        for side, foot in self._foot_index.items():
-            points = p.getContactPoints(bodyA=self._body, linkIndexA=foot, physicsClientId=self._client)
+        touching: dict[int, list[tuple]] = {}
+        for point in p.getContactPoints(bodyA=self._body, physicsClientId=self._client):  # both feet, one call
             # Bullet keeps manifold points until they separate by its breaking threshold; a point
             # apart (distance > 0) and carrying no force is not a touch.
-            points = [pt for pt in points if pt[8] <= 0.0 or pt[9] > 0.0]
-            if not points:
-                continue
-            contact = out[side]
-            contact.in_contact = True
-            weighted_point = np.zeros(3)
-            for point in points:
-                # Fields: 6 position on B (the support), 7 normal from B to A (into the foot), 9 normal
-                # force, 10-13 the two lateral friction forces and their directions.
-                normal, normal_direction = float(point[9]), np.array(point[7])
-                friction = point[10] * np.array(point[11]) + point[12] * np.array(point[13])
-                # PyBullet flips the normal when it swaps A and B for the query, but not the friction:
-                # the friction acts on Bullet's internal body A, whose normal is d1 x d2.
-                if _cross(point[11], point[13]) @ normal_direction < 0.0:
-                    friction = -friction
-                contact.normal_force += normal
-                contact.force = contact.force + normal * normal_direction + friction
-                weighted_point += normal * np.array(point[6])
-            if contact.normal_force > 0.0:
-                contact.point = weighted_point / contact.normal_force
-            else:
-                contact.point = np.mean([pt[6] for pt in points], axis=0)
-        return out
+            if point[8] <= 0.0 or point[9] > 0.0:
+                touching.setdefault(point[3], []).append(point)
+        return {side: _foot_contact(touching.get(foot, [])) for side, foot in self._foot_index.items()}
 
     def move_box(self, index: int, center: np.ndarray) -> None:
         p.resetBasePositionAndOrientation(self._boxes[index], list(center), [0.0, 0.0, 0.0, 1.0], physicsClientId=self._client)
