@@ -27,13 +27,14 @@ from __future__ import annotations
 import ctypes
 import math
 from importlib import metadata
+from typing import NamedTuple
 
 import dartpy as dart
 import numpy as np
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, World, rotation_from_xyzw, write_urdf
+from .base import Backend, FootContact, World, as_slice, rotation_from_xyzw, write_urdf
 
 GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0
 DETECTORS = {
@@ -42,6 +43,20 @@ DETECTORS = {
     "fcl": dart.collision.FCLCollisionDetector,
     "dart": dart.collision.DARTCollisionDetector,
 }
+
+
+class Contact(NamedTuple):  # a tuple: a frozen dataclass costs microseconds to build
+    """One contact of a foot in the last step."""
+
+    side: str
+    force: np.ndarray  # on the foot, world frame
+    normal: np.ndarray  # unit, towards the foot
+    point: np.ndarray
+    load: float  # the force along the normal
+
+
+def _xyzw(quat: dart.math.Quaternion) -> tuple[float, float, float, float]:
+    return quat.x(), quat.y(), quat.z(), quat.w()
 
 
 class DartBackend(Backend):
@@ -73,16 +88,21 @@ class DartBackend(Backend):
         self._torso = self.skeleton.getRootBodyNode()
         joints = [self.skeleton.getJoint(name) for name in ACTUATED_JOINTS]
         self._dof = np.array([joint.getIndexInSkeleton(0) for joint in joints])
+        self._joint_dofs = as_slice(self._dof)
+        self._forces = np.zeros(self.skeleton.getNumDofs())  # the base's entries stay zero
         for joint in joints:
             joint.setActuatorType(dart.dynamics.ActuatorType.FORCE)
             joint.setLimitEnforcement(True)
-        self._foot_side = {foot_link(side): side for side in SIDES}
         self._feet = {side: self.skeleton.getBodyNode(foot_link(side)) for side in SIDES}
-        self._contacts: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]] = []
+        self._contacts: list[Contact] = []
+        # The feet's collision shapes, held: pybind hands back these same objects for a contact's
+        # shape frame, a dict lookup instead of four calls to the body's name.
+        self._foot_shapes: dict[dart.dynamics.ShapeNode, str] = {}
         for side in SIDES:
             for shape_node in self.skeleton.getBodyNode(foot_link(side)).getShapeNodes():
                 if shape_node.hasCollisionAspect():
                     shape_node.getDynamicsAspect().setFrictionCoeff(robot.foot_friction)
+                    self._foot_shapes[shape_node] = side
         self.skeleton.setSelfCollisionCheck(False)
 
         self.sim = dart.simulation.World()
@@ -114,18 +134,20 @@ class DartBackend(Backend):
         self._contacts = []
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        transform = self._torso.getWorldTransform()
+        # The root's transform relative to its parent, the world: the world transform itself, at
+        # half the cost of getWorldTransform's binding.
+        transform = self._torso.getTransform()
         R = transform.rotation()
+        joints = self._joint_dofs
         positions, velocities = self.skeleton.getPositions(), self.skeleton.getVelocities()
-        quat = transform.quaternion()
-        q = np.concatenate([transform.translation(), [quat.x(), quat.y(), quat.z(), quat.w()], positions[self._dof]])
-        v = np.concatenate([R.T @ velocities[3:6], R.T @ velocities[:3], velocities[self._dof]])
+        q, v = np.empty(7 + len(self._dof)), np.empty(6 + len(self._dof))
+        q[:3], q[3:7], q[7:] = transform.translation(), _xyzw(transform.quaternion()), positions[joints]
+        v[:3], v[3:6], v[6:] = R.T @ velocities[3:6], R.T @ velocities[:3], velocities[joints]
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
-        forces = np.zeros(self.skeleton.getNumDofs())
-        forces[self._dof] = tau
-        self.skeleton.setForces(forces)
+        self._forces[self._joint_dofs] = tau
+        self.skeleton.setForces(self._forces)
         if self.torsional_friction:
             self._torsional_friction()
         self.sim.step()
@@ -134,29 +156,28 @@ class DartBackend(Backend):
     def apply_force(self, link: str, force: np.ndarray, point: np.ndarray) -> None:
         self.skeleton.getBodyNode(link).addExtForce(np.asarray(force, float), np.asarray(point, float), False, True)
 
-    def _read_contacts(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
-        """(side, force on the foot, unit normal towards the foot, point) of each foot contact of the
-        last step; read once per step, each pybind call costs microseconds."""
+    def _read_contacts(self) -> list[Contact]:
+        """Each foot contact of the last step; read once per step, each pybind call costs microseconds."""
         found = []
         for contact in self.sim.getLastCollisionResult().getContacts():
             # The contact force acts on collisionObject1's body along the normal (which points towards it).
-            side = self._foot_side.get(contact.collisionObject1.getShapeFrame().asShapeNode().getBodyNode().getName())
-            sign = 1.0
+            side = self._foot_shapes.get(contact.collisionObject1.getShapeFrame())
+            force, normal = np.array(contact.force), np.array(contact.normal)  # copies: views would outlive their contact
             if side is None:
-                side = self._foot_side.get(contact.collisionObject2.getShapeFrame().asShapeNode().getBodyNode().getName())
-                sign = -1.0
+                side = self._foot_shapes.get(contact.collisionObject2.getShapeFrame())
+                force, normal = -force, -normal
             if side is not None:
-                found.append((side, sign * np.asarray(contact.force), sign * np.asarray(contact.normal), np.asarray(contact.point)))
+                found.append(Contact(side, force, normal, np.asarray(contact.point), float(force @ normal)))
         return found
 
     def contacts(self) -> dict[str, FootContact]:
         out = {side: FootContact() for side in SIDES}
-        for side, force, normal, point in self._contacts:
-            foot = out[side]
+        for contact in self._contacts:
+            foot = out[contact.side]
             foot.in_contact = True
-            foot.normal_force += float(force @ normal)
-            foot.force = foot.force + force
-            foot.point = point.copy()
+            foot.normal_force += contact.load
+            foot.force = foot.force + contact.force
+            foot.point = contact.point.copy()
         return out
 
     def _torsional_friction(self) -> None:
@@ -165,9 +186,9 @@ class DartBackend(Backend):
         foot_torsional_friction x normal force (Coulomb). Without it the torso yawed 3.1 rad in 20 s
         stepping in place (0.14 rad on MuJoCo) and fell after 2.7 s at alpha = 0.3 m."""
         loads: dict[str, tuple[float, np.ndarray]] = {}
-        for side, force, normal, _ in self._contacts:
-            load, axis = loads.get(side, (0.0, np.zeros(3)))
-            loads[side] = (load + float(force @ normal), axis + normal)
+        for contact in self._contacts:
+            load, axis = loads.get(contact.side, (0.0, np.zeros(3)))
+            loads[contact.side] = (load + contact.load, axis + contact.normal)
         if not loads:
             return
         inverse_mass, velocities = self.skeleton.getInvMassMatrix(), self.skeleton.getVelocities()
