@@ -71,6 +71,15 @@ def build_parser() -> argparse.ArgumentParser:
     report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md")
     report.add_argument("out", type=Path, nargs="?", default=Path("out"), help="results folder")
     sweep_cli.register(commands)
+    speed = commands.add_parser(
+        "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel",
+        description="The flat scenario per engine, one engine after the other: the engine stepping alone (a closed-loop run's "
+        "torques replayed, no controller), the closed loop with the compiled kernel and with the Python kernel: "
+        "microseconds per control tick, real-time factor, where the time goes, and the ratios. Timings are this machine's.",
+    )
+    speed.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
+    speed.add_argument("--duration", type=_positive_float, default=10.0, help="simulated seconds per measurement")
+    speed.add_argument("--dt", type=_positive_float, default=0.001, help="engine time step [s]; the controller runs at 1 kHz")
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop")
     validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"])
     validate.add_argument("--out", type=Path, default=Path("out"), help="results folder (writes DIR/validation/)")
@@ -192,6 +201,22 @@ def command_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_speed(args: argparse.Namespace) -> int:
+    from .speed import config, measure_apart, report
+
+    config(args.engine if args.engine != "all" else sorted(ENGINES)[0], args.duration, args.dt)  # a bad dt stops here
+    failed = 0
+    for engine in sweep_cli.available_engines(args.engine):
+        try:
+            loops = measure_apart(engine, args.duration, args.dt)
+        except Exception as error:  # that engine's measurement, not the others'
+            print(f"{engine}: failed: {type(error).__name__}: {error}\n")
+            failed += 1
+            continue
+        print(report(engine, args.duration, args.dt, loops) + "\n")
+    return 1 if failed else 0
+
+
 def command_validate(args: argparse.Namespace) -> int:
     from reports.validation import ValidationParams, validate
     from reports.tables import write_table
@@ -214,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep}[args.command](args)
+        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed}[args.command](args)
     except (ValueError, EngineUnavailable, KernelUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2

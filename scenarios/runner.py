@@ -119,6 +119,14 @@ def calibrate_noise(config: RunConfig) -> tuple[float, float]:
     return float(ts[q_columns].abs().to_numpy().max()), float(ts[dq_columns].abs().to_numpy().max())
 
 
+def initial_state(config: RunConfig, model: BipedModel) -> tuple[np.ndarray, np.ndarray]:
+    """Where a run starts: standing at the controller's CoM height, with the scenario's base velocity."""
+    q0 = model.standing_configuration(config.resolved_controller().com_height)
+    v0 = np.zeros(model.nv)
+    v0[:3] = config.scenario.initial_base_velocity  # the standing pose has a level, unrotated base
+    return q0, v0
+
+
 def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     """Run the closed loop for the scenario's duration or until the robot falls."""
     backend_type = backend_class(config.engine)
@@ -130,10 +138,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     placer = ObstaclePlacer(scenario.obstacle) if scenario.obstacle else None
     backend = backend_type(config.robot, scenario.world(), config.dt)
     try:
-        q0 = model.standing_configuration(controller_params.com_height)
-        v0 = np.zeros(model.nv)
-        v0[:3] = scenario.initial_base_velocity  # the standing pose has a level, unrotated base
-        backend.set_state(q0, v0)
+        backend.set_state(*initial_state(config, model))
         controller = make_controller(model, controller_params)
         bar = tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False)
         series, fall_time, wall_time = closed_loop(
@@ -274,4 +279,4 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown cpu"
 
 
-__all__ = ["RunConfig", "RunResult", "simulate", "failed_summary"]
+__all__ = ["RunConfig", "RunResult", "failed_summary", "initial_state", "simulate"]

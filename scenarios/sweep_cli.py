@@ -49,7 +49,9 @@ def command_sweep(args: argparse.Namespace) -> int:
         return 2
 
 
-def _engines(choice: str) -> list[str]:
+def available_engines(choice: str) -> list[str]:
+    """The engine chosen (its package missing: EngineUnavailable), or of all engines those whose
+    package imports, the others said and skipped."""
     if choice != "all":
         backend_class(choice)  # a missing engine package fails here, before anything runs
         return [choice]
@@ -77,7 +79,7 @@ def _sweep(args: argparse.Namespace) -> int:
             raise ValueError("--scheduler is a Dask scheduler: use it with --executor dask")
         check_scheduler_address(args.scheduler)
     kind = args.executor or ("dask" if args.scheduler else "local")
-    sweep_id, searches = plan(args.kind, _engines(args.engine), cli.parse_assignments(args.assignments), args.seed, args.dt, args.sweep_id)
+    sweep_id, searches = plan(args.kind, available_engines(args.engine), cli.parse_assignments(args.assignments), args.seed, args.dt, args.sweep_id)
     check_writable(args.out)
     setup = time.perf_counter()
     with _executor(kind, args) as executor:
