@@ -11,6 +11,7 @@ ENGINES: dict[str, tuple[str, str, str]] = {
     "mujoco": ("backends.mujoco_backend", "MujocoBackend", "mujoco"),
     "pybullet": ("backends.pybullet_backend", "PybulletBackend", "pybullet"),
     "dart": ("backends.dart_backend", "DartBackend", "dartpy"),
+    "drake": ("backends.drake_backend", "DrakeBackend", "drake"),
 }
 
 

@@ -1,0 +1,298 @@
+"""Drake adapter (pydrake MultibodyPlant, discrete).
+
+Translation notes: the URDF string is parsed into a discrete MultibodyPlant (time step = dt) beside
+a SceneGraph. The torso, the URDF root, becomes a free body whose QuaternionFloatingJoint has
+positions [quat wxyz, xyz of the torso link frame] and velocities [angular, linear velocity of the
+torso frame origin], both in the WORLD frame, so the base block maps as
+v_drake = [[0, R], [R, 0]] v_pinocchio (as DART's). The fixed ankles stay welded bodies of their
+own; joints and bodies are found by name. Drake's URDF parser makes actuators only from
+<transmission> elements, which the URDF has none of, so one JointActuator per actuated joint is
+added here, without an effort limit (torques are not clamped, as in MuJoCo and PyBullet). The
+URDF's position limits are enforced by the contact solver; its velocity limits are not.
+
+Stepping: the plant's periodic discrete update is evaluated and written back to the context. The
+output ports are not sampled, so the contact results are evaluated from the state and inputs of the
+step being taken, before its result is written back: the same solver pass as the update (one cache
+entry), the contacts of the last step as the other engines report them. (After a Simulator step
+the port would solve the next step's contact problem again, for the new state.) Inputs are written
+into the ports' fixed values in place (a new FixValue each step cost 4-16 us): joint torques into
+the actuation port; `apply_force` into the applied spatial force port, for exactly the next step.
+
+Contact: point contact (the URDF declares no hydroelastic properties; a hydroelastic foot would
+make its yaw friction a function of its pressure patch, not the robot's coefficient), Drake's
+default point-contact material (1e6 N/m per geometry, combined in series; Hunt-Crossley
+dissipation 50 s/m, or for "sap" a 0.1 s relaxation time), solved with the discrete approximation
+`approximation`, by default "lagged", Drake's default: the convex SAP solver, Hunt-Crossley
+dissipation, the friction bound from the previous step's normal force. All four walk alike (flat
+20 s: 90 steps, 0.220-0.221 s swing, 1.7 mm z band); "tamsi" costs about a third per step (~45
+against ~110-150 us for the update while walking) but is not convex and is deprecated for removal
+from Drake after 2026-09.
+The ground is a half space, top face z = 0; a box is a massless body welded to an anchor frame on
+the world, moved by that frame's pose in the context (anchored geometry moved in the context with
+SceneGraph.ChangeShape touched nothing afterwards, at its old place or its new, in Drake 1.51).
+Only the feet collide. Friction: the ground-foot (box-foot) coefficient is the scenario's surface
+friction whatever Drake's combination rule, 2 a b / (a + b): the feet get the largest surface
+coefficient and each surface the one that combines with it to its own (`_surface`). Drake's point
+contact has no torsional friction, so the adapter adds the robot's `foot_torsional_friction` as a
+Coulomb torque about the contact normal, as on DART (`_torsional_friction`;
+`torsional_friction=False` shows Drake without it).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from importlib import metadata
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.geometry import AddContactMaterial, Box as BoxShape, HalfSpace, ProximityProperties, RoleAssign
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    ContactResults,
+    CoulombFriction,
+    ExternallyAppliedSpatialForce,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable, SpatialInertia
+from pydrake.systems.framework import DiagramBuilder
+from scipy.linalg.lapack import dposv
+
+from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
+
+from .base import Backend, FootContact, World, rotation_from_xyzw
+
+DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")  # MultibodyPlantConfig's names
+
+# Said once per process on registering the ground; the robot has no deformable bodies.
+logging.getLogger("drake").addFilter(lambda record: not record.getMessage().startswith("Rigid (non-deformable) half spaces"))
+
+
+class Contact(NamedTuple):  # a tuple: a frozen dataclass costs microseconds to build
+    """One contact of a foot in the last step."""
+
+    side: str
+    force: np.ndarray  # on the foot, world frame
+    normal: np.ndarray  # unit, towards the foot
+    point: np.ndarray
+    load: float  # the force along the normal
+
+
+class DrakeBackend(Backend):
+    name = "drake"
+    package = "drake"
+
+    def __init__(
+        self,
+        robot: BipedDescription,
+        world: World,
+        dt: float,
+        approximation: str = "lagged",
+        torsional_friction: bool = True,
+    ):
+        super().__init__(robot, world, dt)
+        if approximation not in DISCRETE_APPROXIMATIONS:
+            raise ValueError(f"unknown discrete approximation {approximation!r}; choose from {', '.join(DISCRETE_APPROXIMATIONS)}")
+        self.approximation = approximation
+        self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
+        builder = DiagramBuilder()
+        config = MultibodyPlantConfig(
+            time_step=dt, contact_model="point", discrete_contact_approximation=approximation, use_sampled_output_ports=False
+        )
+        plant, scene_graph = AddMultibodyPlant(config, builder)
+        self.plant = plant
+        (self._robot_instance,) = Parser(plant).AddModelsFromString(robot.to_urdf(), "urdf")
+        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -world.gravity])
+        joints = [plant.GetJointByName(name) for name in ACTUATED_JOINTS]
+        for joint in joints:  # in ACTUATED_JOINTS order: the actuation vector is tau itself
+            plant.AddJointActuator(joint.name(), joint, math.inf)
+
+        foot_mu = max([world.ground_friction, *(box.friction for box in world.boxes)])
+        self._feet = {side: plant.GetBodyByName(foot_link(side)) for side in SIDES}
+        inspector = scene_graph.model_inspector()
+        for body in self._feet.values():
+            for geometry in plant.GetCollisionGeometriesForBody(body):
+                properties = ProximityProperties(inspector.GetProximityProperties(geometry))
+                properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(foot_mu, foot_mu))
+                scene_graph.AssignRole(plant.get_source_id(), geometry, properties, RoleAssign.kReplace)
+        ground_pose = HalfSpace.MakePose([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+        plant.RegisterCollisionGeometry(plant.world_body(), ground_pose, HalfSpace(), "ground", _surface(world.ground_friction, foot_mu))
+        boxes = plant.AddModelInstance("boxes")
+        self._box_anchors = []
+        for i, box in enumerate(world.boxes):
+            anchor = plant.AddFrame(FixedOffsetFrame(f"box{i}_anchor", plant.world_frame(), RigidTransform(list(box.center))))
+            body = plant.AddRigidBody(f"box{i}", boxes, SpatialInertia.Zero())
+            plant.WeldFrames(anchor, body.body_frame())
+            plant.RegisterCollisionGeometry(body, RigidTransform(), BoxShape(*box.size), f"box{i}", _surface(box.friction, foot_mu))
+            self._box_anchors.append(anchor)
+        plant.Finalize()
+        self._diagram = builder.Build()
+        self._root_context = self._diagram.CreateDefaultContext()
+        self.context = context = plant.GetMyMutableContextFromRoot(self._root_context)
+
+        self._torso = torso = plant.GetBodyByName("torso")
+        if not torso.is_floating_base_body():
+            raise RuntimeError("Drake did not make the torso a floating body")
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        p, w = torso.floating_positions_start(), nq + torso.floating_velocities_start_in_v()
+        # The contract's q and v, gathered from Drake's [q, v] in one index each: xyz, the quaternion's
+        # wxyz read as xyzw, joints; linear then angular velocity (still world frame), joint rates.
+        self._q_from = np.array([p + 4, p + 5, p + 6, p + 1, p + 2, p + 3, p, *(joint.position_start() for joint in joints)])
+        self._v_from = np.array([w + 3, w + 4, w + 5, w, w + 1, w + 2, *(nq + joint.velocity_start() for joint in joints)])
+        self._x = np.zeros(nq + nv)
+        self._actuation = plant.get_actuation_input_port().FixValue(context, np.zeros(len(ACTUATED_JOINTS)))
+        self._applied = plant.get_applied_spatial_force_input_port().FixValue(context, [])
+        self._spin = plant.get_applied_generalized_force_input_port().FixValue(context, np.zeros(nv))
+        self._contact_results = plant.get_contact_results_output_port()
+        self._pending: list[ExternallyAppliedSpatialForce] = []
+        self._pushed = False  # the spatial force port holds a force to clear at the next step
+        self._spinning = False  # the generalized force port holds a torsional friction torque
+        self._foot_bodies = {body.index(): side for side, body in self._feet.items()}
+        self._contacts: list[Contact] = []
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        R = rotation_from_xyzw(q[3:7])
+        x, q_at, v_at = self._x, self._q_from, self._v_from
+        x[q_at], x[v_at[:3]], x[v_at[3:6]], x[v_at[6:]] = q, R @ v[:3], R @ v[3:6], v[6:]
+        self.plant.SetPositionsAndVelocities(self.context, x)
+        self._contacts = []  # the last step's contacts belong to a state that no longer exists
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        x = self.plant.GetPositionsAndVelocities(self.context)
+        q, v = x[self._q_from], x[self._v_from]
+        v[:6] = (v[:6].reshape(2, 3) @ rotation_from_xyzw(q[3:7])).ravel()  # rows x^T R = (R^T x)^T: into the base frame
+        return q, v
+
+    def step(self, tau: np.ndarray) -> None:
+        context = self.context
+        self._actuation.GetMutableData().get_mutable_value().SetFromVector(tau)
+        if self._pending or self._pushed:
+            self._applied.GetMutableData().set_value(self._pending)
+            self._pushed, self._pending = bool(self._pending), []
+        if self.torsional_friction:
+            self._torsional_friction()
+        update = self.plant.EvalUniquePeriodicDiscreteUpdate(context)
+        self._contacts = self._read_contacts(self._contact_results.Eval(context))
+        context.SetDiscreteState(update)
+
+    def _read_contacts(self, results: ContactResults) -> list[Contact]:
+        """Each foot contact of the step being taken; read once per step, each pybind call costs ~0.5 us."""
+        found, feet = [], self._foot_bodies
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            # contact_force acts on body B; nhat_BA_W points from B into A.
+            force, nhat = info.contact_force(), info.point_pair().nhat_BA_W
+            side = feet.get(info.bodyB_index())
+            if side is not None:
+                found.append(Contact(side, force, -nhat, info.contact_point(), -float(force @ nhat)))
+            elif (side := feet.get(info.bodyA_index())) is not None:
+                found.append(Contact(side, -force, nhat, info.contact_point(), -float(force @ nhat)))
+        return found
+
+    def contacts(self) -> dict[str, FootContact]:
+        out = {side: FootContact() for side in SIDES}
+        for contact in self._contacts:
+            foot = out[contact.side]
+            foot.in_contact = True
+            foot.normal_force += contact.load
+            foot.force = foot.force + contact.force
+            foot.point = contact.point.copy()
+        return out
+
+    def _torsional_friction(self) -> None:
+        """Drake's point contact has no torsional friction, so the adapter supplies the robot's, as the
+        DART adapter does: about each stance foot's contact normal (from the last step's contacts), the
+        torque that stops the foot's spin within this step, bounded by foot_torsional_friction x normal
+        force (Coulomb), as a generalized force J_spin^T torque for this step. Without it the torso
+        yawed 3.2 rad in 20 s stepping in place (0.03 rad with it, as on DART and PyBullet)."""
+        loads: dict[str, tuple[float, np.ndarray]] = {}
+        for contact in self._contacts:
+            load, axis = loads.get(contact.side, (0.0, np.zeros(3)))
+            loads[contact.side] = (load + contact.load, axis + contact.normal)
+        if not loads:
+            if self._spinning:
+                self._spin.GetMutableData().get_mutable_value().SetFromVector(np.zeros(self.plant.num_velocities()))
+                self._spinning = False
+            return
+        plant, context = self.plant, self.context
+        mass_matrix, velocities, world = plant.CalcMassMatrix(context), plant.GetVelocities(context), plant.world_frame()
+        generalized = np.zeros(len(velocities))
+        for side, (load, axis) in loads.items():
+            length = math.sqrt(axis @ axis)
+            if load <= 0.0 or length < 1e-9:  # opposing normals (a foot wedged at a box edge): no single axis
+                continue
+            frame = self._feet[side].body_frame()
+            j = (axis / length) @ plant.CalcJacobianAngularVelocity(context, JacobianWrtVariable.kV, frame, world, world)
+            mobility = float(j @ dposv(mass_matrix, j)[1])  # spin rate = j v, 1 / mobility its inertia; LAPACK: 5x less than numpy's solve
+            if not mobility > 1e-12:
+                continue
+            limit = self.robot.foot_torsional_friction * load
+            torque = max(-limit, min(limit, -float(j @ velocities) / (mobility * self.dt)))
+            if math.isfinite(torque):  # a diverging state is the runner's to report
+                generalized += torque * j
+        self._spin.GetMutableData().get_mutable_value().SetFromVector(generalized)
+        self._spinning = True
+
+    def apply_force(self, link: str, force: np.ndarray, point: np.ndarray) -> None:
+        applied = ExternallyAppliedSpatialForce()
+        applied.body_index = self.plant.GetBodyByName(link).index()
+        applied.p_BoBq_B = np.asarray(point, float)
+        applied.F_Bq_W = SpatialForce(np.zeros(3), np.asarray(force, float))
+        self._pending.append(applied)
+
+    def move_box(self, index: int, center: np.ndarray) -> None:
+        self._box_anchors[index].SetPoseInParentFrame(self.context, RigidTransform(np.asarray(center, float)))
+
+    def version(self) -> str:
+        return metadata.version("drake")
+
+    def settings(self) -> dict[str, object]:
+        return {
+            "dt": self.dt,
+            "contact_model": "point",
+            "discrete_approximation": self.approximation,
+            "point_contact": "Drake's defaults: 1e6 N/m per geometry, Hunt-Crossley 50 s/m (SAP: relaxation 0.1 s)",
+            "friction": "the surface's coefficient (the feet's combined to it)",
+            "torsional_friction": "added by the adapter (Drake's point contact has none)" if self.torsional_friction else "none",
+        }
+
+    def _velocity_map(self) -> np.ndarray:
+        """T with v_drake = T v_pinocchio."""
+        R = self._torso.EvalPoseInWorld(self.context).rotation().matrix()
+        w = self._torso.floating_velocities_start_in_v()
+        n = self.plant.num_positions()
+        T = np.zeros((self.plant.num_velocities(), 6 + len(ACTUATED_JOINTS)))
+        T[w : w + 3, 3:6], T[w + 3 : w + 6, :3] = R, R
+        T[self._v_from[6:] - n, 6 + np.arange(len(ACTUATED_JOINTS))] = 1.0
+        return T
+
+    def mass_matrix(self) -> np.ndarray:
+        T = self._velocity_map()
+        return T.T @ self.plant.CalcMassMatrix(self.context) @ T
+
+    def gravity_torques(self) -> np.ndarray:
+        # Drake's gravity force is on the right-hand side (M vdot + C = tau_g + tau): g = -tau_g.
+        return -self._velocity_map().T @ self.plant.CalcGravityGeneralizedForces(self.context)
+
+    def total_mass(self) -> float:
+        return float(self.plant.CalcTotalMass(self.context, [self._robot_instance]))
+
+    def center_of_mass(self) -> np.ndarray:
+        return np.asarray(self.plant.CalcCenterOfMassPositionInWorld(self.context, [self._robot_instance]))
+
+    def link_state(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        body = self.plant.GetBodyByName(link)
+        pose, velocity = body.EvalPoseInWorld(self.context), body.EvalSpatialVelocityInWorld(self.context)
+        return np.asarray(pose.translation()), np.asarray(velocity.translational())
+
+
+def _surface(friction: float, foot_friction: float) -> ProximityProperties:
+    """A world surface whose pair with the feet has `friction`: Drake combines coefficients a and b as
+    2 a b / (a + b), which is `friction` for b = friction a / (2 a - friction) (a >= friction)."""
+    coefficient = friction * foot_friction / (2 * foot_friction - friction) if friction > 0 else 0.0
+    properties = ProximityProperties()
+    AddContactMaterial(properties=properties, friction=CoulombFriction(coefficient, coefficient))
+    return properties
