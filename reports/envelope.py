@@ -173,7 +173,8 @@ def survival_limits(table: pd.DataFrame, level: str) -> pd.DataFrame:
 def speed_accuracy(table: pd.DataFrame) -> Figure:
     """Left: real-time factor against the time step. Right: CoM divergence from the finest step
     (RMS over the run) against real-time factor, each point labelled with its step; a cross is a
-    run that fell. The reference run itself (divergence 0) is left off the log axis."""
+    run that fell, a ring a step longer than the control period, where the controller ran at the
+    step's rate. The reference run itself (divergence 0) is left off the log axis."""
     fig = Figure(layout="constrained", figsize=(11, 4.2))
     speed, accuracy = fig.subplots(1, 2)
     for engine, runs in table[table["status"] == "ok"].groupby("engine", sort=True):
@@ -186,6 +187,11 @@ def speed_accuracy(table: pd.DataFrame) -> Figure:
         falls = compared[compared["fell"].astype(bool)]
         accuracy.scatter(falls["real_time_factor"], falls["com_rms_divergence"], color=color, marker="x", s=90, zorder=3)
         speed.scatter(runs["dt_ms"][fell], runs["real_time_factor"][fell], color=color, marker="x", s=90, zorder=3)
+        slow = runs[runs["controller_at_step_rate"].astype(bool)] if "controller_at_step_rate" in runs else runs.iloc[:0]
+        ring = dict(facecolors="none", edgecolors=color, marker="o", s=160, zorder=3)
+        speed.scatter(slow["dt_ms"], slow["real_time_factor"], **ring)
+        slow = slow[slow["dt"] > slow["reference_dt"]]
+        accuracy.scatter(slow["real_time_factor"], slow["com_rms_divergence"], **ring)
         for _, r in compared.iterrows():
             accuracy.annotate(f"{r['dt_ms']:g} ms", (r["real_time_factor"], r["com_rms_divergence"]),
                               textcoords="offset points", xytext=(4, 4), fontsize="x-small", color=color)

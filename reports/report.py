@@ -69,8 +69,12 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),
 )
 SPEED_COLUMNS: tuple[Column, ...] = (
-    ("controller tick median [us]", lambda r: r.get("tick_us_median"), "{:.1f}"),
-    ("controller tick p99 [us]", lambda r: r.get("tick_us_p99"), "{:.1f}"),
+    ("control rate [Hz]", lambda r: r.get("control_rate"), "{:g}"),
+    *(
+        (f"{part} {stat} [us]", lambda r, key=f"{column}_{stat}": r.get(key), "{:.1f}")
+        for part, column in (("engine step", "engine_step_us"), ("controller", "controller_us"), ("overhead", "overhead_us"))
+        for stat in ("median", "p99")
+    ),
     ("real-time factor", lambda r: r.get("real_time_factor"), "{:.2f}"),
     ("wall time [s]", lambda r: r.get("wall_time"), "{:.1f}"),
 )
@@ -238,7 +242,11 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
             ]
     for sweep_id, table in sweeps.get("dt", []):
         blocks.append(
-            Image(plots._png(envelope.speed_accuracy(table), params), f"{sweep_id}: flat scenario, real-time factor against CoM divergence from the finest time step.")
+            Image(
+                plots._png(envelope.speed_accuracy(table), params),
+                f"{sweep_id}: flat scenario, real-time factor against CoM divergence from the finest engine time step, the "
+                "controller at 1 kHz; ringed: steps longer than 1 ms, where the controller ran at the step's rate.",
+            )
         )
     return blocks
 

@@ -21,4 +21,9 @@ def substeps(rate: float, dt: float) -> int:
     return n
 
 
-__all__ = ["TOLERANCE", "substeps"]
+def at_step_rate(rate: float, dt: float) -> bool:
+    """The engine step is longer than the control period: the controller runs once a step, slower than `rate`."""
+    return dt > (1.0 + TOLERANCE) / rate
+
+
+__all__ = ["TOLERANCE", "at_step_rate", "substeps"]

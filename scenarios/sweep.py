@@ -14,8 +14,9 @@ from them land in DIR/sweeps/<sweep_id>.{parquet,csv}.
   5 s instead of the paper scenario's 20 s: a shorter run per probe, and a push that is not
   absorbed within 5 s is not a recovery in a few steps either.
 - obstacle, noise: box height / noise scale raised until the first fall, per engine.
-- dt: the flat scenario at several time steps: real-time factor against CoM divergence from the
-  finest step.
+- dt: the flat scenario at several engine time steps under the same 1 kHz controller (a step
+  longer than 1 ms runs it at the step's rate): real-time factor against CoM divergence from the
+  finest step, so that the curve measures the engines, not the controller's sampling.
 """
 
 from __future__ import annotations
@@ -37,11 +38,13 @@ from core_controller.controller import ControllerParams, require_kernel
 from core_controller.robot import BipedDescription
 from reports.tables import write_table
 
+from . import control_rate
 from .definitions import SCENARIOS, Push, Scenario
 from .executors import Executor, Summary
 from .parameters import override, param
 from .results import append_results
 from .runner import RunConfig
+from .timeseries import TIMING_COLUMNS
 
 PAPER_IMPULSE = Push().impulse  # [N*s] 2100 N for 2 ms, on the right side of the torso
 MOMENTS = {0.2: "early", 0.5: "mid", 0.8: "late"}  # swing phase -> name in tags and tables
@@ -306,7 +309,9 @@ class DtGrid(Search):
                 "fell": s["fell"],
                 "fall_time": s.get("fall_time"),
                 "real_time_factor": s.get("real_time_factor"),
-                "tick_us_median": s.get("tick_us_median"),
+                **{f"{column}_median": s.get(f"{column}_median") for column in TIMING_COLUMNS},
+                "control_rate": 1.0 / config.control_period,
+                "controller_at_step_rate": control_rate.at_step_rate(config.controller.rate, config.dt),
                 "com_rms_divergence": rms,
                 "com_max_divergence": peak,
                 "reference_dt": ran[0].dt if ran else None,
@@ -340,7 +345,10 @@ class NoiseSweep:
 
 @dataclass(frozen=True)
 class DtSweep:
-    steps: tuple[float, ...] = param((0.00025, 0.0005, 0.001, 0.002, 0.004), "s", "engine and control time steps; the finest is the reference")
+    steps: tuple[float, ...] = param(
+        (0.00025, 0.0005, 0.001, 0.002, 0.004), "s",
+        "engine time steps under the controller at controller.rate (those longer than its period run it at the step's rate); the finest is the reference",
+    )
 
 
 def push_searches(base: RunConfig, params: PushSweep) -> list[Search]:

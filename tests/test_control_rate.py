@@ -11,7 +11,7 @@ import pytest
 from backends.mujoco_backend import MujocoBackend
 from core_controller.controller import ControllerParams
 from scenarios.cli import main
-from scenarios.control_rate import substeps
+from scenarios.control_rate import at_step_rate, substeps
 from scenarios.definitions import Push, get_scenario
 from scenarios.runner import RunConfig, simulate
 
@@ -43,6 +43,11 @@ def test_bad_rate_and_step_exit_2_before_anything_is_written(tmp_path, capsys, a
     assert main([*args, "--out", str(out), "--no-progress"]) == 2
     assert "does not divide the control period" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("dt, expected", [(0.001, False), (0.0010000001, False), (0.0005, False), (0.002, True), (0.0015, True)])
+def test_a_step_longer_than_the_period_runs_the_controller_at_the_step_rate(dt, expected):
+    assert at_step_rate(1000.0, dt) is expected
 
 
 def test_torque_is_held_over_the_substeps_and_the_push_acts_at_each_step(monkeypatch):

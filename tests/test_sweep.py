@@ -113,6 +113,9 @@ def test_local_pool_and_dask_give_the_same_rows(tmp_path):
     push = tables["local"]["push-envelope"].iloc[0]
     assert push["runs"] >= 2 and push["verify_impulse"] == PAPER_IMPULSE and push["smallest_failed_impulse"] - push["largest_recovered_impulse"] <= 2
     pd.testing.assert_frame_equal(results["local"][KEY_FIGURES], results["dask"][KEY_FIGURES])
+    dt = tables["local"]["dt-accuracy"].set_index("dt")  # the controller at 1 kHz, the 2 ms step at its own rate
+    assert dt["control_rate"].to_dict() == {0.001: 1000.0, 0.002: 500.0}
+    assert dt["controller_at_step_rate"].to_dict() == {0.001: False, 0.002: True}
     rows = results["local"]
     assert set(rows["sweep_id"]) == {"push-envelope-same", "dt-accuracy-same"}
     assert "mujoco__push__push-envelope-same__push_dir090_mid_imp4.20" in set(rows["run"])  # the sweep id is in the name
@@ -205,9 +208,11 @@ def test_envelope_figures_and_table_from_sweep_tables():
     assert envelope.survival_limits(ladder, "obstacle_height").iloc[0].tolist() == ["mujoco", 0.01, 0.02]
     dt = pd.DataFrame({"engine": ["mujoco"] * 3, "dt": [0.00025, 0.001, 0.004], "dt_ms": [0.25, 1.0, 4.0], "status": ["ok"] * 3,
                        "fell": [False, False, True], "real_time_factor": [0.5, 2.0, 6.0], "com_rms_divergence": [0.0, 1e-3, 2e-2],
-                       "reference_dt": [0.00025] * 3})
+                       "reference_dt": [0.00025] * 3, "controller_at_step_rate": [False, False, True]})
     for fig in (envelope.push_envelope(push, ["mid"]), envelope.survival_curve(ladder, "obstacle_height"), envelope.speed_accuracy(dt)):
         assert _png(fig).startswith(b"\x89PNG")
+    rings = [c for ax in envelope.speed_accuracy(dt).axes for c in ax.collections if not c.get_facecolor().any()]
+    assert [ring.get_offsets().tolist() for ring in rings] == [[[4.0, 6.0]], [[6.0, 2e-2]]]  # the 4 ms point, in both panels
     wider = push.assign(largest_recovered_impulse=push["largest_recovered_impulse"] + 3.0)
     both = envelope.envelope_comparison([("push-envelope-ref", push), ("push-envelope-hip", wider)]).set_index("direction_deg")
     assert both.loc[90.0, "mujoco (push-envelope-hip)"] - both.loc[90.0, "mujoco (push-envelope-ref)"] == pytest.approx(3.0)
