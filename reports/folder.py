@@ -4,7 +4,6 @@ becomes a note, and the report says what is missing instead of failing."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -13,7 +12,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from backends import ENGINES
-from scenarios.results import RESULTS_PARQUET, result_row
+from scenarios.results import RESULTS_PARQUET, ResultsUnreadable, read_results, read_summary, result_row
 
 VALIDATION_TABLES = ("model_agreement", "open_loop_divergence", "closed_loop")
 
@@ -35,10 +34,7 @@ class Run:
 
     @cached_property
     def summary(self) -> dict | None:
-        try:
-            return json.loads((self.folder / "summary.json").read_text())
-        except (OSError, ValueError):
-            return None
+        return read_summary(self.folder)
 
     @property
     def has_timeseries(self) -> bool:
@@ -114,19 +110,20 @@ def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:
 
 def _read_table(out: Path, notes: list[str]) -> pd.DataFrame:
     """results.parquet; without it, the rows rebuilt from the run folders' summaries."""
-    path = out / RESULTS_PARQUET
     try:
-        return pd.read_parquet(path)
-    except FileNotFoundError:
+        table = read_results(out)
+        if (out / RESULTS_PARQUET).exists():
+            return table
         notes.append(f"{RESULTS_PARQUET} is missing: the tables are rebuilt from runs/*/summary.json.")
-    except Exception as error:
-        notes.append(f"{RESULTS_PARQUET} is unreadable ({type(error).__name__}: {error}): the tables are rebuilt from runs/*/summary.json.")
+    except ResultsUnreadable as error:
+        notes.append(f"{RESULTS_PARQUET} is unreadable ({error.reason}): the tables are rebuilt from runs/*/summary.json.")
     rows = []
     for summary_path in sorted((out / "runs").glob("*/summary.json")):
-        try:
-            rows.append(result_row(json.loads(summary_path.read_text())))
-        except (OSError, ValueError):
-            notes.append(f"{summary_path.relative_to(out)} is unreadable.")
+        summary = read_summary(summary_path.parent)
+        if summary is None:
+            notes.append(f"{summary_path.relative_to(out)} is unreadable or not a run's summary.")
+        else:
+            rows.append(result_row(summary))
     return pd.DataFrame(rows)
 
 

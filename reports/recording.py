@@ -10,8 +10,6 @@ never one call per tick: recording a 300 s run must cost a small part of running
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -27,7 +25,9 @@ from scipy.spatial.transform import Rotation
 
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, BipedDescription
+from scenarios.files import atomic_write
 from scenarios.metrics import stance_changes
+from scenarios.results import read_summary
 
 from . import layout
 from .blueprint import blueprint
@@ -80,31 +80,25 @@ def write_comparisons(out: Path) -> list[Path]:
     """DIR/compare/<scenario>.rrd for every scenario with recordings in DIR/runs/."""
     by_scenario: dict[str, list[Path]] = {}
     for recording in sorted(out.glob("runs/*/recording.rrd")):
-        try:
-            scenario = str(json.loads((recording.parent / "summary.json").read_text())["scenario"])
-        except (OSError, ValueError, KeyError):
-            continue
-        by_scenario.setdefault(scenario, []).append(recording)
+        summary = read_summary(recording.parent)
+        if summary is not None and isinstance(summary.get("scenario"), str):
+            by_scenario.setdefault(summary["scenario"], []).append(recording)
     return [write_comparison(paths, out / "compare" / f"{scenario}.rrd", scenario) for scenario, paths in sorted(by_scenario.items())]
 
 
 def _write_atomically(path: Path, scenario: str, recording_id: str, fill: Callable[[rr.RecordingStream], None]) -> None:
-    """A recording with the blueprint as its default, under a temporary name until complete: the
-    file appears whole or not at all."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    rec = rr.RecordingStream(layout.application_id(scenario), recording_id=recording_id)
-    try:
+    """A recording with the blueprint as its default, whole or not at all (scenarios.files)."""
+
+    def write(tmp: Path) -> None:
+        rec = rr.RecordingStream(layout.application_id(scenario), recording_id=recording_id)
         try:
             rec.save(tmp, default_blueprint=blueprint())
             fill(rec)
             rec.flush()
         finally:
             rec.disconnect()
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+
+    atomic_write(path, write)
 
 
 def _log_run(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, robot: BipedDescription, params: RecordingParams) -> None:
@@ -308,7 +302,9 @@ def robot_from_params(params: dict) -> BipedDescription:
 
 def record_run_folder(folder: Path, params: RecordingParams = RecordingParams()) -> float:
     """(Re)write `folder/recording.rrd` from the run's summary.json and timeseries.parquet."""
-    summary = json.loads((folder / "summary.json").read_text())
+    summary = read_summary(folder)
+    if summary is None:
+        raise ValueError(f"{folder}: no readable summary.json")
     timeseries = pd.read_parquet(folder / "timeseries.parquet")
     return write_recording(folder / "recording.rrd", summary, timeseries, robot_from_params(summary.get("params") or {}), params)
 
@@ -319,8 +315,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--compare", type=Path, metavar="DIR", help="then merge DIR/runs/*/recording.rrd per scenario into DIR/compare/")
     args = parser.parse_args(argv)
     for folder in args.folders:
-        if not (folder / "timeseries.parquet").exists():
-            print(f"{folder}: no timeseries.parquet (a failed run?), skipped")
+        if not (folder / "timeseries.parquet").exists() or read_summary(folder) is None:
+            print(f"{folder}: no timeseries.parquet or no readable summary.json (a failed run?), skipped")
             continue
         seconds = record_run_folder(folder)
         print(f"{folder / 'recording.rrd'}: {seconds:.2f} s, {(folder / 'recording.rrd').stat().st_size / 1e6:.1f} MB")

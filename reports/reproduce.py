@@ -9,20 +9,12 @@ from collections.abc import Iterable, Mapping
 
 from backends import ENGINES
 from scenarios.definitions import SCENARIOS
+from scenarios.naming import differences
 from scenarios.runner import RunConfig
 
 from .folder import ResultsFolder
 
 DIR = "DIR"  # placeholder for the results folder in the commands
-
-
-def _flatten(value: object, prefix: str = "") -> dict[str, object]:
-    if isinstance(value, Mapping):
-        out: dict[str, object] = {}
-        for key, item in value.items():
-            out |= _flatten(item, f"{prefix}{key}.")
-        return out
-    return {prefix[:-1]: list(value) if isinstance(value, tuple) else value}
 
 
 def _text(value: object) -> str:
@@ -34,22 +26,14 @@ def run_options(engine: str, scenario: str, params: Mapping[str, object]) -> lis
     version does not define."""
     if scenario not in SCENARIOS:
         return None
-    default = _flatten(RunConfig(engine, SCENARIOS[scenario]).params())
-    actual = _flatten(params)
     options: list[str] = []
-    for key in sorted(actual):
-        value = actual[key]
-        if key in ("engine", "scenario.name", "scenario.description") or default.get(key, object()) == value:
-            continue
-        if key == "scenario.duration":
+    for key, value in differences(params, RunConfig(engine, SCENARIOS[scenario]).params()).items():
+        if key == "duration":
             options.append(f"--duration {value:g}")
         elif key in ("seed", "dt"):
             options.append(f"--{key} {value:g}")
-        elif key == "controller.swing.height":
-            continue  # follows scenario.swing_height
-        else:
-            name = key.removeprefix("scenario.")  # scenario keys are set bare, controller.* and robot.* with their prefix
-            options.append("--set " + shlex.quote(f"{name}={_text(value)}"))
+        else:  # scenario keys are set bare, controller.* and robot.* with their prefix
+            options.append("--set " + shlex.quote(f"{key}={_text(value)}"))
     return options
 
 

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import signal
 import sys
+import threading
 import time
+from importlib import metadata
 from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, backend_class
@@ -15,9 +19,11 @@ from core_controller.controller import ControllerParams, KernelUnavailable, requ
 
 from .definitions import SCENARIOS, Scenario, get_scenario
 from . import sweep_cli
+from .files import clean_stale, write_table
+from .limits import LIMITS, SEED_MAX, check_run
 from .matrix import execute, run_matrix
 from .parameters import describe, override
-from .results import OutputNotWritable, append_results, check_writable, is_complete
+from .results import OutputNotWritable, append_results, check_writable, complete_summary, read_results, rebuild_results
 from .runner import RunConfig
 from .timeseries import TIMING_COLUMNS
 
@@ -49,28 +55,65 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _seeds(text: str) -> list[int]:
+    """0, 0,3,7 or 0-9 (inclusive), or a mix: 0-4,10."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        if part.strip().startswith("-"):
+            raise argparse.ArgumentTypeError(f"must be >= 0, got {part}")
+        low, dash, high = part.strip().partition("-")
+        first = _non_negative_int(low)
+        last = _non_negative_int(high) if dash else first
+        if last < first or last > SEED_MAX:
+            raise argparse.ArgumentTypeError(f"bad seed range {part!r}: LOW-HIGH with LOW <= HIGH <= {SEED_MAX}")
+        seeds += [s for s in range(first, last + 1) if s not in seeds]
+    return seeds
+
+
+def _out_folder(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got an empty string")
+    return Path(text)
+
+
+def _version() -> str:
+    try:
+        return metadata.version("wbos-bench")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's default in --help."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wbos-bench", description="WBOS passive-foot biped across physics engines.")
+    parser = argparse.ArgumentParser(prog="wbos-bench", description="WBOS passive-foot biped across physics engines.", formatter_class=_Help)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
-    run = commands.add_parser("run", help="run a scenario on an engine")
+    run = commands.add_parser("run", help="run a scenario on an engine", formatter_class=_Help)
     run.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
     run.add_argument("--scenario", required=True, choices=[*SCENARIOS, "all"], help="a scenario, or all of them")
-    run.add_argument("--duration", type=_positive_float, help="simulated seconds (default: the scenario's)")
-    run.add_argument("--seed", type=_non_negative_int, default=0)
+    run.add_argument("--duration", type=_positive_float, help="simulated seconds (none: the scenario's)")
+    run.add_argument("--seed", type=_seeds, default=[0], metavar="SEEDS",
+                     help="random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed")
     run.add_argument("--dt", type=_positive_float, default=0.001, help="engine time step [s]")
-    run.add_argument("--out", type=Path, default=Path("out"), help="results folder")
+    run.add_argument("--out", type=_out_folder, default=Path("out"), help="results folder")
     run.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
         help="override a parameter (repeatable): a scenario key (push.force=3000, obstacle.height=0.05), "
-        "controller.KEY or robot.KEY; `wbos-bench scenarios` lists them",
+        "controller.KEY or robot.KEY; `wbos-bench scenarios` lists them. A disturbance's key turns it on in a scenario "
+        "without it; with --scenario all it sets it only in the scenarios that have it",
     )
-    run.add_argument("--workers", type=_positive_int, help="parallel runs (default: one per core)")
-    run.add_argument("--resume", action="store_true", help="skip runs whose results are complete with the same parameters")
-    run.add_argument("--no-progress", action="store_true", help="no progress bar")
-    commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, meaning")
-    report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md")
-    report.add_argument("out", type=Path, nargs="?", default=Path("out"), help="results folder")
-    sweep_cli.register(commands)
+    run.add_argument("--workers", type=_positive_int, help="parallel runs (none: one per core)")
+    run.add_argument("--resume", action="store_true", help="skip runs whose folders are complete with the same parameters, "
+                     "and add the rows of complete folders that have none (rebuilding an unreadable results table)")
+    run.add_argument("--no-progress", action="store_true", help="no progress bars")
+    commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, range, meaning", formatter_class=_Help)
+    report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md", formatter_class=_Help)
+    report.add_argument("--out", type=_out_folder, default=Path("out"), help="results folder")
+    report.add_argument("folder", type=_out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)")
+    sweep_cli.register(commands, _Help)
     speed = commands.add_parser(
         "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel",
         description="The flat scenario per engine, one engine after the other: the engine stepping alone (a closed-loop run's "
@@ -80,15 +123,15 @@ def build_parser() -> argparse.ArgumentParser:
     speed.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
     speed.add_argument("--duration", type=_positive_float, default=10.0, help="simulated seconds per measurement")
     speed.add_argument("--dt", type=_positive_float, default=0.001, help="engine time step [s]; the controller runs at 1 kHz")
-    validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop")
-    validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"])
-    validate.add_argument("--out", type=Path, default=Path("out"), help="results folder (writes DIR/validation/)")
+    validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop", formatter_class=_Help)
+    validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
+    validate.add_argument("--out", type=_out_folder, default=Path("out"), help="results folder (writes DIR/validation/)")
     validate.add_argument(
         "--duration", type=_positive_float, default=20.0,
         help="closed-loop flat run per engine [s], when DIR has no flat run of that engine to reuse",
     )
     validate.add_argument("--configurations", type=_positive_int, default=10, help="random configurations for model agreement")
-    validate.add_argument("--seed", type=_non_negative_int, default=0)
+    validate.add_argument("--seed", type=_non_negative_int, default=0, help="random seed of the configurations and torques")
     return parser
 
 
@@ -135,7 +178,19 @@ def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
     return groups
 
 
+DISTURBANCES = ("push", "obstacle", "noise")
+
+
+def scenario_assignments(scenario: Scenario, assignments: dict[str, str], every_scenario: bool) -> dict[str, str]:
+    """The --set scenario keys for one scenario. In a matrix of every scenario a disturbance's key
+    is for the scenarios that have that disturbance; it turns it on in none of the others."""
+    if not every_scenario:
+        return assignments
+    return {k: v for k, v in assignments.items() if k.partition(".")[0] not in DISTURBANCES or getattr(scenario, k.partition(".")[0]) is not None}
+
+
 def make_configs(args: argparse.Namespace) -> list[RunConfig]:
+    """Every run asked for, each checked (scenarios.limits) before anything runs or is written."""
     groups = parse_assignments(args.assignments)
     controller = override(ControllerParams(), groups["controller"])
     require_kernel(controller.kernel)
@@ -144,20 +199,38 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     engines = sorted(ENGINES) if args.engine == "all" else [args.engine]
     configs = []
     for name in names:
-        scenario = override(get_scenario(name), groups["scenario"])
+        base = get_scenario(name)
+        scenario = override(base, scenario_assignments(base, groups["scenario"], args.scenario == "all"))
         if args.duration is not None:
             scenario = dataclasses.replace(scenario, duration=args.duration)
-        configs += [RunConfig(e, scenario, seed=args.seed, dt=args.dt, controller=controller, robot=robot) for e in engines]
+        configs += [RunConfig(e, scenario, seed=seed, dt=args.dt, controller=controller, robot=robot) for seed in args.seed for e in engines]
+    for config in configs:
+        check_run(config)
     return configs
+
+
+def prepare_output(out: Path, resume: bool) -> None:
+    """Before any run: the folder writable, what killed processes left there removed, and the
+    results table readable (with --resume: completed from the run folders, rebuilt if it is not
+    a table)."""
+    check_writable(out)
+    for folder in (out, out / "runs", out / "sweeps"):
+        clean_stale(folder)
+    if resume and out.exists():
+        added = rebuild_results(out)
+        if added:
+            print(f"resuming: {len(added)} complete run folder(s) had no row, added: {', '.join(added)}")
+    else:
+        read_results(out)  # ResultsUnreadable now, not after the runs
 
 
 def command_run(args: argparse.Namespace) -> int:
     configs = make_configs(args)
     if args.engine != "all":
         backend_class(args.engine)  # a missing engine package fails here, before anything is written
-    check_writable(args.out)
+    prepare_output(args.out, args.resume)
     if args.resume:
-        done = [c for c in configs if is_complete(args.out, c)]
+        done = [c for c in configs if complete_summary(args.out, c) is not None]
         if done:
             print(f"resuming: {len(done)} complete run(s) kept: {', '.join(c.name for c in done)}")
         configs = [c for c in configs if c not in done]
@@ -166,7 +239,7 @@ def command_run(args: argparse.Namespace) -> int:
         summaries = [execute(configs[0], args.out, progress=not args.no_progress)]
         append_results(args.out, summaries)
     else:
-        summaries = run_matrix(configs, args.out, args.workers) if configs else []
+        summaries = run_matrix(configs, args.out, args.workers, progress=not args.no_progress) if configs else []
     for summary in summaries:
         print_summary(summary)
     print(f"{len(summaries)} run(s) in {time.perf_counter() - started:.1f} s wall; results in {args.out / 'results.csv'}")
@@ -185,7 +258,8 @@ def command_scenarios(args: argparse.Namespace) -> int:
     print("\nparameters (`--set KEY=VALUE`; defaults of the base scenario, each scenario's own are in its description):")
     for r in rows:
         unit = f" [{r['unit']}]" if r["unit"] else ""
-        print(f"  {r['key']:{width}s}  {r['default']}{unit}  {r['help']}")
+        limit = f" in {LIMITS[r['key']]}" if r["key"] in LIMITS else ""
+        print(f"  {r['key']:{width}s}  {r['default']}{unit}{limit}  {r['help']}")
     print("\nscenario defaults that differ from the base:")
     base = {r["key"]: r["default"] for r in describe(Scenario())}
     for scenario in SCENARIOS.values():
@@ -197,7 +271,7 @@ def command_scenarios(args: argparse.Namespace) -> int:
 def command_report(args: argparse.Namespace) -> int:
     from reports.report import build_report
 
-    build_report(args.out)  # prints both paths and its build time; ValueError if DIR is not a folder
+    build_report(args.folder or args.out)  # prints both paths and its build time; ValueError if DIR is not a folder
     return 0
 
 
@@ -219,7 +293,6 @@ def command_speed(args: argparse.Namespace) -> int:
 
 def command_validate(args: argparse.Namespace) -> int:
     from reports.validation import ValidationParams, validate
-    from reports.tables import write_table
 
     engines = sorted(ENGINES) if args.engine == "all" else [args.engine]
     if args.engine != "all":
@@ -235,14 +308,30 @@ def command_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _terminated(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()  # only it may set handlers
+    previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None  # the same orderly stop as Ctrl-C
     try:
         return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed}[args.command](args)
     except (ValueError, EngineUnavailable, KernelUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as interrupt:
+        print(f"\nwbos-bench: interrupted ({interrupt.args[0] if interrupt.args else 'SIGINT'}): the runs that ended are kept, "
+              "with their rows; the same command with --resume runs the rest", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `wbos-bench scenarios | head`: the reader has all it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
+        return 0
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

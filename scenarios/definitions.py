@@ -99,8 +99,6 @@ class Scenario:
             raise ValueError(f"duration must be > 0 s, got {self.duration}")
         if self.swing_height <= 0 or self.ground_friction < 0 or self.settle_time < 0:
             raise ValueError("swing_height must be > 0 m, ground_friction >= 0, settle_time >= 0 s")
-        if self.push is not None and self.push.time >= self.duration:
-            raise ValueError(f"push.time {self.push.time} s is not before the end of the run ({self.duration} s)")
 
     def world(self) -> World:
         boxes = (self.obstacle.box(*HIDDEN),) if self.obstacle and self.obstacle.at_next_landing else ()

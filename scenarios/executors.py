@@ -13,6 +13,9 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
+import time
 import uuid
 from abc import ABC, abstractmethod
 from collections import deque
@@ -22,6 +25,8 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
+
+import psutil
 
 from .matrix import execute
 from .results import write_run
@@ -63,13 +68,14 @@ class Executor(ABC):
         stops when nothing is left."""
 
     @abstractmethod
-    def close(self) -> None: ...
+    def close(self, abort: bool = False) -> None:
+        """Release the workers; `abort` (the caller was interrupted): stop the runs in flight too."""
 
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, error_type: type | None, *rest: object) -> None:
+        self.close(abort=error_type is not None)
 
     def _lost(self, config: RunConfig, error: BaseException) -> Summary:
         summary = failed_summary(config, error)
@@ -103,7 +109,7 @@ class LocalExecutor(Executor):
         # that imports the run code once; every worker, first or replacement, is a fork of it.
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(["scenarios.matrix"])
-        return ProcessPoolExecutor(self.workers, mp_context=context)
+        return ProcessPoolExecutor(self.workers, mp_context=context, initializer=_serve, initargs=(os.getpid(),))
 
     def _next(self) -> tuple[RunConfig, bool] | None:
         """The run to hand to the pool now, if any: a retry only into an empty pool, nothing beside it."""
@@ -146,8 +152,30 @@ class LocalExecutor(Executor):
                     continue
                 yield config, (future.result() if error is None else self._lost(config, error))
 
-    def close(self) -> None:
-        self._pool.shutdown(wait=False, cancel_futures=True)
+    def close(self, abort: bool = False) -> None:
+        if abort:  # the pool has no public way to stop a running task; its processes are its own
+            for process in list((self._pool._processes or {}).values()):
+                process.kill()
+        self._pool.shutdown(wait=abort, cancel_futures=True)
+
+
+WATCH_PERIOD = 0.5  # [s] how often a pool worker checks that the process that started it is there
+
+
+def _serve(parent: int) -> None:
+    """A pool worker's set-up. Ctrl-C reaches the whole process group: the parent handles it (it
+    stops the pool), the worker ignores it. And the worker ends when the parent is gone, even
+    killed by SIGKILL: otherwise it (and through it the fork server and the resource tracker,
+    which live as long as a worker holds their pipes) would wait for work forever."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    watched = psutil.Process(parent)  # its start time too: a reused pid is not the parent
+
+    def exit_with_parent() -> None:
+        while watched.is_running() and watched.status() != psutil.STATUS_ZOMBIE:  # killed, not yet reaped: gone
+            time.sleep(WATCH_PERIOD)
+        os._exit(1)
+
+    threading.Thread(target=exit_with_parent, name="exit-with-parent", daemon=True).start()
 
 
 def check_scheduler_address(address: str) -> None:
@@ -173,8 +201,8 @@ def local_cluster(workers: int) -> LocalCluster:
 class DaskExecutor(Executor):
     """Runs on a Dask cluster: the scheduler at `scheduler` (tcp://HOST:PORT; its own
     allowed-failures decides how often a run whose worker died is rescheduled, Dask's default is
-    3), or a LocalCluster of `workers` processes started here. The connect timeout is Dask's
-    `distributed.comm.timeouts.connect`.
+    3), or a LocalCluster of `workers` processes started here; a scheduler not reached within
+    `connect_timeout` [s] is an error (Dask's own default, 30 s, is long to wait for a typo).
 
     Runs are handed to Dask only while fewer are out than the cluster has threads (counted when
     connecting). The scheduler assigns a task without dependencies to a worker at once, busy or
@@ -185,7 +213,9 @@ class DaskExecutor(Executor):
     charged, and with allowed-failures = 1 the innocent one becomes a failed row. That takes two
     deaths in a row; the sweep goes on either way."""
 
-    def __init__(self, out: Path, scheduler: str | None = None, workers: int | None = None, task: Task = run_quietly):
+    def __init__(
+        self, out: Path, scheduler: str | None = None, workers: int | None = None, task: Task = run_quietly, connect_timeout: float = 5.0
+    ):
         from distributed import Client, as_completed  # the local pool never pays for importing Dask
 
         super().__init__(out, task)
@@ -195,7 +225,7 @@ class DaskExecutor(Executor):
                 raise ValueError("--workers sizes a LocalCluster; a running scheduler has its own workers")
             check_scheduler_address(scheduler)
             try:
-                self.client = Client(scheduler)
+                self.client = Client(scheduler, timeout=connect_timeout)
             except OSError as error:
                 raise ExecutorUnavailable(f"cannot reach the Dask scheduler at {scheduler}: {error}") from error
         else:
@@ -234,7 +264,7 @@ class DaskExecutor(Executor):
             yield config, summary
             self._start()  # with what the caller submitted meanwhile
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
+from collections.abc import Mapping
 from typing import Any
 
 
@@ -33,6 +34,17 @@ def describe(obj: Any, prefix: str = "") -> list[dict[str, str]]:
         else:
             rows.append({"key": key, "default": _show(value), "unit": f.metadata.get("unit", ""), "help": f.metadata.get("help", "")})
     return rows
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """The leaves of nested mappings by dotted key: {"push": {"force": 1.0}} -> {"push.force": 1.0}."""
+    leaves: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, Mapping):
+            leaves |= flatten(value, f"{prefix}{key}.")
+        else:
+            leaves[f"{prefix}{key}"] = value
+    return leaves
 
 
 def override(obj: Any, assignments: dict[str, str]) -> Any:
@@ -117,4 +129,4 @@ def _show(value: Any) -> str:
     return str(value)
 
 
-__all__ = ["param", "nested", "describe", "override"]
+__all__ = ["param", "nested", "describe", "flatten", "override"]

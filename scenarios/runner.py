@@ -62,7 +62,10 @@ class RunConfig:
 
     @property
     def name(self) -> str:
-        return "__".join(part for part in (self.engine, self.scenario.name, self.sweep_id, self.tag) if part)
+        """Unique per parameter set, readable (scenarios.naming)."""
+        from .naming import run_name  # naming compares with the defaults, themselves RunConfigs
+
+        return run_name(self)
 
     def resolved_controller(self) -> ControllerParams:
         swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)

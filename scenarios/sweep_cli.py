@@ -12,31 +12,33 @@ from core_controller.controller import KernelUnavailable
 
 from . import cli  # at call time only: cli imports this module while it loads
 from .executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
-from .results import RESULTS_CSV, OutputNotWritable, check_writable
-from .sweep import KINDS, plan, run_sweep, sweep_table_stem
+from .results import RESULTS_CSV, OutputNotWritable
+from .sweep import KINDS, latest_sweep, plan, run_sweep, sweep_table_stem
 
 
-def register(commands: argparse._SubParsersAction) -> None:
+def register(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter] = argparse.ArgumentDefaultsHelpFormatter) -> None:
     sweep = commands.add_parser(
-        "sweep", help="map the controller's limits: push envelope, obstacle height, noise level, time step",
+        "sweep", help="map the controller's limits: push envelope, obstacle height, noise level, time step", formatter_class=formatter,
         description="Each point is an ordinary run (DIR/runs, DIR/results) tagged with the point and the sweep id; "
         "the derived figures go to DIR/sweeps/<sweep id>.{parquet,csv}.",
     )
     sweep.add_argument("kind", choices=list(KINDS), help="push: largest recovered impulse per direction and gait moment; "
                        "obstacle, noise: raised until the first fall; dt: real-time factor against divergence")
     sweep.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
-    sweep.add_argument("--out", type=Path, default=Path("out"), help="results folder")
+    sweep.add_argument("--out", type=cli._out_folder, default=Path("out"), help="results folder")
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
     sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a running Dask scheduler (else a LocalCluster is started); DIR must be shared with its workers")
     sweep.add_argument("--workers", type=cli._positive_int, help="processes of the local pool or LocalCluster (default: one per core)")
-    sweep.add_argument("--sweep-id", help="names the sweep: <kind prefix>-ID (default: a timestamp)")
+    sweep.add_argument("--sweep-id", help="names the sweep: <kind prefix>-ID (none: a timestamp; with --resume: the newest sweep of this kind in DIR)")
+    sweep.add_argument("--resume", action="store_true", help="continue an interrupted sweep: its complete runs are not made again, the table is the same")
+    sweep.add_argument("--connect-timeout", type=cli._positive_float, default=5.0, help="[s] to reach a Dask scheduler")
     sweep.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
         help="a scenario, controller.KEY or robot.KEY parameter as for `run`, or the sweep's own sweep.KEY "
         "(push: sweep.directions, sweep.phases, sweep.tolerance, sweep.verify, sweep.first_high, sweep.cap, sweep.swing_allowance; "
         "obstacle: sweep.heights; noise: sweep.scales; dt: sweep.steps)",
     )
-    sweep.add_argument("--seed", type=cli._non_negative_int, default=0)
+    sweep.add_argument("--seed", type=cli._non_negative_int, default=0, help="random seed of the sensor noise")
     sweep.add_argument("--dt", type=cli._positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -68,7 +70,7 @@ def available_engines(choice: str) -> list[str]:
 def _executor(kind: str, args: argparse.Namespace) -> Executor:
     if kind == "local":
         return LocalExecutor(args.out, args.workers)
-    return DaskExecutor(args.out, args.scheduler, args.workers)
+    return DaskExecutor(args.out, args.scheduler, args.workers, connect_timeout=args.connect_timeout)
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -79,12 +81,17 @@ def _sweep(args: argparse.Namespace) -> int:
             raise ValueError("--scheduler is a Dask scheduler: use it with --executor dask")
         check_scheduler_address(args.scheduler)
     kind = args.executor or ("dask" if args.scheduler else "local")
-    sweep_id, searches = plan(args.kind, available_engines(args.engine), cli.parse_assignments(args.assignments), args.seed, args.dt, args.sweep_id)
-    check_writable(args.out)
+    engines, groups = available_engines(args.engine), cli.parse_assignments(args.assignments)
+    sweep_id, searches = plan(args.kind, engines, groups, args.seed, args.dt, args.sweep_id)  # every value checked: nothing written yet
+    cli.prepare_output(args.out, args.resume)
+    if args.resume and args.sweep_id is None and (latest := latest_sweep(args.out, args.kind)) is not None:
+        sweep_id, searches = plan(args.kind, engines, groups, args.seed, args.dt, latest)
     setup = time.perf_counter()
     with _executor(kind, args) as executor:
         setup = time.perf_counter() - setup
-        outcome = run_sweep(sweep_id, searches, executor, args.out, progress=not args.no_progress)
+        if args.resume:
+            print(f"resuming sweep {sweep_id}")
+        outcome = run_sweep(sweep_id, searches, executor, args.out, progress=not args.no_progress, resume=args.resume)
         description = executor.description
         retries = executor.retries
     print(outcome.table.to_string(index=False))
@@ -94,6 +101,7 @@ def _sweep(args: argparse.Namespace) -> int:
         f" (started in {setup:.1f} s{'; its processes start with the first runs' if kind == 'local' else ''})"
         + (f"; {retries} retried after a worker died" if retries else "")
         + (f"; {failed} failed" if failed else "")
+        + (f"; {outcome.kept} kept from before" if outcome.kept else "")
     )
     print(f"sweep table {sweep_table_stem(args.out, sweep_id)}.csv; runs in {args.out / RESULTS_CSV}")
     return 0 if not failed else 1

@@ -23,21 +23,21 @@ def run(tmp_path: Path, *args: str) -> int:
 def test_run_writes_summary_timeseries_and_results(tmp_path, capsys):
     out = tmp_path / "out"
     assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--seed", "3", "--out", str(out)) == 0
-    run_dir = out / "runs" / "mujoco__flat"
+    run_dir = out / "runs" / "mujoco__flat__duration=1,seed=3"  # what differs from the scenario's defaults
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["seed"] == 3 and summary["duration"] == 1.0 and summary["status"] == "ok"
     assert summary["params"]["controller"]["com_height"] == 0.9
     ts = pd.read_parquet(run_dir / "timeseries.parquet")
     assert len(ts) == 1000
     for table in (pd.read_parquet(out / "results.parquet"), pd.read_csv(out / "results.csv")):
-        assert list(table["run"]) == ["mujoco__flat"]
+        assert list(table["run"]) == [run_dir.name]
         assert int(table["steps"].iloc[0]) == summary["steps"]
     printed = capsys.readouterr().out
     assert "engine_step_us_median" in printed and "real_time_factor" in printed
-    # a second run replaces its row, it does not add one
-    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--out", str(out)) == 0
+    # the same parameters again replace their row, they do not add one
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--seed", "3", "--out", str(out)) == 0
     assert len(pd.read_parquet(out / "results.parquet")) == 1
-    assert sorted(p.name for p in (out / "runs").iterdir()) == ["mujoco__flat"]
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [run_dir.name]
 
 
 @pytest.mark.parametrize(
@@ -93,9 +93,10 @@ def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(runner, "make_controller", controller_that_blows_up)
     out = tmp_path / "out"
     assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "2", "--out", str(out)) == 1
-    summary = json.loads((out / "runs" / "mujoco__flat" / "summary.json").read_text())
+    [folder] = (out / "runs").iterdir()
+    summary = json.loads((folder / "summary.json").read_text())
     assert summary["status"] == "failed" and "non-finite" in summary["error"]
-    assert not (out / "runs" / "mujoco__flat" / "timeseries.parquet").exists()
+    assert not (folder / "timeseries.parquet").exists()
     assert pd.read_parquet(out / "results.parquet")["status"].tolist() == ["failed"]
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]  # no staging left
 
@@ -115,7 +116,7 @@ def test_all_engines_keep_going_past_a_missing_engine_package(tmp_path, capsys, 
     monkeypatch.setattr(cli, "ENGINES", backends.ENGINES)
     out = tmp_path / "out"
     assert main(["run", "--no-progress", "--engine", "all", "--scenario", "flat", "--duration", "0.5", "--workers", "1", "--out", str(out)]) == 1
-    table = pd.read_parquet(out / "results.parquet").set_index("run")
-    assert table.loc["mujoco__flat", "status"] == "ok"
-    assert table.loc["ghost__flat", "status"] == "failed"
-    assert "ghostpy" in table.loc["ghost__flat", "error"]
+    table = pd.read_parquet(out / "results.parquet").set_index("engine")
+    assert table.loc["mujoco", "status"] == "ok"
+    assert table.loc["ghost", "status"] == "failed"
+    assert "ghostpy" in table.loc["ghost", "error"]

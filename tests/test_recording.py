@@ -62,7 +62,7 @@ def test_recording_has_ids_blueprint_and_returns_its_cost(run: RunResult, record
     path, seconds = recording
     reader = RrdReader(path)
     [store] = reader.recordings()
-    assert (store.application_id, store.recording_id) == ("wbos-bench-push", "mujoco__push")
+    assert (store.application_id, store.recording_id) == ("wbos-bench-push", run.summary["run"])
     assert [b.application_id for b in reader.blueprints()] == ["wbos-bench-push"]
     assert 0 < seconds < 30
     verify = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)

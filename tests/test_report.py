@@ -66,9 +66,10 @@ def test_table_is_built_from_the_results_files_and_follows_them(run: RunResult, 
 
 
 def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
-    shutil.rmtree(out / "runs" / "mujoco__flat")
+    name = "mujoco__flat__duration=2"
+    shutil.rmtree(out / "runs" / name)
     markdown = build_report(out)["markdown"].read_text()
-    assert "run mujoco__flat is in results.parquet but its folder runs/mujoco__flat/ is missing" in markdown
+    assert f"run {name} is in results.parquet but its folder runs/{name}/ is missing" in markdown
     for engine in ("pybullet", "dart"):  # expected engine x scenario combinations that were never run
         assert f"run {engine}__flat is missing" in markdown
     assert table_rows(markdown, RUNS)[0][:3] == ["mujoco", "flat", "ok"]  # the row is still reported
@@ -82,13 +83,15 @@ def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
 def test_failed_and_fallen_runs_are_shown_as_such(run: RunResult, out: Path) -> None:
     failed = failed_summary(RunConfig("dart", FLAT), RuntimeError("engine exploded"))
     fell = {**run.summary, "run": "pybullet__flat", "engine": "pybullet", "fell": True, "fall_time": 1.234}
+    walked = {**run.summary, "run": "drake__flat", "engine": "drake"}
     write_run(out, failed, None)
     write_run(out, fell, run.timeseries)
-    append_results(out, [failed, fell])
+    write_run(out, walked, run.timeseries)
+    append_results(out, [failed, fell, walked])
     markdown = build_report(out)["markdown"].read_text()
     rows = {r[0]: r for r in table_rows(markdown, RUNS)}
     assert rows["dart"][2] == "failed: RuntimeError: engine exploded"
     assert rows["dart"][4] == "n/a"  # a failed run has no figures: n/a, not an error
     assert rows["pybullet"][2] == "FELL at 1.23 s"
-    assert "run dart__flat: failed: RuntimeError: engine exploded" in markdown
+    assert f"run {failed['run']}: failed: RuntimeError: engine exploded" in markdown
     assert "is missing" not in markdown  # every engine of the scenario has its row

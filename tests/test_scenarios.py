@@ -15,6 +15,7 @@ from scenarios import runner
 from scenarios.cli import main
 from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
 from scenarios.disturbances import JointNoise
+from scenarios.limits import check_run
 from scenarios.matrix import run_matrix
 from scenarios.parameters import override
 from scenarios.runner import RunConfig, simulate
@@ -106,8 +107,8 @@ def test_overrides_reach_the_run_parameters():
     scenario = override(get_scenario("flat"), {"push.force": "3000", "duration": "30"})
     assert scenario.push.force == 3000.0 and scenario.push.impulse == pytest.approx(6.0)
     assert scenario.duration == 30.0 and get_scenario("flat").push is None
-    with pytest.raises(ValueError, match="not before the end of the run"):
-        override(get_scenario("flat"), {"push.force": "3000", "duration": "7"})
+    with pytest.raises(ValueError, match="need a run of 40 s, not 7 s"):
+        check_run(RunConfig("mujoco", override(get_scenario("flat"), {"push.force": "3000", "duration": "7"})))
 
 
 def test_scenarios_command_lists_keys_defaults_and_units(capsys):
@@ -130,19 +131,21 @@ def test_matrix_keeps_going_past_a_run_that_raises(tmp_path, monkeypatch):
     summaries = run_matrix(configs, tmp_path, workers=1)
     table = pd.read_parquet(tmp_path / "results.parquet").set_index("run")
     assert [s["status"] for s in summaries] == ["ok", "failed"]
-    assert table.loc["mujoco__push", "error"] == "RuntimeError: boom"
-    assert (tmp_path / "runs" / "mujoco__flat" / "timeseries.parquet").exists()
+    assert table.loc[configs[1].name, "error"] == "RuntimeError: boom"
+    assert (tmp_path / "runs" / configs[0].name / "timeseries.parquet").exists()
 
 
 def test_resume_skips_complete_runs_with_the_same_parameters(tmp_path, capsys):
     args = ["run", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--out", str(tmp_path), "--no-progress", "--resume"]
     assert main(args) == 0
-    first = (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns
+    [folder] = (tmp_path / "runs").iterdir()
+    first = (folder / "summary.json").stat().st_mtime_ns
     assert main(args) == 0
     assert "1 complete run(s) kept" in capsys.readouterr().out
-    assert (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns == first
-    assert main([*args[:-1], "--resume", "--seed", "2"]) == 0  # other parameters: run again
-    assert (tmp_path / "runs" / "mujoco__flat" / "summary.json").stat().st_mtime_ns != first
+    assert (folder / "summary.json").stat().st_mtime_ns == first
+    assert main([*args[:-1], "--resume", "--seed", "2"]) == 0  # other parameters: another run, beside it
+    assert (folder / "summary.json").stat().st_mtime_ns == first
+    assert len(list((tmp_path / "runs").iterdir())) == 2
 
 
 def test_push_at_a_swing_phase_starts_inside_the_first_swing_after_its_time():

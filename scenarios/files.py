@@ -1,0 +1,141 @@
+"""Every file and run folder the project writes, one way: under a temporary name beside its
+final place, renamed there once complete, so that a reader (or a crash) sees the old version or
+the new one, never half of one. Created with the user's umask (mkstemp's 0600 / mkdtemp's 0700
+would hide results from colleagues and from Dask workers sharing the folder). Temporary names
+carry the host and process that made them, so a later run can tell the ones a killed process
+left behind and remove them (`clean_stale`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import secrets
+import shutil
+import socket
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+HOST = socket.gethostname().split(".")[0].replace("-", "_") or "host"
+TEMPORARY = re.compile(r"^\..+\.(?P<host>[^.]+)-(?P<pid>\d+)-[0-9a-f]{8}\.tmp$")
+STALE_AFTER = 24 * 3600.0  # [s] a temporary of another host is taken as abandoned after this long
+
+
+def temporary_name(path: Path) -> Path:
+    """A hidden sibling of `path`, unique to this process and call."""
+    return path.with_name(f".{path.name}.{HOST}-{os.getpid()}-{secrets.token_hex(4)}.tmp")
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
+    """`write(tmp)` fills a temporary file, which then replaces `path`."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_name(path)
+    os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))  # the umask decides the mode
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text(path: Path, text: str) -> Path:
+    return atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def strict(value: object) -> object:
+    """`value` as plain JSON data: NaN and infinities become null (strict JSON has neither),
+    numpy scalars and arrays, tuples and paths their JSON counterparts."""
+    if isinstance(value, dict):
+        return {str(k): strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [strict(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def json_text(value: object, indent: int | None = 2) -> str:
+    return json.dumps(strict(value), indent=indent, allow_nan=False)
+
+
+def write_json(path: Path, value: object) -> Path:
+    return write_text(path, json_text(value) + "\n")
+
+
+def write_table(table: pd.DataFrame, stem: Path) -> None:
+    """`stem`.parquet for tools and `stem`.csv for people, each written atomically."""
+    atomic_write(stem.with_suffix(".parquet"), lambda tmp: table.to_parquet(tmp, index=False))
+    atomic_write(stem.with_suffix(".csv"), lambda tmp: table.to_csv(tmp, index=False))
+
+
+@contextmanager
+def staging_folder(final: Path) -> Iterator[Path]:
+    """A temporary folder beside `final` to fill; removed if the block raises. The caller
+    publishes it (`publish`) or not."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    staging = temporary_name(final)
+    staging.mkdir(0o777)  # the umask decides the mode
+    try:
+        yield staging
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)  # nothing left once published
+
+
+def publish(staging: Path, final: Path) -> None:
+    """Put a filled staging folder in the place of `final`, replacing any folder there."""
+    retired = temporary_name(final) if final.exists() else None
+    if retired is not None:
+        os.replace(final, retired)
+    os.replace(staging, final)
+    if retired is not None:
+        shutil.rmtree(retired, ignore_errors=True)
+
+
+def clean_stale(folder: Path) -> list[Path]:
+    """Remove the temporaries in `folder` whose process is gone (this host) or that are older
+    than STALE_AFTER (another host's); returns what was removed."""
+    removed = []
+    for path in folder.glob(".*.tmp") if folder.is_dir() else ():
+        match = TEMPORARY.match(path.name)
+        if match is None or not _abandoned(path, match["host"], int(match["pid"])):
+            continue
+        shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
+        removed.append(path)
+    return removed
+
+
+def _abandoned(path: Path, host: str, pid: int) -> bool:
+    if host == HOST:
+        return not process_alive(pid)
+    try:
+        return time.time() - path.stat().st_mtime > STALE_AFTER
+    except OSError:
+        return False
+
+
+def process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
+__all__ = [
+    "atomic_write", "clean_stale", "json_text", "process_alive", "publish", "staging_folder", "strict", "temporary_name",
+    "write_json", "write_table", "write_text",
+]

@@ -1,0 +1,65 @@
+"""Run names, unique per parameter set: <engine>__<scenario>, then for a sweep point its sweep id
+and tag (the sweep id names the sweep's parameters, the tag the point), and for any other run what
+differs from its scenario's defaults, readable: `mujoco__noise__seed=3`,
+`dart__push__push.force=3000,push.time=10`. A long difference is cut and completed by a hash of
+all of it, so that two parameter sets never share a folder."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from .files import strict
+from .parameters import flatten
+
+if TYPE_CHECKING:
+    from .runner import RunConfig
+
+NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", "controller.swing.height")
+MAX_DIFFERENCE = 64  # characters of the readable part; longer ones are cut and hashed
+UNSAFE = re.compile(r"[^A-Za-z0-9._,=+-]")
+
+
+def differences(params: Mapping[str, Any], defaults: Mapping[str, Any]) -> dict[str, Any]:
+    """The parameters (as JSON data, by the key that sets them: scenario keys bare) whose value is
+    not the default's; a key the defaults lack counts as different."""
+    actual, default = flatten(strict(params)), flatten(strict(defaults))
+    return {
+        key.removeprefix("scenario."): value
+        for key, value in sorted(actual.items())
+        if key not in NOT_PARAMETERS and (key not in default or default[key] != value)
+    }
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, list):
+        return ",".join(_text(v) for v in value)
+    if isinstance(value, float):
+        return repr(value).removesuffix(".0")
+    return str(value)
+
+
+def difference_text(changes: Mapping[str, Any]) -> str:
+    text = UNSAFE.sub("_", ",".join(f"{key}={_text(value)}" for key, value in changes.items()))
+    if len(text) <= MAX_DIFFERENCE:
+        return text
+    return f"{text[:MAX_DIFFERENCE - 10]}~{hashlib.sha1(text.encode()).hexdigest()[:8]}"
+
+
+def run_name(config: RunConfig) -> str:
+    from .definitions import SCENARIOS  # the defaults a run is told apart from
+    from .runner import RunConfig
+
+    parts = [config.engine, config.scenario.name]
+    if config.sweep_id:
+        parts += [config.sweep_id, config.tag]
+    else:
+        scenario = SCENARIOS.get(config.scenario.name)
+        changes = differences(config.params(), RunConfig(config.engine, scenario).params() if scenario else {})
+        parts += [config.tag, difference_text(changes)]
+    return "__".join(part for part in parts if part)
+
+
+__all__ = ["NOT_PARAMETERS", "difference_text", "differences", "run_name"]

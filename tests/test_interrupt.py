@@ -1,0 +1,75 @@
+"""A matrix or a sweep stopped by SIGINT, SIGTERM or SIGKILL of its parent leaves no process behind
+and loses only the runs in flight: --resume completes the table, and a resumed sweep's table is
+the uninterrupted sweep's."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import psutil
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+MATRIX = ["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--seed", "0-3", "--duration", "5", "--workers", "2"]
+SWEEP = ["sweep", "obstacle", "--engine", "mujoco", "--no-progress", "--workers", "1", "--sweep-id", "stop",
+         "--set", "duration=1.5", "--set", "sweep.heights=0,0.01,0.02,0.03,0.04"]
+
+
+def bench(*args: str, out: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "scenarios", *args, "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=120)
+
+
+def interrupt_after_first_run(args: list[str], out: Path, signum: int) -> tuple[int, list[psutil.Process], str]:
+    """Start the command, send `signum` to it once a run has ended; its exit code, the processes it
+    had started that are still alive 3 s later, and its stderr."""
+    process = subprocess.Popen([sys.executable, "-m", "scenarios", *args, "--out", str(out)], cwd=ROOT,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    family: set[psutil.Process] = set()
+    deadline = time.monotonic() + 60
+    while not (out / "results.parquet").exists() and time.monotonic() < deadline:
+        family |= set(psutil.Process(process.pid).children(recursive=True))
+        time.sleep(0.05)
+    family |= set(psutil.Process(process.pid).children(recursive=True))
+    process.send_signal(signum)
+    _, err = process.communicate(timeout=30)
+    time.sleep(3.0)  # a worker checks every 0.5 s that its parent is there
+    alive = [p for p in family if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    for p in alive:
+        p.kill()
+    return process.returncode, alive, err
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGKILL"])
+def test_an_interrupted_matrix_leaves_no_process_and_resume_completes_it(tmp_path, signum):
+    out = tmp_path / "out"
+    code, alive, err = interrupt_after_first_run(MATRIX, out, signum)
+    assert alive == []
+    assert code == (-signal.SIGKILL if signum == signal.SIGKILL else 130)
+    if signum != signal.SIGKILL:
+        assert "interrupted" in err and "Traceback" not in err
+    finished = {p.name for p in (out / "runs").iterdir() if not p.name.startswith(".")}
+    assert finished and len(pd.read_parquet(out / "results.parquet")) >= 1
+    resumed = bench(*MATRIX, "--resume", out=out)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{len(finished)} complete run(s) kept" in resumed.stdout
+    table = pd.read_parquet(out / "results.parquet")
+    assert sorted(table["seed"]) == [0, 1, 2, 3] and set(table["status"]) == {"ok"}
+
+
+def test_an_interrupted_sweep_resumes_to_the_uninterrupted_table(tmp_path):
+    whole = bench(*SWEEP, out=tmp_path / "whole")
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "stopped"
+    code, alive, _ = interrupt_after_first_run(SWEEP, out, signal.SIGINT)
+    assert code == 130 and alive == [] and not (out / "sweeps").exists()
+    resumed = bench(*SWEEP, "--resume", out=out)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "kept from before" in resumed.stdout
+    expected, got = (pd.read_parquet(d / "sweeps" / "obstacle-height-stop.parquet") for d in (tmp_path / "whole", out))
+    pd.testing.assert_frame_equal(got, expected)
+    assert sorted(pd.read_parquet(out / "results.parquet")["run"]) == sorted(pd.read_parquet(tmp_path / "whole" / "results.parquet")["run"])

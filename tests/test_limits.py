@@ -1,0 +1,96 @@
+"""Every bad value is refused when it is parsed: exit 2, a message naming the key and the range,
+and nothing written; every numeric parameter has a range."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from scenarios.cli import main
+from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
+from scenarios.limits import LIMITS, run_parameters
+from scenarios.runner import RunConfig
+from scenarios.sweep import KINDS
+
+BAD_RUNS = [
+    (["--duration", "inf"], "duration must be a finite number"),
+    (["--duration", "1e9"], "duration = 1e+09 is outside (0, 3600] s"),
+    (["--duration", "0.0004"], "shorter than one control period"),
+    (["--dt", "inf"], "dt must be a finite number"),
+    (["--dt", "100"], "dt = 100 is outside [1e-05, 0.01] s"),
+    (["--dt", "1e-9"], "dt = 1e-09 is outside"),
+    (["--seed", "100000000000000000000"], "bad seed range"),
+    (["--set", "swing_height=nan"], "swing_height must be a finite number"),
+    (["--set", "push.force=nan"], "push.force must be a finite number"),
+    (["--set", "push.direction=nan,1,0"], "push.direction must be a finite number"),
+    (["--set", "obstacle.height=nan"], "obstacle.height must be a finite number"),
+    (["--set", "obstacle.height=10"], "obstacle.height = 10 is outside (0, 0.25] m"),
+    (["--set", "noise.position_fraction=nan"], "noise.position_fraction must be a finite number"),
+    (["--set", "controller.planner.position_gain=nan"], "controller.planner.position_gain must be a finite number"),
+    (["--set", "push.body=nosuchlink"], "push.body 'nosuchlink' is not a link"),
+    (["--set", "robot.torso_mass=0"], "robot.torso_mass = 0 is outside [1, 200] kg"),
+    (["--set", "robot.foot_radius=0"], "robot.foot_radius = 0 is outside"),
+    (["--set", "ground_friction=nan"], "ground_friction must be a finite number"),
+    (["--set", "robot.foot_friction=-1"], "robot.foot_friction = -1 is outside [0, 5]"),
+    (["--set", "robot.knee_range=1,0.5"], "LOW < HIGH"),
+    (["--set", "controller.rate=nan"], "rate must be a finite number"),
+    (["--scenario", "push", "--set", "push.time=20.1"], "recovery window need a run of 40.1 s, not 40 s"),
+    (["--scenario", "all", "--duration", "3"], "need a run of 40 s, not 3 s"),
+    (["--out", ""], "must name a folder"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD_RUNS, ids=[" ".join(a) for a, _ in BAD_RUNS])
+def test_a_bad_run_value_is_refused_with_exit_2_and_nothing_written(tmp_path, capsys, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)  # `--out ""` would be the current folder
+    out = tmp_path / "out"
+    scenario = [] if "--scenario" in args else ["--scenario", "flat"]
+    where = [] if "--out" in args else ["--out", str(out)]
+    try:
+        code = main(["run", "--no-progress", "--engine", "mujoco", *scenario, *args, *where])
+    except SystemExit as error:  # argparse's own refusals
+        code = error.code
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+BAD_SWEEPS = [
+    ("obstacle", "sweep.heights=,", "sweep.heights is empty"),
+    ("dt", "sweep.steps=,", "sweep.steps is empty"),
+    ("obstacle", "sweep.heights=-0.01", "sweep.heights = -0.01 is outside [0, 0.25] m"),
+    ("noise", "sweep.scales=-1", "sweep.scales = -1 is outside [0, 10]"),
+    ("push", "sweep.tolerance=nan", "sweep.tolerance must be a finite number"),
+    ("push", "push.recovery_window=nan", "push.recovery_window must be a finite number"),
+]
+
+
+@pytest.mark.parametrize("kind, assignment, message", BAD_SWEEPS, ids=[a for _, a, _ in BAD_SWEEPS])
+def test_a_bad_sweep_value_is_refused_with_exit_2_and_nothing_written(tmp_path, capsys, kind, assignment, message):
+    out = tmp_path / "out"
+    assert main(["sweep", kind, "--engine", "mujoco", "--no-progress", "--set", assignment, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_every_numeric_parameter_has_a_range_and_every_range_a_parameter():
+    scenario = dataclasses.replace(get_scenario("flat"), push=Push(swing_phase=0.5), obstacle=Obstacle(), noise=SensorNoise())
+    numeric = {
+        key for key, value in run_parameters(RunConfig("mujoco", scenario)).items()
+        if isinstance(value, (int, float, tuple)) and not isinstance(value, bool)
+    }
+    swept = {f"sweep.{f.name}" for kind in KINDS.values() for f in dataclasses.fields(kind.params)}
+    assert numeric | swept == set(LIMITS)
+
+
+def test_the_defaults_and_the_sweeps_defaults_pass(tmp_path):
+    for kind in KINDS:  # planning checks every run a sweep may make; nothing runs here
+        from scenarios.cli import parse_assignments
+        from scenarios.sweep import plan
+
+        plan(kind, ["mujoco"], parse_assignments([]))
+    for name in ("flat", "swing_high", "push", "obstacle", "noise"):
+        from scenarios.limits import check_run
+
+        check_run(RunConfig("mujoco", get_scenario(name)))

@@ -1,0 +1,159 @@
+"""The results folder keeps everything whatever happens: concurrent writers, corrupt files, a
+failed run beside a complete one, a table deleted; files follow the umask, JSON is strict."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from scenarios.cli import main
+from scenarios.files import HOST, clean_stale, json_text
+from scenarios.results import append_results, rebuild_results, write_run
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _summary(name: str, status: str = "ok") -> dict[str, object]:
+    return {"run": name, "status": status, "error": None if status == "ok" else "boom", "engine": "mujoco", "scenario": "flat", "params": {}}
+
+
+def _append_many(out: Path, start: int) -> None:
+    for i in range(start, start + 10):
+        append_results(out, [_summary(f"run{i:03d}")])
+
+
+def test_many_parallel_writers_lose_no_row(tmp_path):
+    context = multiprocessing.get_context("spawn")
+    writers = [context.Process(target=_append_many, args=(tmp_path, 10 * k)) for k in range(8)]
+    for w in writers:
+        w.start()
+    for w in writers:
+        w.join(60)
+        assert w.exitcode == 0
+    assert sorted(pd.read_parquet(tmp_path / "results.parquet")["run"]) == [f"run{i:03d}" for i in range(80)]
+    assert len(pd.read_csv(tmp_path / "results.csv")) == 80
+
+
+def run(out: Path, *args: str) -> int:
+    return main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--out", str(out), *args])
+
+
+@pytest.fixture
+def done(tmp_path) -> Path:
+    out = tmp_path / "out"
+    assert run(out) == 0
+    return out
+
+
+def only_folder(out: Path) -> Path:
+    [folder] = (out / "runs").iterdir()
+    return folder
+
+
+def test_resume_adds_the_rows_of_complete_folders_and_rebuilds_a_deleted_table(done, capsys):
+    (done / "results.parquet").unlink()
+    (done / "results.csv").unlink()
+    assert run(done, "--resume") == 0
+    out = capsys.readouterr().out
+    assert "had no row, added" in out and "1 complete run(s) kept" in out
+    assert list(pd.read_parquet(done / "results.parquet")["run"]) == [only_folder(done).name]
+
+
+@pytest.mark.parametrize("damage", ["truncate timeseries", "summary []", "summary null", "summary not json"])
+def test_a_damaged_folder_is_not_complete_and_is_run_again(done, capsys, damage):
+    folder = only_folder(done)
+    if damage == "truncate timeseries":
+        path = folder / "timeseries.parquet"
+        path.write_bytes(path.read_bytes()[:1000])
+    else:
+        (folder / "summary.json").write_text({"summary []": "[]", "summary null": "null", "summary not json": "{"}[damage])
+    assert run(done, "--resume") == 0
+    assert "complete run(s) kept" not in capsys.readouterr().out
+    assert json.loads((folder / "summary.json").read_text())["status"] == "ok"
+    compare = subprocess.run([sys.executable, "-m", "reports.recording", "--compare", str(done)], capture_output=True, text=True, cwd=ROOT)
+    assert compare.returncode == 0 and "Traceback" not in compare.stderr
+
+
+@pytest.mark.parametrize("damage", ["truncated", "no run column"])
+def test_an_unreadable_table_is_refused_before_the_run_and_rebuilt_by_resume(done, capsys, damage):
+    path = done / "results.parquet"
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[:300])
+    else:
+        pd.DataFrame({"x": [1]}).to_parquet(path)
+    folder = only_folder(done)
+    before = (folder / "summary.json").stat().st_mtime_ns
+    assert run(done) == 2
+    assert "is not a results table" in capsys.readouterr().err
+    assert (folder / "summary.json").stat().st_mtime_ns == before  # the run never started
+    assert run(done, "--resume") == 0
+    assert list(pd.read_parquet(path)["run"]) == [folder.name]
+    assert len(list(done.glob("results.parquet.unreadable-*"))) == 1
+
+
+def test_a_failed_run_never_replaces_a_complete_one(done):
+    folder = only_folder(done)
+    summary = json.loads((folder / "summary.json").read_text())
+    failed = {**summary, "status": "failed", "error": "RuntimeError: later"}
+    assert write_run(done, failed, None) is None
+    append_results(done, [failed])
+    assert json.loads((folder / "summary.json").read_text())["status"] == "ok"
+    assert pd.read_parquet(done / "results.parquet")["status"].tolist() == ["ok"]
+
+
+def test_files_follow_the_umask_and_json_is_strict(tmp_path):
+    old = os.umask(0o022)
+    try:
+        assert run(tmp_path) == 0
+    finally:
+        os.umask(old)
+    folder = only_folder(tmp_path)
+    for path in (tmp_path / "results.parquet", tmp_path / "results.csv", folder / "summary.json", folder / "timeseries.parquet", folder / "recording.rrd"):
+        assert path.stat().st_mode & 0o777 == 0o644, path
+    assert folder.stat().st_mode & 0o777 == 0o755
+    assert run(tmp_path / "short", "--duration", "0.1") == 0  # no swing yet: its mean swing time is NaN
+    text = (only_folder(tmp_path / "short") / "summary.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads(text)["swing_time_mean"] is None
+    assert json_text({"a": float("inf"), "b": (1.0, float("nan"))}, indent=None) == '{"a": null, "b": [1.0, null]}'
+
+
+def test_staging_left_by_a_killed_process_is_cleaned(tmp_path):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    stale = runs / f".mujoco__flat.{HOST}-{gone.pid}-0123abcd.tmp"
+    alive = runs / f".mujoco__flat.{HOST}-{os.getpid()}-0123abcd.tmp"
+    stale.mkdir()
+    alive.mkdir()
+    assert clean_stale(runs) == [stale]
+    assert alive.exists()
+
+
+def test_mujoco_log_goes_into_the_run_folder(tmp_path, monkeypatch):
+    import mujoco
+
+    from scenarios import matrix
+
+    real = matrix.simulate
+
+    def warn_then_simulate(config, progress=True):  # MuJoCo logs a warning for a NaN position
+        model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
+        data = mujoco.MjData(model)
+        data.qpos[0] = float("nan")
+        mujoco.mj_step(model, data)
+        return real(config, progress)
+
+    monkeypatch.setattr(matrix, "simulate", warn_then_simulate)
+    monkeypatch.chdir(tmp_path)
+    assert run(tmp_path / "out") == 0
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert "QPOS" in (only_folder(tmp_path / "out") / "MUJOCO_LOG.TXT").read_text()
