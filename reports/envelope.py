@@ -28,16 +28,22 @@ LEVELS = {  # level column -> axis label, factor from the table's unit to the ax
 
 def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
     """Every sweep table in DIR/sweeps by kind (push, obstacle, noise, dt), oldest first: kind ->
-    [(sweep id, table)]. A kind is told by its sweep id's prefix."""
+    [(sweep id, table)]. A kind is told by its sweep id's prefix; an empty or unreadable table is left out."""
     found: dict[str, list[tuple[float, str]]] = {}
     for path in (out / SWEEPS).glob("*.parquet"):
         for kind, sweep in KINDS.items():
             if path.stem.startswith(f"{sweep.prefix}-"):
                 found.setdefault(kind, []).append((path.stat().st_mtime, path.stem))
-    return {
-        kind: [(sweep_id, pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")) for _, sweep_id in sorted(stems)]
-        for kind, stems in found.items()
-    }
+    tables: dict[str, list[tuple[str, pd.DataFrame]]] = {}
+    for kind, stems in found.items():
+        for _, sweep_id in sorted(stems):
+            try:
+                table = pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")
+            except Exception:  # truncated or not Parquet: a sweep table the report cannot show
+                continue
+            if not table.empty and {"engine"} <= set(table.columns):
+                tables.setdefault(kind, []).append((sweep_id, table))
+    return tables
 
 
 def controller_variant(out: Path, sweep_id: str) -> str:

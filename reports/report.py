@@ -8,7 +8,6 @@ key is "n/a"; a missing run or file is said, not raised.
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -17,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from scenarios.files import write_text
 
 from . import envelope, paper, plots
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
@@ -297,12 +298,6 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
     return blocks
 
 
-def _write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def build_report(out: Path, params: plots.PlotParams = plots.PlotParams()) -> dict[str, Path]:
     """Write out/report/index.html and out/report/report.md; prints and embeds the build time.
     Raises ValueError only when `out` is not a folder; anything missing inside it is reported."""
@@ -316,7 +311,7 @@ def build_report(out: Path, params: plots.PlotParams = plots.PlotParams()) -> di
     target.mkdir(parents=True, exist_ok=True)
     blocks.append(Paragraph(f"Report built in {time.perf_counter() - start:.1f} s."))
     paths = {"html": target / "index.html", "markdown": target / "report.md"}
-    _write(paths["html"], to_html(TITLE, blocks))
-    _write(paths["markdown"], to_markdown(TITLE, blocks))
+    write_text(paths["html"], to_html(TITLE, blocks))
+    write_text(paths["markdown"], to_markdown(TITLE, blocks))
     print(f"report: {paths['html']} and {paths['markdown']} in {time.perf_counter() - start:.1f} s")
     return paths

@@ -36,13 +36,14 @@ from tqdm import tqdm
 
 from core_controller.controller import ControllerParams, require_kernel
 from core_controller.robot import BipedDescription
-from reports.tables import write_table
 
 from . import control_rate
 from .definitions import SCENARIOS, Push, Scenario
 from .executors import Executor, Summary
+from .files import write_table
+from .limits import check_run, check_values, run_parameters
 from .parameters import override, param
-from .results import append_results
+from .results import append_results, complete_summary, read_results
 from .runner import RunConfig
 from .timeseries import TIMING_COLUMNS
 
@@ -113,6 +114,10 @@ class Search(ABC):
     @abstractmethod
     def runs_left(self) -> int:
         """Runs not yet recorded, running ones included (an estimate where the search adapts)."""
+
+    @abstractmethod
+    def extremes(self) -> list[RunConfig]:
+        """The runs that bound what it may propose, checked before the sweep starts."""
 
     @abstractmethod
     def rows(self, out: Path) -> list[dict[str, object]]:
@@ -203,6 +208,9 @@ class PushSearch(Search):
     def runs_left(self) -> int:
         return self.bisection.runs_left()
 
+    def extremes(self) -> list[RunConfig]:
+        return [self.config(self.bisection.ladder[-1])]
+
     def rows(self, out: Path) -> list[dict[str, object]]:
         b = self.bisection
         verify = self.probes[0] if self.probes else None
@@ -268,6 +276,9 @@ class Ladder(Search):
     def runs_left(self) -> int:
         return 0 if self.stopped else len(self.levels) - len(self.results)
 
+    def extremes(self) -> list[RunConfig]:
+        return [config for _, config in self.levels]
+
     def rows(self, out: Path) -> list[dict[str, object]]:
         return list(self.results)
 
@@ -291,6 +302,9 @@ class DtGrid(Search):
 
     def runs_left(self) -> int:
         return len(self.configs) - len(self.summaries)
+
+    def extremes(self) -> list[RunConfig]:
+        return list(self.configs)
 
     def rows(self, out: Path) -> list[dict[str, object]]:
         ran = [c for c in sorted(self.configs, key=lambda c: c.dt) if self.summaries[c.name]["status"] == "ok"]
@@ -436,12 +450,17 @@ def plan(
     controller = override(ControllerParams(), groups["controller"])
     require_kernel(controller.kernel)
     robot = override(BipedDescription(), groups["robot"])
+    check_values({f"sweep.{key}": value for key, value in dataclasses.asdict(params).items()})
     sweep_id = f"{sweep.prefix}-{sweep_id or time.strftime('%Y%m%dT%H%M%S')}"
     searches = []
     for engine in engines:
         # sweeps make hundreds of runs: their recordings (5-50 MB each) are left out
         base = RunConfig(engine, scenario, seed=seed, dt=dt or 0.001, controller=controller, robot=robot, sweep_id=sweep_id, recording=False)
+        check_values(run_parameters(base))  # before the searches compute from them
         searches += sweep.searches(base, params)
+    for search in searches:
+        for config in search.extremes():
+            check_run(config)
     return sweep_id, searches
 
 
@@ -449,8 +468,9 @@ def plan(
 class SweepOutcome:
     sweep_id: str
     table: pd.DataFrame
-    summaries: list[Summary]
+    summaries: list[Summary]  # of the runs made, not of those kept from before (`kept`)
     wall_time: float  # [s]
+    kept: int = 0
 
     @property
     def runs_per_minute(self) -> float:
@@ -461,16 +481,42 @@ def sweep_table_stem(out: Path, sweep_id: str) -> Path:
     return out / SWEEPS / sweep_id
 
 
-def run_sweep(sweep_id: str, searches: list[Search], executor: Executor, out: Path, progress: bool = True) -> SweepOutcome:
+def latest_sweep(out: Path, kind: str) -> str | None:
+    """The id (without its kind's prefix) of the sweep of this kind whose runs DIR has the newest of."""
+    prefix = f"{KINDS[kind].prefix}-"
+    table = read_results(out)
+    if "sweep_id" not in table:
+        return None
+    runs = table[table["sweep_id"].fillna("").str.startswith(prefix)]
+    folders = [(out / "runs" / run, sweep) for run, sweep in zip(runs["run"], runs["sweep_id"])]
+    dated = [(f.stat().st_mtime, sweep) for f, sweep in folders if f.exists()]
+    return max(dated)[1].removeprefix(prefix) if dated else None
+
+
+def run_sweep(
+    sweep_id: str, searches: list[Search], executor: Executor, out: Path, progress: bool = True, resume: bool = False
+) -> SweepOutcome:
     """Drive the searches on the executor: each run's row joins DIR/results as it ends, the sweep
-    table is written once all searches are done."""
+    table is written once all searches are done. With `resume`, a run whose folder is complete
+    with the same parameters is not made again: its summary is what the search is told, so the
+    sweep proposes what it proposed before and ends with the same table."""
     owners: dict[str, Search] = {}
     summaries: list[Summary] = []
+    kept = 0
 
     def launch(search: Search) -> None:
-        for config in search.proposals():
-            owners[config.name] = search
-            executor.submit(config)
+        nonlocal kept
+        pending = search.proposals()
+        while pending:
+            config = pending.pop(0)
+            stored = complete_summary(out, config) if resume else None
+            if stored is None:
+                owners[config.name] = search
+                executor.submit(config)
+            else:
+                search.record(stored)
+                kept += 1
+                pending += search.proposals()
 
     started = time.perf_counter()
     with tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar:
@@ -489,7 +535,7 @@ def run_sweep(sweep_id: str, searches: list[Search], executor: Executor, out: Pa
     table = pd.DataFrame([row for s in searches for row in s.rows(out)])
     table.insert(0, "sweep_id", sweep_id)
     write_table(table, sweep_table_stem(out, sweep_id))
-    return SweepOutcome(sweep_id, table, summaries, wall_time)
+    return SweepOutcome(sweep_id, table, summaries, wall_time, kept)
 
 
-__all__ = ["Bisection", "KINDS", "PAPER_IMPULSE", "SWEEPS", "SweepOutcome", "far_side_point", "plan", "run_sweep", "sweep_table_stem"]
+__all__ = ["Bisection", "KINDS", "latest_sweep", "PAPER_IMPULSE", "SWEEPS", "SweepOutcome", "far_side_point", "plan", "run_sweep", "sweep_table_stem"]
