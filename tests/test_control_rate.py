@@ -53,11 +53,20 @@ def test_a_step_longer_than_the_period_runs_the_controller_at_the_step_rate(dt, 
 def test_torque_is_held_over_the_substeps_and_the_push_acts_at_each_step(monkeypatch):
     """250 Hz on a 1 ms engine step: four steps per tick; a 2 ms push from t = 0.1 s covers the
     first two steps of the tick at 0.1 s."""
-    steps: list[np.ndarray] = []
-    pushes: list[int] = []
+    steps: list[np.ndarray] = []  # the torque of every engine step
+    pushes: list[int] = []  # the engine step each force was given for
     step, apply_force = MujocoBackend.step, MujocoBackend.apply_force
-    monkeypatch.setattr(MujocoBackend, "step", lambda self, tau: (steps.append(np.array(tau)), step(self, tau))[1])
-    monkeypatch.setattr(MujocoBackend, "apply_force", lambda self, *a: (pushes.append(len(steps)), apply_force(self, *a))[1])
+
+    def step_and_log(self: MujocoBackend, tau: np.ndarray) -> None:
+        steps.append(np.array(tau))
+        step(self, tau)
+
+    def push_and_log(self: MujocoBackend, *force_and_point: np.ndarray) -> None:
+        pushes.append(len(steps))
+        apply_force(self, *force_and_point)
+
+    monkeypatch.setattr(MujocoBackend, "step", step_and_log)
+    monkeypatch.setattr(MujocoBackend, "apply_force", push_and_log)
     scenario = dataclasses.replace(get_scenario("push"), duration=0.2, push=Push(time=0.1, duration=0.002))
     result = simulate(RunConfig("mujoco", scenario, dt=0.001, controller=ControllerParams(rate=250.0), recording=False), progress=False)
     ts, tau = result.timeseries, np.array(steps)
