@@ -272,7 +272,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         *figure_blocks(folder, params),
         *sweep_blocks(folder.out, params),
         Heading("Speed"),
-        Table(run_table(folder, SPEED_COLUMNS), "Controller time per tick (WBOS + planner) and the whole loop's real-time factor"),
+        Table(run_table(folder, SPEED_COLUMNS), "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor"),
     ]
     if folder.validation:
         blocks.append(Heading("Cross-engine validation"))
