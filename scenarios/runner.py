@@ -28,7 +28,7 @@ from .disturbances import JointNoise, ObstaclePlacer, PushSchedule
 from .metrics import obstacle_figures, push_figures, summarize
 from .timeseries import TimeSeries
 
-PACKAGES = ("pin", "mujoco", "pybullet", "dartpy", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
+PACKAGES = ("pin", "wbos-kernel", "mujoco", "pybullet", "dartpy", "drake", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
 
 
 @dataclass(frozen=True)
