@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: venv test bench sweep view clean
+.PHONY: venv test bench speed sweep view clean
 
 KERNEL := core_controller/kernel
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt
@@ -28,6 +28,11 @@ test: $(STAMP)
 bench: $(STAMP)
 	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report $(OUT) && exit $$status
+
+# Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded
+# torque sequence replayed), the closed loop with the compiled kernel and with the Python one.
+speed: $(STAMP)
+	$(BIN)/wbos-bench speed --engine all --duration 10
 
 # Where the controller stops coping (about 2 hours on 2 cores): the push envelope for the paper's
 # controller and for the option that widens it, obstacle height, noise level, time step; then the

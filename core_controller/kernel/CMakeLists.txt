@@ -16,7 +16,8 @@ list(PREPEND CMAKE_PREFIX_PATH "${site_packages}/cmeel.prefix")
 find_package(nanobind CONFIG REQUIRED)
 find_package(pinocchio REQUIRED)
 
-nanobind_add_module(wbos_kernel NB_STATIC
+# NOMINSIZE: nanobind builds for size (-Os) by default, which makes the Eigen code several times slower.
+nanobind_add_module(wbos_kernel NB_STATIC NOMINSIZE
   src/module.cpp src/controller.cpp src/model.cpp)
 target_link_libraries(wbos_kernel PRIVATE pinocchio::pinocchio)
 # Installed into site-packages beside cmeel.prefix: find Pinocchio's libraries there at run time.
