@@ -25,9 +25,7 @@ touch the world, not each other.
 from __future__ import annotations
 
 import ctypes
-import math
 from importlib import metadata
-from typing import NamedTuple
 
 import dartpy as dart
 import numpy as np
@@ -35,6 +33,7 @@ import numpy as np
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
 from .base import Backend, FootContact, World, as_slice, rotation_from_xyzw, write_urdf
+from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0
 DETECTORS = {
@@ -43,16 +42,6 @@ DETECTORS = {
     "fcl": dart.collision.FCLCollisionDetector,
     "dart": dart.collision.DARTCollisionDetector,
 }
-
-
-class Contact(NamedTuple):  # a tuple: a frozen dataclass costs microseconds to build
-    """One contact of a foot in the last step."""
-
-    side: str
-    force: np.ndarray  # on the foot, world frame
-    normal: np.ndarray  # unit, towards the foot
-    point: np.ndarray
-    load: float  # the force along the normal
 
 
 def _xyzw(quat: dart.math.Quaternion) -> tuple[float, float, float, float]:
@@ -171,41 +160,22 @@ class DartBackend(Backend):
         return found
 
     def contacts(self) -> dict[str, FootContact]:
-        out = {side: FootContact() for side in SIDES}
-        for contact in self._contacts:
-            foot = out[contact.side]
-            foot.in_contact = True
-            foot.normal_force += contact.load
-            foot.force = foot.force + contact.force
-            foot.point = contact.point.copy()
-        return out
+        return feet_contacts(self._contacts)
 
     def _torsional_friction(self) -> None:
         """DART has no torsional friction, so the adapter supplies the robot's: about each stance
         foot's contact normal, the torque that stops the foot's spin within this step, bounded by
         foot_torsional_friction x normal force (Coulomb). Without it the torso yawed 3.1 rad in 20 s
         stepping in place (0.14 rad on MuJoCo) and fell after 2.7 s at alpha = 0.3 m."""
-        loads: dict[str, tuple[float, np.ndarray]] = {}
-        for contact in self._contacts:
-            load, axis = loads.get(contact.side, (0.0, np.zeros(3)))
-            loads[contact.side] = (load + contact.load, axis + contact.normal)
-        if not loads:
+        axes = spin_axes(self._contacts)
+        if not axes:
             return
         inverse_mass, velocities = self.skeleton.getInvMassMatrix(), self.skeleton.getVelocities()
-        for side, (load, axis) in loads.items():
-            length = math.sqrt(axis @ axis)
-            if load <= 0.0 or length < 1e-9:  # opposing normals (a foot wedged at a box edge): no single axis
-                continue
-            axis = axis / length
+        for side, (load, axis) in axes.items():
             body = self._feet[side]
             j = axis @ self.skeleton.getAngularJacobian(body)  # spin rate about the normal = j v
-            mobility = float(j @ inverse_mass @ j)
-            if not mobility > 1e-12:
-                continue
-            spin_inertia = 1.0 / mobility
-            limit = self.robot.foot_torsional_friction * load
-            torque = max(-limit, min(limit, -spin_inertia * float(j @ velocities) / self.dt))
-            if math.isfinite(torque):  # a diverging state is the runner's to report, not DART's to warn about
+            torque = spin_stopping_torque(float(j @ velocities), float(j @ inverse_mass @ j), load, self.robot.foot_torsional_friction, self.dt)
+            if torque is not None:
                 body.addExtTorque(torque * axis, False)
 
     def move_box(self, index: int, center: np.ndarray) -> None:

@@ -43,7 +43,6 @@ from __future__ import annotations
 import logging
 import math
 from importlib import metadata
-from typing import NamedTuple
 
 import numpy as np
 from pydrake.geometry import AddContactMaterial, Box as BoxShape, HalfSpace, ProximityProperties, RoleAssign
@@ -64,21 +63,12 @@ from scipy.linalg.lapack import dposv
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
 from .base import Backend, FootContact, World, rotation_from_xyzw
+from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")  # MultibodyPlantConfig's names
 
 # Said once per process on registering the ground; the robot has no deformable bodies.
 logging.getLogger("drake").addFilter(lambda record: not record.getMessage().startswith("Rigid (non-deformable) half spaces"))
-
-
-class Contact(NamedTuple):  # a tuple: a frozen dataclass costs microseconds to build
-    """One contact of a foot in the last step."""
-
-    side: str
-    force: np.ndarray  # on the foot, world frame
-    normal: np.ndarray  # unit, towards the foot
-    point: np.ndarray
-    load: float  # the force along the normal
 
 
 class DrakeBackend(Backend):
@@ -193,14 +183,7 @@ class DrakeBackend(Backend):
         return found
 
     def contacts(self) -> dict[str, FootContact]:
-        out = {side: FootContact() for side in SIDES}
-        for contact in self._contacts:
-            foot = out[contact.side]
-            foot.in_contact = True
-            foot.normal_force += contact.load
-            foot.force = foot.force + contact.force
-            foot.point = contact.point.copy()
-        return out
+        return feet_contacts(self._contacts)
 
     def _torsional_friction(self) -> None:
         """Drake's point contact has no torsional friction, so the adapter supplies the robot's, as the
@@ -208,11 +191,8 @@ class DrakeBackend(Backend):
         torque that stops the foot's spin within this step, bounded by foot_torsional_friction x normal
         force (Coulomb), as a generalized force J_spin^T torque for this step. Without it the torso
         yawed 3.2 rad in 20 s stepping in place (0.03 rad with it, as on DART and PyBullet)."""
-        loads: dict[str, tuple[float, np.ndarray]] = {}
-        for contact in self._contacts:
-            load, axis = loads.get(contact.side, (0.0, np.zeros(3)))
-            loads[contact.side] = (load + contact.load, axis + contact.normal)
-        if not loads:
+        axes = spin_axes(self._contacts)
+        if not axes:
             if self._spinning:
                 self._spin.GetMutableData().get_mutable_value().SetFromVector(np.zeros(self.plant.num_velocities()))
                 self._spinning = False
@@ -220,18 +200,12 @@ class DrakeBackend(Backend):
         plant, context = self.plant, self.context
         mass_matrix, velocities, world = plant.CalcMassMatrix(context), plant.GetVelocities(context), plant.world_frame()
         generalized = np.zeros(len(velocities))
-        for side, (load, axis) in loads.items():
-            length = math.sqrt(axis @ axis)
-            if load <= 0.0 or length < 1e-9:  # opposing normals (a foot wedged at a box edge): no single axis
-                continue
+        for side, (load, axis) in axes.items():
             frame = self._feet[side].body_frame()
-            j = (axis / length) @ plant.CalcJacobianAngularVelocity(context, JacobianWrtVariable.kV, frame, world, world)
-            mobility = float(j @ dposv(mass_matrix, j)[1])  # spin rate = j v, 1 / mobility its inertia; LAPACK: 5x less than numpy's solve
-            if not mobility > 1e-12:
-                continue
-            limit = self.robot.foot_torsional_friction * load
-            torque = max(-limit, min(limit, -float(j @ velocities) / (mobility * self.dt)))
-            if math.isfinite(torque):  # a diverging state is the runner's to report
+            j = axis @ plant.CalcJacobianAngularVelocity(context, JacobianWrtVariable.kV, frame, world, world)
+            mobility = float(j @ dposv(mass_matrix, j)[1])  # LAPACK: 5x less than numpy's solve
+            torque = spin_stopping_torque(float(j @ velocities), mobility, load, self.robot.foot_torsional_friction, self.dt)
+            if torque is not None:
                 generalized += torque * j
         self._spin.GetMutableData().get_mutable_value().SetFromVector(generalized)
         self._spinning = True
