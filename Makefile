@@ -27,7 +27,7 @@ test: $(STAMP)
 # that failed makes the exit status non-zero, after the report has said so.
 bench: $(STAMP)
 	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report $(OUT) && exit $$status
+	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded
 # torque sequence replayed), the closed loop with the compiled kernel and with the Python one.
@@ -43,7 +43,7 @@ sweep: $(STAMP)
 	$(BIN)/wbos-bench sweep obstacle --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep noise --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep dt --engine all --out $(OUT)
-	$(BIN)/wbos-bench report $(OUT)
+	$(BIN)/wbos-bench report --out $(OUT)
 
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one
 # file with every engine overlaid (out/compare/).
