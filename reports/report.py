@@ -20,6 +20,7 @@ import pandas as pd
 from scenarios.files import write_text
 
 from . import envelope, paper, plots
+from .seeds import seed_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
 from .folder import ResultsFolder, Run, load
 from .reproduce import DIR, commands
@@ -252,6 +253,16 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
     return blocks
 
 
+def seed_blocks(folder: ResultsFolder) -> list[Block]:
+    seeds = seed_table(folder.table)
+    if seeds.empty:
+        return []
+    return [
+        Heading("Across seeds"),
+        Table(seeds, "Runs that differ only in their seed: mean +- standard deviation [min, max] over the seeds"),
+    ]
+
+
 def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
     blocks: list[Block] = [
         Paragraph(
@@ -267,6 +278,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
             "with our strides below (scaled to 300 s when a run is shorter)."
         ),
         Table(run_table(folder, RESULT_COLUMNS), "One row per run (results.parquet)"),
+        *seed_blocks(folder),
         Heading("Against the paper"),
         Table(paper_table(folder), "The paper's figures, ours per engine, and ours - paper (n/a: no such run, or a figure the run does not have)"),
         *figure_blocks(folder, params),

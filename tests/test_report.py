@@ -95,3 +95,22 @@ def test_failed_and_fallen_runs_are_shown_as_such(run: RunResult, out: Path) -> 
     assert rows["pybullet"][2] == "FELL at 1.23 s"
     assert f"run {failed['run']}: failed: RuntimeError: engine exploded" in markdown
     assert "is missing" not in markdown  # every engine of the scenario has its row
+
+
+def test_runs_that_differ_only_in_their_seed_are_summarised_over_the_seeds(run: RunResult, tmp_path: Path) -> None:
+    summaries = []
+    for seed, steps in ((0, 10), (1, 12), (2, 14)):
+        params = {**run.summary["params"], "seed": seed}
+        summaries.append({**run.summary, "run": f"mujoco__flat__seed={seed}", "seed": seed, "steps": steps, "params": params})
+    other = {**run.summary, "run": "mujoco__flat__dt=0.0005", "steps": 99, "params": {**run.summary["params"], "dt": 0.0005}}
+    for summary in (*summaries, other):
+        write_run(tmp_path, summary, run.timeseries)
+    append_results(tmp_path, [*summaries, other])
+    markdown = build_report(tmp_path)["markdown"].read_text()
+    [row] = table_rows(markdown, "Runs that differ only in their seed: mean +- standard deviation [min, max] over the seeds")
+    assert row[:4] == ["mujoco", "flat", "0,1,2", "0 of 3"]
+    assert row[4] == "12 +- 2 [10, 14]"  # the run with another dt is not one of the seeds
+
+
+def test_no_seed_summary_without_seeds(out: Path) -> None:
+    assert "Across seeds" not in build_report(out)["markdown"].read_text()
