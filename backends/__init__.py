@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import sys
 
 from .base import Backend, Box, FootContact, SimulationDiverged, World
 
@@ -32,4 +33,22 @@ def backend_class(name: str) -> type[Backend]:
         ) from error
 
 
-__all__ = ["Backend", "Box", "EngineUnavailable", "FootContact", "SimulationDiverged", "World", "backend_class", "ENGINES"]
+def resolve_engines(choice: str, skip_missing: bool) -> list[str]:
+    """`--engine` as a list. One engine is checked now: a missing package is EngineUnavailable
+    before anything runs. Of `all`, those whose package is missing are said and left out
+    (`skip_missing`, a sweep or a measurement), or kept, each then a failed run of its own."""
+    if choice != "all":
+        backend_class(choice)
+        return [choice]
+    engines = []
+    for engine in sorted(ENGINES):
+        try:
+            if skip_missing:
+                backend_class(engine)
+            engines.append(engine)
+        except EngineUnavailable as error:
+            print(f"skipping {engine}: {error}", file=sys.stderr)
+    return engines
+
+
+__all__ = ["Backend", "Box", "EngineUnavailable", "FootContact", "SimulationDiverged", "World", "backend_class", "resolve_engines", "ENGINES"]

@@ -17,7 +17,7 @@ from typing import ClassVar
 import numpy as np
 import pinocchio as pin
 
-from core_controller.robot import BipedDescription
+from core_controller.robot import STANDARD_GRAVITY, BipedDescription
 
 
 class SimulationDiverged(RuntimeError):
@@ -43,7 +43,7 @@ class Box:
 class World:
     boxes: tuple[Box, ...] = ()
     ground_friction: float = 1.0
-    gravity: float = 9.81
+    gravity: float = STANDARD_GRAVITY
 
 
 @dataclass
@@ -52,11 +52,6 @@ class FootContact:
     normal_force: float = 0.0  # [N] sum over the foot's contact points
     force: np.ndarray = field(default_factory=lambda: np.zeros(3))  # world frame, on the foot
     point: np.ndarray = field(default_factory=lambda: np.zeros(3))  # world frame
-
-    @property
-    def friction_force(self) -> float:
-        """Magnitude of the tangential part, taking the contact normal as world z."""
-        return float(np.hypot(self.force[0], self.force[1]))
 
 
 class Backend(ABC):

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .robot import STANDARD_GRAVITY
+
 REACH_ORIGINS = ("torso", "hip")
 
 
@@ -23,7 +25,7 @@ REACH_ORIGINS = ("torso", "hip")
 class PlannerParams:
     step_width: float = 0.08  # [m] lateral offset of each foot from the capture point
     max_reach: float = 0.88  # [m] l of eq. 12: torso origin to foot
-    gravity: float = 9.81
+    gravity: float = STANDARD_GRAVITY
     min_vertical_acceleration: float = -0.8  # [g] clamp on zddot so that omega stays real
     # Raibert-style bias, not in the paper: rho += velocity_gain * (v_stride - v_des), with
     # v_stride the CoM velocity averaged over the last stride (two steps, so the lateral sway

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+STANDARD_GRAVITY = 9.81  # [m/s^2] the one value the planner, every engine and the validation use
 SIDES = ("left", "right")
 JOINTS_PER_LEG = ("hip_roll", "hip_pitch", "knee")
 

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from core_controller.controller import ControllerParams
+from scenarios.definitions import SWING_HEIGHT_KEY
 from scenarios.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
 
 from .style import engine_color_hex
@@ -59,7 +60,7 @@ def controller_variant(out: Path, sweep_id: str) -> str:
         return "unknown"
     used = _leaves(json.loads(rows["params_json"].iloc[0]).get("controller") or {})
     defaults = _leaves(dataclasses.asdict(ControllerParams()))
-    changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and k != "swing.height"]
+    changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and f"controller.{k}" != SWING_HEIGHT_KEY]
     return ", ".join(changed) or "reference (the paper's configuration)"
 
 

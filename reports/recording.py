@@ -147,8 +147,6 @@ def _log_world(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, params:
         static=True,
     )
     scenario = (summary.get("params") or {}).get("scenario") or {}
-    for i, box in enumerate(scenario.get("boxes") or []):
-        rec.log(f"{layout.OBSTACLES}/{i}", _box(box["center"], box["size"]), static=True)
     # The obstacle scenario places its box during the run, under a planned landing: it appears then.
     obstacle, center, placed_at = scenario.get("obstacle"), summary.get("obstacle_center"), summary.get("obstacle_placed_at")
     if obstacle and center is not None and placed_at is not None:

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from backends import EngineUnavailable, World, backend_class
 from core_controller.dynamics import BipedModel
-from core_controller.robot import ACTUATED_JOINTS, BipedDescription
+from core_controller.robot import ACTUATED_JOINTS, STANDARD_GRAVITY, BipedDescription
 from scenarios.definitions import get_scenario
 from scenarios.runner import RunConfig, failed_summary, simulate
 
@@ -89,7 +89,7 @@ def initial_state(model: BipedModel, p: ValidationParams) -> tuple[np.ndarray, n
     robot = model.description
     q = np.zeros(7 + len(ACTUATED_JOINTS))
     q[7:] = [np.mean(robot.actuated_joint_range(j)) for j in ACTUATED_JOINTS]
-    q[2] = 2.0 + 0.5 * 9.81 * p.open_loop_duration**2
+    q[2] = 2.0 + 0.5 * STANDARD_GRAVITY * p.open_loop_duration**2
     quat = rng.normal(size=4)
     q[3:7] = quat / np.linalg.norm(quat)
     v = np.concatenate([rng.normal(scale=0.2, size=6), rng.normal(scale=0.05, size=len(ACTUATED_JOINTS))])

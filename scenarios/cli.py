@@ -12,12 +12,12 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-from backends import ENGINES, EngineUnavailable, backend_class
+from backends import ENGINES, EngineUnavailable, resolve_engines
 from core_controller.robot import BipedDescription
 
 from core_controller.controller import ControllerParams, KernelUnavailable, require_kernel
 
-from .definitions import SCENARIOS, Scenario, get_scenario
+from .definitions import SCENARIOS, SWING_HEIGHT_KEY, Scenario, get_scenario
 from . import sweep_cli
 from .files import clean_stale, write_table
 from .limits import LIMITS, SEED_MAX, check_run
@@ -169,7 +169,7 @@ def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
         head, _, rest = key.partition(".")
         if key in ("name", "description"):
             raise ValueError(f"{key!r} names a scenario; it is not a parameter")
-        if key == "controller.swing.height":
+        if key == SWING_HEIGHT_KEY:
             raise ValueError("the swing height is the scenario's: use --set swing_height=VALUE")
         if head in ("controller", "robot") and rest:
             groups[head][rest] = value
@@ -196,7 +196,7 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     require_kernel(controller.kernel)
     robot = override(BipedDescription(), groups["robot"])
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
-    engines = sorted(ENGINES) if args.engine == "all" else [args.engine]
+    engines = resolve_engines(args.engine, skip_missing=False)  # a run of a missing engine is a failed row
     configs = []
     for name in names:
         base = get_scenario(name)
@@ -226,8 +226,6 @@ def prepare_output(out: Path, resume: bool) -> None:
 
 def command_run(args: argparse.Namespace) -> int:
     configs = make_configs(args)
-    if args.engine != "all":
-        backend_class(args.engine)  # a missing engine package fails here, before anything is written
     prepare_output(args.out, args.resume)
     if args.resume:
         done = [c for c in configs if complete_summary(args.out, c) is not None]
@@ -280,7 +278,7 @@ def command_speed(args: argparse.Namespace) -> int:
 
     config(args.engine if args.engine != "all" else sorted(ENGINES)[0], args.duration, args.dt)  # a bad dt stops here
     failed = 0
-    for engine in sweep_cli.available_engines(args.engine):
+    for engine in resolve_engines(args.engine, skip_missing=True):
         try:
             loops = measure_apart(engine, args.duration, args.dt)
         except Exception as error:  # that engine's measurement, not the others'
@@ -294,9 +292,7 @@ def command_speed(args: argparse.Namespace) -> int:
 def command_validate(args: argparse.Namespace) -> int:
     from reports.validation import ValidationParams, validate
 
-    engines = sorted(ENGINES) if args.engine == "all" else [args.engine]
-    if args.engine != "all":
-        backend_class(args.engine)
+    engines = resolve_engines(args.engine, skip_missing=False)
     target = args.out / "validation"
     check_writable(target)
     params = ValidationParams(configurations=args.configurations, seed=args.seed, closed_loop_duration=args.duration)

@@ -11,6 +11,9 @@ from backends.base import Box, World
 
 from .parameters import nested, param
 
+# The controller's swing height is the scenario's `swing_height` (RunConfig.resolved_controller sets
+# it): never a parameter of its own, so no `--set`, no part of a run's name, no column of a table.
+SWING_HEIGHT_KEY = "controller.swing.height"
 HIDDEN = (50.0, 50.0)  # where a not-yet-placed obstacle waits, far from the robot
 
 
@@ -28,12 +31,14 @@ class Push:
         None, "", "if set (0..1): push this fraction of the previous swing's duration into the first swing after `time`"
     )
     recovery_window: float = param(20.0, "s", "recovered = no fall within this time after the push and back inside the pre-push band")
+    baseline_window: float = param(5.0, "s", "the pre-push band is the CoM state's range over this time before the push")
+    recovery_hold: float = param(2.0, "s", "back inside the band from a touchdown on for this long counts as recovered")
 
     def __post_init__(self) -> None:
         if self.force < 0:
             raise ValueError(f"push.force must be >= 0 N, got {self.force}")
-        if self.duration <= 0 or self.time < 0 or self.recovery_window <= 0:
-            raise ValueError("push.duration and push.recovery_window must be > 0 s, push.time >= 0 s")
+        if min(self.duration, self.recovery_window, self.baseline_window, self.recovery_hold) <= 0 or self.time < 0:
+            raise ValueError("push.duration, recovery_window, baseline_window and recovery_hold must be > 0 s, push.time >= 0 s")
         if math.hypot(*self.direction) == 0:
             raise ValueError("push.direction must not be zero")
         if self.swing_phase is not None and not 0.0 <= self.swing_phase <= 1.0:

@@ -58,7 +58,7 @@ LIMITS: dict[str, Range] = {
     "push.direction": Range(-1e3, 1e3),
     "push.point": Range(-1, 1, "m"),
     "push.swing_phase": Range(0, 1),
-    "push.recovery_window": Range(0, 3600, "s", open_low=True),
+    **_every(("push.recovery_window", "push.baseline_window", "push.recovery_hold"), Range(0, 3600, "s", open_low=True)),
     "obstacle.height": Range(0, 0.25, "m", open_low=True),  # the swing apex is 0.2-0.3 m
     **_every(("obstacle.length", "obstacle.width"), Range(0, 2, "m", open_low=True)),
     "obstacle.time": TIME,
@@ -107,7 +107,7 @@ LIMITS: dict[str, Range] = {
 
 
 def run_parameters(config: RunConfig) -> dict[str, Any]:
-    """Every parameter of a run by the key that sets it (controller.swing.height follows swing_height)."""
+    """Every parameter of a run by the key that sets it (not SWING_HEIGHT_KEY: it follows swing_height)."""
     return {
         key.removeprefix("scenario."): value
         for key, value in flatten(config.params()).items()

@@ -21,12 +21,10 @@ def summarize(
     start_xy = ts[["com_x", "com_y"]].iloc[0].to_numpy()
     excursion = np.hypot(settled["com_x"] - start_xy[0], settled["com_y"] - start_xy[1])
     swings = np.asarray(swing_durations, dtype=float)
-    switches = len(stance_changes(ts))
     sim_time = float(ts["t"].iloc[-1] - ts["t"].iloc[0]) if len(ts) > 1 else 0.0
     grf_z = ts["grf_model_z"]
     figures: dict[str, object] = {
         "steps": len(swings),
-        "stance_changes_in_timeseries": switches,
         "step_frequency": len(swings) / sim_time if sim_time > 0 else 0.0,
         "swing_time_mean": float(swings.mean()) if swings.size else float("nan"),
         "swing_time_std": float(swings.std()) if swings.size else float("nan"),
@@ -75,7 +73,8 @@ PHASE_FLOOR = (0.01, 0.05, 0.01, 0.05)  # [m, m/s] least widening of the pre-pus
 
 def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[str, object]:
     """Push recovery: impulse, momentum change, excursion, and the steps until the CoM state is
-    back inside the band it had in the 5 s before the push and stays there for 2 s. The band is
+    back inside the band it had in the `baseline_window` before the push and stays there for
+    `recovery_hold`. The band is
     widened on each side by a quarter of its width plus 1 cm / 0.05 m/s: stepping in place, the
     CoM sways only millimetres, and a station shifted by 3 mm is still the same limit cycle."""
     push = schedule.push
@@ -83,7 +82,7 @@ def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[st
         return {"push_impulse": push.impulse, "push_impulse_applied": 0.0, "recovered": False, "steps_to_recover": None}
     t_push = schedule.start_time
     t_end = t_push + push.recovery_window
-    before = ts[(ts["t"] >= t_push - 5.0) & (ts["t"] < t_push)]
+    before = ts[(ts["t"] >= t_push - push.baseline_window) & (ts["t"] < t_push)]
     window = ts[(ts["t"] >= t_push) & (ts["t"] <= t_end)]
     figures: dict[str, object] = {"push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied, "push_start": t_push}
     direction = np.asarray(push.direction, float) / np.linalg.norm(push.direction)
@@ -104,7 +103,7 @@ def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[st
     steps = None
     for count, row in enumerate(touchdowns, start=1):
         t_down = ts["t"].iat[row]
-        hold = (times >= t_down) & (times <= min(t_down + 2.0, t_end))
+        hold = (times >= t_down) & (times <= min(t_down + push.recovery_hold, t_end))
         if inside[hold].all():
             steps = count
             break

@@ -11,13 +11,14 @@ import re
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
+from .definitions import SWING_HEIGHT_KEY
 from .files import strict
 from .parameters import flatten
 
 if TYPE_CHECKING:
     from .runner import RunConfig
 
-NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", "controller.swing.height")
+NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", SWING_HEIGHT_KEY)
 MAX_DIFFERENCE = 64  # characters of the readable part; longer ones are cut and hashed
 UNSAFE = re.compile(r"[^A-Za-z0-9._,=+-]")
 

@@ -68,6 +68,7 @@ class RunConfig:
         return run_name(self)
 
     def resolved_controller(self) -> ControllerParams:
+        """The controller as run: its swing height the scenario's (definitions.SWING_HEIGHT_KEY), set here only."""
         swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)
         return dataclasses.replace(self.controller, swing=swing)
 

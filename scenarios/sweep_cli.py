@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from backends import ENGINES, EngineUnavailable, backend_class
+from backends import ENGINES, EngineUnavailable, resolve_engines
 from core_controller.controller import KernelUnavailable
 
 from . import cli  # at call time only: cli imports this module while it loads
@@ -51,22 +51,6 @@ def command_sweep(args: argparse.Namespace) -> int:
         return 2
 
 
-def available_engines(choice: str) -> list[str]:
-    """The engine chosen (its package missing: EngineUnavailable), or of all engines those whose
-    package imports, the others said and skipped."""
-    if choice != "all":
-        backend_class(choice)  # a missing engine package fails here, before anything runs
-        return [choice]
-    engines = []
-    for engine in sorted(ENGINES):
-        try:
-            backend_class(engine)
-            engines.append(engine)
-        except EngineUnavailable as error:
-            print(f"skipping {engine}: {error}", file=sys.stderr)
-    return engines
-
-
 def _executor(kind: str, args: argparse.Namespace) -> Executor:
     if kind == "local":
         return LocalExecutor(args.out, args.workers)
@@ -81,7 +65,7 @@ def _sweep(args: argparse.Namespace) -> int:
             raise ValueError("--scheduler is a Dask scheduler: use it with --executor dask")
         check_scheduler_address(args.scheduler)
     kind = args.executor or ("dask" if args.scheduler else "local")
-    engines, groups = available_engines(args.engine), cli.parse_assignments(args.assignments)
+    engines, groups = resolve_engines(args.engine, skip_missing=True), cli.parse_assignments(args.assignments)
     sweep_id, searches = plan(args.kind, engines, groups, args.seed, args.dt, args.sweep_id)  # every value checked: nothing written yet
     cli.prepare_output(args.out, args.resume)
     if args.resume and args.sweep_id is None and (latest := latest_sweep(args.out, args.kind)) is not None:
