@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import math
 from dataclasses import dataclass, field
 
@@ -127,25 +126,3 @@ class WalkingController:
             grf_model=contact_force(c, kin.nle, stance_foot.dJv, tau),
             fell=p.fall.has_fallen(com.pos[2], kin.torso_rotation),
         )
-
-
-class KernelUnavailable(RuntimeError):
-    """The compiled kernel was asked for and is not built."""
-
-
-def require_kernel(kernel: str) -> None:
-    """Fail before anything runs when `kernel` cannot be loaded; never fall back to the other one."""
-    if kernel == "compiled":
-        try:
-            importlib.import_module(f"{__package__}.compiled")
-        except ImportError as error:
-            raise KernelUnavailable(str(error)) from error
-
-
-def make_controller(model: BipedModel, params: ControllerParams) -> WalkingController:
-    """The controller `params.kernel` names; both have the same `step` and `gait`."""
-    if params.kernel == "python":
-        return WalkingController(model, params)
-    from .compiled import CompiledController  # imports the built extension, or says how to build it
-
-    return CompiledController(model, params)

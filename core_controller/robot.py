@@ -7,7 +7,7 @@ high with the knees bent.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 STANDARD_GRAVITY = 9.81  # [m/s^2] the one value the planner, every engine and the validation use
 SIDES = ("left", "right")

@@ -1,4 +1,4 @@
-"""Figures and tables of sweep tables (DIR/sweeps/<sweep id>.parquet, scenarios.sweep): the push
+"""Figures and tables of sweep tables (DIR/sweeps/<sweep id>.parquet, experiments.sweep): the push
 envelope, survival against obstacle height and noise level, speed against accuracy. Figures are
 matplotlib Figures (object API, Agg, no pyplot state), engines in their report colours."""
 
@@ -15,10 +15,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from core_controller.controller import ControllerParams
+from experiments.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
 from scenarios.definitions import SWING_HEIGHT_KEY
-from scenarios.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
-
-from .style import engine_color_hex
+from scenarios.style import engine_color_hex
 
 PAPER_DIRECTION = 90.0  # [deg] the paper's push: on the right side, towards +y
 LEVELS = {  # level column -> axis label, factor from the table's unit to the axis's

@@ -13,10 +13,11 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from scenarios.steps import swing_times
+from scenarios.style import engine_color_hex
+
 from . import paper
 from .folder import Run
-from .steps import swing_times
-from .style import engine_color_hex
 
 AXES = ("x", "y", "z")
 COLUMNS = (  # of the time series that the plots read

@@ -10,7 +10,7 @@ from collections.abc import Iterable, Mapping
 from backends import ENGINES
 from scenarios.definitions import SCENARIOS
 from scenarios.naming import differences
-from scenarios.runner import RunConfig
+from scenarios.config import RunConfig
 
 from .folder import ResultsFolder
 

@@ -1,1 +1,1 @@
-"""Scenario definitions, the runner and the `wbos-bench` command line."""
+"""The run: scenario definitions, disturbances, one run (its loop, metrics, time series, recording) and its files."""

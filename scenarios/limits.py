@@ -13,7 +13,7 @@ from typing import Any
 
 from .naming import NOT_PARAMETERS
 from .parameters import flatten
-from .runner import RunConfig
+from .config import RunConfig
 
 MAX_TICKS = 4_000_000  # control ticks of one run: the time series holds one row per tick (1 h at 1 kHz)
 MAX_ENGINE_STEPS = 40_000_000  # engine steps of one run (1 h at 0.1 ms)

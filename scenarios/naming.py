@@ -9,14 +9,11 @@ from __future__ import annotations
 import hashlib
 import re
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from .definitions import SWING_HEIGHT_KEY
 from .files import strict
 from .parameters import flatten
-
-if TYPE_CHECKING:
-    from .runner import RunConfig
 
 NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", SWING_HEIGHT_KEY)
 MAX_DIFFERENCE = 64  # characters of the readable part; longer ones are cut and hashed
@@ -49,17 +46,9 @@ def difference_text(changes: Mapping[str, Any]) -> str:
     return f"{text[:MAX_DIFFERENCE - 10]}~{hashlib.sha1(text.encode()).hexdigest()[:8]}"
 
 
-def run_name(config: RunConfig) -> str:
-    from .definitions import SCENARIOS  # the defaults a run is told apart from
-    from .runner import RunConfig
-
-    parts = [config.engine, config.scenario.name]
-    if config.sweep_id:
-        parts += [config.sweep_id, config.tag]
-    else:
-        scenario = SCENARIOS.get(config.scenario.name)
-        changes = differences(config.params(), RunConfig(config.engine, scenario).params() if scenario else {})
-        parts += [config.tag, difference_text(changes)]
+def run_name(engine: str, scenario: str, sweep_id: str | None, tag: str, changes: Mapping[str, Any]) -> str:
+    """A sweep point by its sweep and tag; any other run by its tag and its differences from the defaults."""
+    parts = [engine, scenario, *([sweep_id, tag] if sweep_id else [tag, difference_text(changes)])]
     return "__".join(part for part in parts if part)
 
 

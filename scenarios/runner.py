@@ -7,7 +7,7 @@ import math
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import metadata
 from typing import Protocol
 
@@ -17,73 +17,18 @@ from tqdm import tqdm
 
 from backends import backend_class
 from backends.base import Backend, SimulationDiverged, rotation_from_xyzw
-from core_controller.controller import ControllerParams, ControlOutput, make_controller
+from core_controller.controller import ControlOutput
 from core_controller.dynamics import BipedModel
 from core_controller.gait import GaitState
-from core_controller.robot import SIDES, BipedDescription
+from core_controller.kernels import make_controller
+from core_controller.robot import SIDES
 
-from . import control_rate
-from .definitions import Scenario
+from .config import RunConfig
 from .disturbances import JointNoise, ObstaclePlacer, PushSchedule
 from .metrics import obstacle_figures, push_figures, summarize
 from .timeseries import TimeSeries
 
 PACKAGES = ("pin", "wbos-kernel", "mujoco", "pybullet", "dartpy", "drake", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    engine: str
-    scenario: Scenario
-    seed: int = 0
-    dt: float = 0.001
-    controller: ControllerParams = field(default_factory=ControllerParams)
-    robot: BipedDescription = field(default_factory=BipedDescription)
-    tag: str = ""  # tells apart runs of one engine and scenario (sweep points); part of the name
-    sweep_id: str | None = None  # part of the name too: two sweeps never share a run folder
-    recording: bool = True  # write recording.rrd (an output choice, not a parameter of the run)
-
-    def __post_init__(self) -> None:
-        if not self.dt > 0:
-            raise ValueError(f"dt must be > 0 s, got {self.dt}")
-        if self.seed < 0:
-            raise ValueError(f"seed must be >= 0, got {self.seed}")
-        control_rate.substeps(self.controller.rate, self.dt)  # a dt that does not divide the control period is refused here
-
-    @property
-    def substeps(self) -> int:
-        """Engine steps per control tick."""
-        return control_rate.substeps(self.controller.rate, self.dt)
-
-    @property
-    def control_period(self) -> float:
-        """[s] between control ticks, as run."""
-        return self.substeps * self.dt
-
-    @property
-    def name(self) -> str:
-        """Unique per parameter set, readable (scenarios.naming)."""
-        from .naming import run_name  # naming compares with the defaults, themselves RunConfigs
-
-        return run_name(self)
-
-    def resolved_controller(self) -> ControllerParams:
-        """The controller as run: its swing height the scenario's (definitions.SWING_HEIGHT_KEY), set here only."""
-        swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)
-        return dataclasses.replace(self.controller, swing=swing)
-
-    def params(self) -> dict[str, object]:
-        """Every resolved parameter, enough to reproduce the run."""
-        return {
-            "engine": self.engine,
-            "scenario": dataclasses.asdict(self.scenario),
-            "seed": self.seed,
-            "dt": self.dt,
-            "tag": self.tag,
-            "sweep_id": self.sweep_id,
-            "controller": dataclasses.asdict(self.resolved_controller()),
-            "robot": dataclasses.asdict(self.robot),
-        }
 
 
 class Controller(Protocol):

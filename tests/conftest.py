@@ -5,7 +5,7 @@ import pytest
 
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, BipedDescription
-from reports.validation import random_configuration
+from experiments.validation import random_configuration
 
 
 @pytest.fixture(scope="session")

@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 
 import backends
-from core_controller.controller import make_controller
+from core_controller.kernels import make_controller
 from scenarios import runner
-from scenarios.cli import main
+from commands.cli import main
 
 
 def run(tmp_path: Path, *args: str) -> int:
@@ -101,9 +101,9 @@ def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]  # no staging left
 
 
-def test_python_dash_m_scenarios_is_the_same_command(tmp_path):
+def test_python_dash_m_commands_is_the_same_command(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "scenarios", "run", "--engine", "mujoco", "--scenario", "nowhere"],
+        [sys.executable, "-m", "commands", "run", "--engine", "mujoco", "--scenario", "nowhere"],
         capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1],
     )
     assert result.returncode == 2 and "invalid choice" in result.stderr
@@ -111,7 +111,7 @@ def test_python_dash_m_scenarios_is_the_same_command(tmp_path):
 
 def test_all_engines_keep_going_past_a_missing_engine_package(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(backends, "ENGINES", {"mujoco": backends.ENGINES["mujoco"], "ghost": ("backends.ghost", "G", "ghostpy")})
-    import scenarios.cli as cli
+    import commands.cli as cli
 
     monkeypatch.setattr(cli, "ENGINES", backends.ENGINES)
     out = tmp_path / "out"

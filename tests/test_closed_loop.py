@@ -9,7 +9,8 @@ import pytest
 
 from backends import ENGINES
 from scenarios.definitions import get_scenario
-from scenarios.runner import RunConfig, simulate
+from scenarios.config import RunConfig
+from scenarios.runner import simulate
 from scenarios.timeseries import COLUMNS, TIMING_COLUMNS
 
 REQUIRED_SUMMARY = (

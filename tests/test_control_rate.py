@@ -10,10 +10,11 @@ import pytest
 
 from backends.mujoco_backend import MujocoBackend
 from core_controller.controller import ControllerParams
-from scenarios.cli import main
+from commands.cli import main
 from scenarios.control_rate import at_step_rate, substeps
 from scenarios.definitions import Push, get_scenario
-from scenarios.runner import RunConfig, simulate
+from scenarios.config import RunConfig
+from scenarios.runner import simulate
 
 
 @pytest.mark.parametrize(

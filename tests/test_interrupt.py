@@ -21,13 +21,13 @@ SWEEP = ["sweep", "obstacle", "--engine", "mujoco", "--no-progress", "--workers"
 
 
 def bench(*args: str, out: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "scenarios", *args, "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    return subprocess.run([sys.executable, "-m", "commands", *args, "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=120)
 
 
 def interrupt_after_first_run(args: list[str], out: Path, signum: int) -> tuple[int, list[psutil.Process], str]:
     """Start the command, send `signum` to it once a run has ended; its exit code, the processes it
     had started that are still alive 3 s later, and its stderr."""
-    process = subprocess.Popen([sys.executable, "-m", "scenarios", *args, "--out", str(out)], cwd=ROOT,
+    process = subprocess.Popen([sys.executable, "-m", "commands", *args, "--out", str(out)], cwd=ROOT,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     family: set[psutil.Process] = set()
     deadline = time.monotonic() + 60

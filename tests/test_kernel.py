@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from backends import ENGINES, World, backend_class
-from core_controller.controller import ControllerParams, WalkingController, make_controller
+from core_controller.controller import ControllerParams, WalkingController
+from core_controller.kernels import make_controller
 from core_controller.robot import SIDES
 
 from .conftest import random_state
@@ -99,7 +100,7 @@ def test_a_missing_kernel_says_how_to_build_it(monkeypatch):
 
 
 def test_a_run_asking_for_a_missing_kernel_stops_before_writing(tmp_path, capsys, monkeypatch):
-    from scenarios.cli import main
+    from commands.cli import main
 
     monkeypatch.setitem(sys.modules, "wbos_kernel", None)
     monkeypatch.delitem(sys.modules, "core_controller.compiled")

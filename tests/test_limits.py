@@ -7,11 +7,11 @@ import dataclasses
 
 import pytest
 
-from scenarios.cli import main
+from commands.cli import main
 from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
 from scenarios.limits import LIMITS, run_parameters
-from scenarios.runner import RunConfig
-from scenarios.sweep import KINDS
+from scenarios.config import RunConfig
+from experiments.sweep import KINDS
 
 BAD_RUNS = [
     (["--duration", "inf"], "duration must be a finite number"),
@@ -86,8 +86,8 @@ def test_every_numeric_parameter_has_a_range_and_every_range_a_parameter():
 
 def test_the_defaults_and_the_sweeps_defaults_pass(tmp_path):
     for kind in KINDS:  # planning checks every run a sweep may make; nothing runs here
-        from scenarios.cli import parse_assignments
-        from scenarios.sweep import plan
+        from commands.arguments import parse_assignments
+        from experiments.sweep import plan
 
         plan(kind, ["mujoco"], parse_assignments([]))
     for name in ("flat", "swing_high", "push", "obstacle", "noise"):

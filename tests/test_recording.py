@@ -14,11 +14,12 @@ import pytest
 from rerun.chunk import RrdReader
 
 from core_controller.robot import BipedDescription
-from reports import layout
-from reports.blueprint import write_blueprint
-from reports.recording import RecordingParams, write_recording
+from scenarios import layout
+from scenarios.blueprint import write_blueprint
+from scenarios.recording import RecordingParams, write_recording
 from scenarios.definitions import Obstacle, Push, get_scenario
-from scenarios.runner import RunConfig, RunResult, simulate
+from scenarios.config import RunConfig
+from scenarios.runner import RunResult, simulate
 
 PARAMS = RecordingParams()
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from scenarios.cli import main
+from commands.cli import main
 from scenarios.files import HOST, clean_stale, json_text
-from scenarios.results import append_results, rebuild_results, write_run
+from scenarios.results import append_results, write_run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -77,7 +77,7 @@ def test_a_damaged_folder_is_not_complete_and_is_run_again(done, capsys, damage)
     assert run(done, "--resume") == 0
     assert "complete run(s) kept" not in capsys.readouterr().out
     assert json.loads((folder / "summary.json").read_text())["status"] == "ok"
-    compare = subprocess.run([sys.executable, "-m", "reports.recording", "--compare", str(done)], capture_output=True, text=True, cwd=ROOT)
+    compare = subprocess.run([sys.executable, "-m", "scenarios.recording", "--compare", str(done)], capture_output=True, text=True, cwd=ROOT)
     assert compare.returncode == 0 and "Traceback" not in compare.stderr
 
 
@@ -141,9 +141,9 @@ def test_staging_left_by_a_killed_process_is_cleaned(tmp_path):
 def test_mujoco_log_goes_into_the_run_folder(tmp_path, monkeypatch):
     import mujoco
 
-    from scenarios import matrix
+    from scenarios import execute
 
-    real = matrix.simulate
+    real = execute.simulate
 
     def warn_then_simulate(config, progress=True):  # MuJoCo logs a warning for a NaN position
         model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
@@ -152,7 +152,7 @@ def test_mujoco_log_goes_into_the_run_folder(tmp_path, monkeypatch):
         mujoco.mj_step(model, data)
         return real(config, progress)
 
-    monkeypatch.setattr(matrix, "simulate", warn_then_simulate)
+    monkeypatch.setattr(execute, "simulate", warn_then_simulate)
     monkeypatch.chdir(tmp_path)
     assert run(tmp_path / "out") == 0
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -17,12 +17,12 @@ import pandas as pd
 import pytest
 
 from reports import envelope
-from scenarios import sweep_cli
-from scenarios.cli import parse_assignments
+from commands import sweep_cli
+from commands.arguments import parse_assignments
 from scenarios.definitions import Push
-from scenarios.executors import DaskExecutor, LocalExecutor, run_quietly
-from scenarios.runner import RunConfig
-from scenarios.sweep import PAPER_IMPULSE, Bisection, PushSweep, far_side_point, plan, run_sweep
+from experiments.executors import DaskExecutor, LocalExecutor, run_quietly
+from scenarios.config import RunConfig
+from experiments.sweep import PAPER_IMPULSE, Bisection, PushSweep, far_side_point, plan, run_sweep
 
 # A push bisection of a few 1.6 s runs: pushed 0.8 s in, 0.4 s to recover, tolerance 2 N*s.
 TINY_PUSH = [

@@ -19,12 +19,14 @@ import numpy as np
 import pandas as pd
 
 from backends import backend_class
-from core_controller.controller import ControllerParams, KernelUnavailable, require_kernel
+from core_controller.controller import ControllerParams
 from core_controller.dynamics import BipedModel
+from core_controller.kernels import KernelUnavailable, require_kernel
 
-from .definitions import get_scenario
-from .runner import RunConfig, initial_state, simulate
-from .timeseries import Q, TAU, TIMING_COLUMNS
+from scenarios.config import RunConfig
+from scenarios.definitions import get_scenario
+from scenarios.runner import initial_state, simulate
+from scenarios.timeseries import Q, TAU, TIMING_COLUMNS
 
 ENGINE_ALONE = "engine alone (replay)"
 

@@ -1,7 +1,5 @@
-"""Many runs: each in its own process (one per core, scenarios.executors), each written atomically
-as it finishes; a run that crashes, or whose engine package is missing, becomes a failed row and
-the rest go on. Interrupted, a matrix loses only the runs in flight: every run that ended has its
-folder and its row."""
+"""One run into its folder: simulate, then write the summary, time series, Rerun recording and
+the engine's log atomically (scenarios.results); the unit that a matrix or a sweep hands to a worker."""
 
 from __future__ import annotations
 
@@ -9,16 +7,15 @@ import os
 import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
 from backends import backend_class
-from reports.blueprint import write_blueprint
-from reports.recording import write_recording
 
+from .blueprint import write_blueprint
+from .config import RunConfig
 from .engine_log import LOG_FILES, engine_log
 from .files import temporary_name
-from .results import append_results, write_run
-from .runner import RunConfig, failed_summary, simulate
+from .recording import write_recording
+from .results import write_run
+from .runner import failed_summary, simulate
 
 
 def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
@@ -60,32 +57,3 @@ def record(summary: dict[str, object], timeseries, config: RunConfig, folder: Pa
         return
     summary["recording_seconds"] = seconds
     summary["recording_share"] = seconds / float(summary["wall_time"])
-
-
-def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, progress: bool = True) -> list[dict[str, object]]:
-    """Run every config; results.{parquet,csv} gain each row as soon as its run ends. With one
-    worker the runs go one after another in this process, each with its own progress bar."""
-    workers = max(1, min(len(configs), workers or os.cpu_count() or 1))
-    summaries: list[dict[str, object]] = []
-    if workers == 1:
-        for config in tqdm(configs, desc="runs", unit="run", disable=not progress or len(configs) == 1):
-            summaries.append(execute(config, out, progress=progress))
-            append_results(out, summaries[-1:])
-        return summaries
-    from .executors import LocalExecutor  # which itself runs execute() from here
-
-    with LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
-        for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
-            pool.submit(config)
-        for config, summary in pool.completed():
-            summaries.append(summary)
-            append_results(out, [summary])
-            bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
-            bar.update()
-    return summaries
-
-
-def _outcome(summary: dict[str, object]) -> str:
-    if summary["status"] != "ok":
-        return "failed"
-    return f"fell at {summary['fall_time']:.2f} s" if summary["fell"] else f"{summary['steps']} steps"

@@ -16,8 +16,9 @@ import pinocchio as pin
 from backends import EngineUnavailable, World, backend_class
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, STANDARD_GRAVITY, BipedDescription
+from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
-from scenarios.runner import RunConfig, failed_summary, simulate
+from scenarios.runner import failed_summary, simulate
 
 REFERENCE = "pinocchio"  # ABA with semi-implicit Euler: the model's own trajectory
 

@@ -34,18 +34,20 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from core_controller.controller import ControllerParams, require_kernel
+from core_controller.controller import ControllerParams
+from core_controller.kernels import require_kernel
 from core_controller.robot import BipedDescription
 
-from . import control_rate
-from .definitions import SCENARIOS, Push, Scenario
+from scenarios import control_rate
+from scenarios.config import RunConfig
+from scenarios.definitions import SCENARIOS, Push, Scenario
+from scenarios.files import write_table
+from scenarios.limits import check_run, check_values, run_parameters
+from scenarios.parameters import override, param
+from scenarios.results import append_results, complete_summary, read_results
+from scenarios.timeseries import TIMING_COLUMNS
+
 from .executors import Executor, Summary
-from .files import write_table
-from .limits import check_run, check_values, run_parameters
-from .parameters import override, param
-from .results import append_results, complete_summary, read_results
-from .runner import RunConfig
-from .timeseries import TIMING_COLUMNS
 
 PAPER_IMPULSE = Push().impulse  # [N*s] 2100 N for 2 ms, on the right side of the torso
 MOMENTS = {0.2: "early", 0.5: "mid", 0.8: "late"}  # swing phase -> name in tags and tables
@@ -434,7 +436,7 @@ def plan(
     sweep_id: str | None = None,
 ) -> tuple[str, list[Search]]:
     """The sweep id and the searches of a sweep. `groups` are --set assignments as
-    scenarios.cli.parse_assignments groups them; scenario keys `sweep.KEY` set the sweep's own
+    commands.arguments.parse_assignments groups them; scenario keys `sweep.KEY` set the sweep's own
     parameters."""
     if kind not in KINDS:
         raise ValueError(f"unknown sweep {kind!r}; choose from {', '.join(KINDS)}")

@@ -1,4 +1,4 @@
-"""`wbos-bench sweep {push,obstacle,noise,dt}`: the command line of scenarios.sweep."""
+"""`wbos-bench sweep {push,obstacle,noise,dt}`: the command line of experiments.sweep."""
 
 from __future__ import annotations
 
@@ -8,12 +8,13 @@ import time
 from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, resolve_engines
-from core_controller.controller import KernelUnavailable
+from core_controller.kernels import KernelUnavailable
 
-from . import cli  # at call time only: cli imports this module while it loads
-from .executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
-from .results import RESULTS_CSV, OutputNotWritable
-from .sweep import KINDS, latest_sweep, plan, run_sweep, sweep_table_stem
+from experiments.executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
+from experiments.sweep import KINDS, latest_sweep, plan, run_sweep, sweep_table_stem
+from scenarios.results import RESULTS_CSV, OutputNotWritable
+
+from . import arguments
 
 
 def register(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter] = argparse.ArgumentDefaultsHelpFormatter) -> None:
@@ -25,21 +26,21 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
     sweep.add_argument("kind", choices=list(KINDS), help="push: largest recovered impulse per direction and gait moment; "
                        "obstacle, noise: raised until the first fall; dt: real-time factor against divergence")
     sweep.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
-    sweep.add_argument("--out", type=cli._out_folder, default=Path("out"), help="results folder")
+    sweep.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
     sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a running Dask scheduler (else a LocalCluster is started); DIR must be shared with its workers")
-    sweep.add_argument("--workers", type=cli._positive_int, help="processes of the local pool or LocalCluster (default: one per core)")
+    sweep.add_argument("--workers", type=arguments.positive_int, help="processes of the local pool or LocalCluster (default: one per core)")
     sweep.add_argument("--sweep-id", help="names the sweep: <kind prefix>-ID (none: a timestamp; with --resume: the newest sweep of this kind in DIR)")
     sweep.add_argument("--resume", action="store_true", help="continue an interrupted sweep: its complete runs are not made again, the table is the same")
-    sweep.add_argument("--connect-timeout", type=cli._positive_float, default=5.0, help="[s] to reach a Dask scheduler")
+    sweep.add_argument("--connect-timeout", type=arguments.positive_float, default=5.0, help="[s] to reach a Dask scheduler")
     sweep.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
         help="a scenario, controller.KEY or robot.KEY parameter as for `run`, or the sweep's own sweep.KEY "
         "(push: sweep.directions, sweep.phases, sweep.tolerance, sweep.verify, sweep.first_high, sweep.cap, sweep.swing_allowance; "
         "obstacle: sweep.heights; noise: sweep.scales; dt: sweep.steps)",
     )
-    sweep.add_argument("--seed", type=cli._non_negative_int, default=0, help="random seed of the sensor noise")
-    sweep.add_argument("--dt", type=cli._positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")
+    sweep.add_argument("--seed", type=arguments.non_negative_int, default=0, help="random seed of the sensor noise")
+    sweep.add_argument("--dt", type=arguments.positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -65,9 +66,9 @@ def _sweep(args: argparse.Namespace) -> int:
             raise ValueError("--scheduler is a Dask scheduler: use it with --executor dask")
         check_scheduler_address(args.scheduler)
     kind = args.executor or ("dask" if args.scheduler else "local")
-    engines, groups = resolve_engines(args.engine, skip_missing=True), cli.parse_assignments(args.assignments)
+    engines, groups = resolve_engines(args.engine, skip_missing=True), arguments.parse_assignments(args.assignments)
     sweep_id, searches = plan(args.kind, engines, groups, args.seed, args.dt, args.sweep_id)  # every value checked: nothing written yet
-    cli.prepare_output(args.out, args.resume)
+    arguments.prepare_output(args.out, args.resume)
     if args.resume and args.sweep_id is None and (latest := latest_sweep(args.out, args.kind)) is not None:
         sweep_id, searches = plan(args.kind, engines, groups, args.seed, args.dt, latest)
     setup = time.perf_counter()

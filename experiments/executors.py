@@ -28,9 +28,10 @@ from urllib.parse import urlsplit
 
 import psutil
 
-from .matrix import execute
-from .results import write_run
-from .runner import RunConfig, failed_summary
+from scenarios.config import RunConfig
+from scenarios.execute import execute
+from scenarios.results import write_run
+from scenarios.runner import failed_summary
 
 if TYPE_CHECKING:
     from distributed import LocalCluster
@@ -108,7 +109,7 @@ class LocalExecutor(Executor):
         # tqdm's) that a fork would copy in an arbitrary state. The fork server is a clean process
         # that imports the run code once; every worker, first or replacement, is a fork of it.
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["scenarios.matrix"])
+        context.set_forkserver_preload(["scenarios.execute"])
         return ProcessPoolExecutor(self.workers, mp_context=context, initializer=_serve, initargs=(os.getpid(),))
 
     def _next(self) -> tuple[RunConfig, bool] | None:

@@ -3,8 +3,8 @@ target, the swing foot and its reference, touchdowns, the push, and the time ser
 timeline of simulated seconds. Everything is sent in columns (`send_columns`), one call per entity,
 never one call per tick: recording a 300 s run must cost a small part of running it.
 
-    python -m reports.recording out/runs/mujoco__flat [...]   # (re)write the recordings of run folders
-    python -m reports.recording --compare out                 # out/compare/<scenario>.rrd: the engines overlaid
+    python -m scenarios.recording out/runs/mujoco__flat [...]   # (re)write the recordings of run folders
+    python -m scenarios.recording --compare out                 # out/compare/<scenario>.rrd: the engines overlaid
 """
 
 from __future__ import annotations
@@ -25,12 +25,12 @@ from scipy.spatial.transform import Rotation
 
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, BipedDescription
-from scenarios.files import atomic_write
-from scenarios.metrics import stance_changes
-from scenarios.results import read_summary
 
 from . import layout
 from .blueprint import blueprint
+from .files import atomic_write
+from .metrics import stance_changes
+from .results import read_summary
 from .steps import swing_times
 from .style import engine_color, shades
 
@@ -308,7 +308,7 @@ def record_run_folder(folder: Path, params: RecordingParams = RecordingParams())
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m reports.recording", description="Write the Rerun recordings of run folders.")
+    parser = argparse.ArgumentParser(prog="python -m scenarios.recording", description="Write the Rerun recordings of run folders.")
     parser.add_argument("folders", nargs="*", type=Path, help="run folders to (re)record, e.g. out/runs/mujoco__flat")
     parser.add_argument("--compare", type=Path, metavar="DIR", help="then merge DIR/runs/*/recording.rrd per scenario into DIR/compare/")
     args = parser.parse_args(argv)

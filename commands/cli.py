@@ -13,67 +13,20 @@ from importlib import metadata
 from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, resolve_engines
+from core_controller.controller import ControllerParams
+from core_controller.kernels import KernelUnavailable, require_kernel
 from core_controller.robot import BipedDescription
+from experiments.matrix import run_matrix
+from scenarios.config import RunConfig
+from scenarios.definitions import SCENARIOS, Scenario, get_scenario
+from scenarios.execute import execute
+from scenarios.files import write_table
+from scenarios.limits import LIMITS, check_run
+from scenarios.parameters import describe, override
+from scenarios.results import OutputNotWritable, append_results, check_writable, complete_summary
+from scenarios.timeseries import TIMING_COLUMNS
 
-from core_controller.controller import ControllerParams, KernelUnavailable, require_kernel
-
-from .definitions import SCENARIOS, SWING_HEIGHT_KEY, Scenario, get_scenario
-from . import sweep_cli
-from .files import clean_stale, write_table
-from .limits import LIMITS, SEED_MAX, check_run
-from .matrix import execute, run_matrix
-from .parameters import describe, override
-from .results import OutputNotWritable, append_results, check_writable, complete_summary, read_results, rebuild_results
-from .runner import RunConfig
-from .timeseries import TIMING_COLUMNS
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    value = _non_negative_int(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("must be > 0")
-    return value
-
-
-def _seeds(text: str) -> list[int]:
-    """0, 0,3,7 or 0-9 (inclusive), or a mix: 0-4,10."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        if part.strip().startswith("-"):
-            raise argparse.ArgumentTypeError(f"must be >= 0, got {part}")
-        low, dash, high = part.strip().partition("-")
-        first = _non_negative_int(low)
-        last = _non_negative_int(high) if dash else first
-        if last < first or last > SEED_MAX:
-            raise argparse.ArgumentTypeError(f"bad seed range {part!r}: LOW-HIGH with LOW <= HIGH <= {SEED_MAX}")
-        seeds += [s for s in range(first, last + 1) if s not in seeds]
-    return seeds
-
-
-def _out_folder(text: str) -> Path:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("must name a folder, got an empty string")
-    return Path(text)
+from . import arguments, sweep_cli
 
 
 def _version() -> str:
@@ -94,25 +47,25 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run a scenario on an engine", formatter_class=_Help)
     run.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
     run.add_argument("--scenario", required=True, choices=[*SCENARIOS, "all"], help="a scenario, or all of them")
-    run.add_argument("--duration", type=_positive_float, help="simulated seconds (none: the scenario's)")
-    run.add_argument("--seed", type=_seeds, default=[0], metavar="SEEDS",
+    run.add_argument("--duration", type=arguments.positive_float, help="simulated seconds (none: the scenario's)")
+    run.add_argument("--seed", type=arguments.seeds, default=[0], metavar="SEEDS",
                      help="random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed")
-    run.add_argument("--dt", type=_positive_float, default=0.001, help="engine time step [s]")
-    run.add_argument("--out", type=_out_folder, default=Path("out"), help="results folder")
+    run.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]")
+    run.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     run.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
         help="override a parameter (repeatable): a scenario key (push.force=3000, obstacle.height=0.05), "
         "controller.KEY or robot.KEY; `wbos-bench scenarios` lists them. A disturbance's key turns it on in a scenario "
         "without it; with --scenario all it sets it only in the scenarios that have it",
     )
-    run.add_argument("--workers", type=_positive_int, help="parallel runs (none: one per core)")
+    run.add_argument("--workers", type=arguments.positive_int, help="parallel runs (none: one per core)")
     run.add_argument("--resume", action="store_true", help="skip runs whose folders are complete with the same parameters, "
                      "and add the rows of complete folders that have none (rebuilding an unreadable results table)")
     run.add_argument("--no-progress", action="store_true", help="no progress bars")
     commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, range, meaning", formatter_class=_Help)
     report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md", formatter_class=_Help)
-    report.add_argument("--out", type=_out_folder, default=Path("out"), help="results folder")
-    report.add_argument("folder", type=_out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)")
+    report.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
+    report.add_argument("folder", type=arguments.out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)")
     sweep_cli.register(commands, _Help)
     speed = commands.add_parser(
         "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel",
@@ -121,17 +74,17 @@ def build_parser() -> argparse.ArgumentParser:
         "microseconds per control tick, real-time factor, where the time goes, and the ratios. Timings are this machine's.",
     )
     speed.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
-    speed.add_argument("--duration", type=_positive_float, default=10.0, help="simulated seconds per measurement")
-    speed.add_argument("--dt", type=_positive_float, default=0.001, help="engine time step [s]; the controller runs at 1 kHz")
+    speed.add_argument("--duration", type=arguments.positive_float, default=10.0, help="simulated seconds per measurement")
+    speed.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]; the controller runs at 1 kHz")
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop", formatter_class=_Help)
     validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
-    validate.add_argument("--out", type=_out_folder, default=Path("out"), help="results folder (writes DIR/validation/)")
+    validate.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder (writes DIR/validation/)")
     validate.add_argument(
-        "--duration", type=_positive_float, default=20.0,
+        "--duration", type=arguments.positive_float, default=20.0,
         help="closed-loop flat run per engine [s], when DIR has no flat run of that engine to reuse",
     )
-    validate.add_argument("--configurations", type=_positive_int, default=10, help="random configurations for model agreement")
-    validate.add_argument("--seed", type=_non_negative_int, default=0, help="random seed of the configurations and torques")
+    validate.add_argument("--configurations", type=arguments.positive_int, default=10, help="random configurations for model agreement")
+    validate.add_argument("--seed", type=arguments.non_negative_int, default=0, help="random seed of the configurations and torques")
     return parser
 
 
@@ -159,25 +112,6 @@ def print_summary(summary: dict[str, object]) -> None:
             print(f"  {key:28s} {fmt.format(summary[key])}")
 
 
-def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
-    """KEY=VALUE texts, grouped by what they set: the scenario, the controller or the robot."""
-    groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}}
-    for text in texts:
-        key, sep, value = text.partition("=")
-        if not sep or not key or not value:
-            raise ValueError(f"--set takes KEY=VALUE, got {text!r}")
-        head, _, rest = key.partition(".")
-        if key in ("name", "description"):
-            raise ValueError(f"{key!r} names a scenario; it is not a parameter")
-        if key == SWING_HEIGHT_KEY:
-            raise ValueError("the swing height is the scenario's: use --set swing_height=VALUE")
-        if head in ("controller", "robot") and rest:
-            groups[head][rest] = value
-        else:
-            groups["scenario"][key] = value
-    return groups
-
-
 DISTURBANCES = ("push", "obstacle", "noise")
 
 
@@ -191,7 +125,7 @@ def scenario_assignments(scenario: Scenario, assignments: dict[str, str], every_
 
 def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     """Every run asked for, each checked (scenarios.limits) before anything runs or is written."""
-    groups = parse_assignments(args.assignments)
+    groups = arguments.parse_assignments(args.assignments)
     controller = override(ControllerParams(), groups["controller"])
     require_kernel(controller.kernel)
     robot = override(BipedDescription(), groups["robot"])
@@ -209,24 +143,9 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     return configs
 
 
-def prepare_output(out: Path, resume: bool) -> None:
-    """Before any run: the folder writable, what killed processes left there removed, and the
-    results table readable (with --resume: completed from the run folders, rebuilt if it is not
-    a table)."""
-    check_writable(out)
-    for folder in (out, out / "runs", out / "sweeps"):
-        clean_stale(folder)
-    if resume and out.exists():
-        added = rebuild_results(out)
-        if added:
-            print(f"resuming: {len(added)} complete run folder(s) had no row, added: {', '.join(added)}")
-    else:
-        read_results(out)  # ResultsUnreadable now, not after the runs
-
-
 def command_run(args: argparse.Namespace) -> int:
     configs = make_configs(args)
-    prepare_output(args.out, args.resume)
+    arguments.prepare_output(args.out, args.resume)
     if args.resume:
         done = [c for c in configs if complete_summary(args.out, c) is not None]
         if done:
@@ -274,7 +193,7 @@ def command_report(args: argparse.Namespace) -> int:
 
 
 def command_speed(args: argparse.Namespace) -> int:
-    from .speed import config, measure_apart, report
+    from experiments.speed import config, measure_apart, report
 
     config(args.engine if args.engine != "all" else sorted(ENGINES)[0], args.duration, args.dt)  # a bad dt stops here
     failed = 0
@@ -290,7 +209,7 @@ def command_speed(args: argparse.Namespace) -> int:
 
 
 def command_validate(args: argparse.Namespace) -> int:
-    from reports.validation import ValidationParams, validate
+    from experiments.validation import ValidationParams, validate
 
     engines = resolve_engines(args.engine, skip_missing=False)
     target = args.out / "validation"

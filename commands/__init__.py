@@ -1,0 +1,1 @@
+"""The `wbos-bench` command line: the top layer, which nothing imports."""

@@ -1,0 +1,93 @@
+"""What the commands share: argument types, `--set` grouping, the output folder made ready."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from scenarios.definitions import SWING_HEIGHT_KEY
+from scenarios.files import clean_stale
+from scenarios.limits import SEED_MAX
+from scenarios.results import check_writable, read_results, rebuild_results
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    value = non_negative_int(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("must be > 0")
+    return value
+
+
+def seeds(text: str) -> list[int]:
+    """0, 0,3,7 or 0-9 (inclusive), or a mix: 0-4,10."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        if part.strip().startswith("-"):
+            raise argparse.ArgumentTypeError(f"must be >= 0, got {part}")
+        low, dash, high = part.strip().partition("-")
+        first = non_negative_int(low)
+        last = non_negative_int(high) if dash else first
+        if last < first or last > SEED_MAX:
+            raise argparse.ArgumentTypeError(f"bad seed range {part!r}: LOW-HIGH with LOW <= HIGH <= {SEED_MAX}")
+        seeds += [s for s in range(first, last + 1) if s not in seeds]
+    return seeds
+
+
+def out_folder(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got an empty string")
+    return Path(text)
+
+
+def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
+    """KEY=VALUE texts, grouped by what they set: the scenario, the controller or the robot."""
+    groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}}
+    for text in texts:
+        key, sep, value = text.partition("=")
+        if not sep or not key or not value:
+            raise ValueError(f"--set takes KEY=VALUE, got {text!r}")
+        head, _, rest = key.partition(".")
+        if key in ("name", "description"):
+            raise ValueError(f"{key!r} names a scenario; it is not a parameter")
+        if key == SWING_HEIGHT_KEY:
+            raise ValueError("the swing height is the scenario's: use --set swing_height=VALUE")
+        if head in ("controller", "robot") and rest:
+            groups[head][rest] = value
+        else:
+            groups["scenario"][key] = value
+    return groups
+
+
+def prepare_output(out: Path, resume: bool) -> None:
+    """Before any run: the folder writable, what killed processes left there removed, and the
+    results table readable (with --resume: completed from the run folders, rebuilt if it is not
+    a table)."""
+    check_writable(out)
+    for folder in (out, out / "runs", out / "sweeps"):
+        clean_stale(folder)
+    if resume and out.exists():
+        added = rebuild_results(out)
+        if added:
+            print(f"resuming: {len(added)} complete run folder(s) had no row, added: {', '.join(added)}")
+    else:
+        read_results(out)  # ResultsUnreadable now, not after the runs

@@ -1,0 +1,1 @@
+"""Experiments: many runs (a matrix, sweeps over a parameter, executors that run them in processes or on Dask), the speed measurement, and the cross-engine validation."""

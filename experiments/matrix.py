@@ -1,0 +1,44 @@
+"""Many runs: each in its own process (one per core, experiments.executors), each written atomically
+as it finishes; a run that crashes, or whose engine package is missing, becomes a failed row and
+the rest go on. Interrupted, a matrix loses only the runs in flight: every run that ended has its
+folder and its row."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from tqdm import tqdm
+
+from scenarios.config import RunConfig
+from scenarios.execute import execute
+from scenarios.results import append_results
+
+from .executors import LocalExecutor
+
+
+def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, progress: bool = True) -> list[dict[str, object]]:
+    """Run every config; results.{parquet,csv} gain each row as soon as its run ends. With one
+    worker the runs go one after another in this process, each with its own progress bar."""
+    workers = max(1, min(len(configs), workers or os.cpu_count() or 1))
+    summaries: list[dict[str, object]] = []
+    if workers == 1:
+        for config in tqdm(configs, desc="runs", unit="run", disable=not progress or len(configs) == 1):
+            summaries.append(execute(config, out, progress=progress))
+            append_results(out, summaries[-1:])
+        return summaries
+    with LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
+        for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
+            pool.submit(config)
+        for config, summary in pool.completed():
+            summaries.append(summary)
+            append_results(out, [summary])
+            bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
+            bar.update()
+    return summaries
+
+
+def _outcome(summary: dict[str, object]) -> str:
+    if summary["status"] != "ok":
+        return "failed"
+    return f"fell at {summary['fall_time']:.2f} s" if summary["fell"] else f"{summary['steps']} steps"

@@ -1,0 +1,73 @@
+"""What one run is: engine, scenario, seed, step, controller and robot, and every parameter it
+resolves to (`params()`, recorded with the run and compared with the defaults for its name)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from core_controller.controller import ControllerParams
+from core_controller.robot import BipedDescription
+
+from . import control_rate
+from .definitions import SCENARIOS, Scenario
+from .naming import differences, run_name
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    engine: str
+    scenario: Scenario
+    seed: int = 0
+    dt: float = 0.001
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    robot: BipedDescription = field(default_factory=BipedDescription)
+    tag: str = ""  # tells apart runs of one engine and scenario (sweep points); part of the name
+    sweep_id: str | None = None  # part of the name too: two sweeps never share a run folder
+    recording: bool = True  # write recording.rrd (an output choice, not a parameter of the run)
+
+    def __post_init__(self) -> None:
+        if not self.dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {self.dt}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be >= 0, got {self.seed}")
+        control_rate.substeps(self.controller.rate, self.dt)  # a dt that does not divide the control period is refused here
+
+    @property
+    def substeps(self) -> int:
+        """Engine steps per control tick."""
+        return control_rate.substeps(self.controller.rate, self.dt)
+
+    @property
+    def control_period(self) -> float:
+        """[s] between control ticks, as run."""
+        return self.substeps * self.dt
+
+    @property
+    def name(self) -> str:
+        """Unique per parameter set, readable (scenarios.naming)."""
+        changes = {} if self.sweep_id else differences(self.params(), self.defaults() or {})
+        return run_name(self.engine, self.scenario.name, self.sweep_id, self.tag, changes)
+
+    def defaults(self) -> dict[str, object] | None:
+        """The parameters of this engine and scenario at their defaults (None: a scenario of no name we define)."""
+        scenario = SCENARIOS.get(self.scenario.name)
+        return RunConfig(self.engine, scenario).params() if scenario else None
+
+    def resolved_controller(self) -> ControllerParams:
+        """The controller as run: its swing height the scenario's (definitions.SWING_HEIGHT_KEY), set here only."""
+        swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)
+        return dataclasses.replace(self.controller, swing=swing)
+
+    def params(self) -> dict[str, object]:
+        """Every resolved parameter, enough to reproduce the run."""
+        return {
+            "engine": self.engine,
+            "scenario": dataclasses.asdict(self.scenario),
+            "seed": self.seed,
+            "dt": self.dt,
+            "tag": self.tag,
+            "sweep_id": self.sweep_id,
+            "controller": dataclasses.asdict(self.resolved_controller()),
+            "robot": dataclasses.asdict(self.robot),
+        }
