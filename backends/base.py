@@ -7,6 +7,7 @@ joint rates]. Joints are in `ACTUATED_JOINTS` order, torques too. Forces are in 
 
 from __future__ import annotations
 
+import math
 import tempfile
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -68,6 +69,13 @@ class Backend(ABC):
 
     @abstractmethod
     def state(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def finite_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """`state()`, or SimulationDiverged: a non-finite state is an engine that blew up, not a fall."""
+        q, v = self.state()
+        if not math.isfinite(q @ q + v @ v):  # cheaper than isfinite().all(); beyond 1e154 is diverged too
+            raise SimulationDiverged(f"non-finite state at t = {t:.3f} s")
+        return q, v
 
     @abstractmethod
     def step(self, tau: np.ndarray) -> None:

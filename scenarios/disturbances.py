@@ -1,24 +1,61 @@
-"""What a scenario does to a run, tick by tick. The runner applies these; the controller sees
-none of them except through the state (and, for noise, through what it is told the state is)."""
+"""What a scenario does to a run, tick by tick (docs/design.md §6). Every disturbance is a
+`Disturbance`: the runner's loop calls the same three hooks on each and knows none of them by
+name; the controller sees none of them except through the state (and, for noise, through what it
+is told the state is)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+import pandas as pd
 
 from backends.base import Backend
 from core_controller.controller import ControlOutput
 from core_controller.gait import GaitState
 
 from .definitions import Obstacle, Push, SensorNoise
+from .metrics import obstacle_figures, push_figures
+from .timeseries import TimeSeries
 
 
-class PushSchedule:
+@dataclass(frozen=True)
+class Tick:
+    """One control tick as a disturbance sees it, after the controller has run."""
+
+    step: int  # the first engine step of the tick
+    t: float  # [s]
+    substeps: int  # engine steps in the tick
+    out: ControlOutput
+    gait: GaitState
+    com_velocity: np.ndarray  # [m/s] of the true state
+
+
+class Disturbance:
+    """The hooks of the loop, each a no-op unless a disturbance needs it."""
+
+    def before_control(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The state the controller is told (a copy when changed: the true one is recorded)."""
+        return q, v
+
+    def after_control(self, tick: Tick, backend: Backend, series: TimeSeries) -> None:
+        """After the tick is recorded, before its engine steps: watch the gait, change the world."""
+
+    def before_step(self, step: int, backend: Backend) -> None:
+        """Before each engine step: forces (engines clear them every step)."""
+
+    def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
+        """The disturbance's own figures for the run's summary."""
+        return {}
+
+
+class PushSchedule(Disturbance):
     """A constant force for a whole number of engine steps (engines clear forces each step), from
     push.time or, with push.swing_phase, from that point of the first swing after push.time. It
-    counts engine steps; the runner consults it at control ticks and applies it at every step."""
+    counts engine steps; the loop consults it at control ticks and applies it at every step."""
 
-    def __init__(self, push: Push, dt: float):
-        self.push, self.dt = push, dt
+    def __init__(self, push: Push, dt: float, mass: float, nominal_swing: float):
+        self.push, self.dt, self.mass, self.nominal_swing = push, dt, mass, nominal_swing
         self.first: int | None = None if push.swing_phase is not None else int(round(push.time / dt))
         self.steps = max(1, int(round(push.duration / dt)))
         self.force = np.array(push.force_vector())
@@ -30,22 +67,28 @@ class PushSchedule:
     def start_time(self) -> float | None:
         return None if self.first is None else self.first * self.dt
 
-    def arm(self, step: int, t: float, gait: GaitState, nominal_swing: float) -> None:
+    def after_control(self, tick: Tick, backend: Backend, series: TimeSeries) -> None:
+        self.arm(tick.step, tick.t, tick.gait)
+        self.observe(tick.step, tick.substeps, tick.com_velocity)
+        if (force := self.tick_force(tick.step, tick.substeps)) is not None:
+            series.push(force)
+
+    def arm(self, step: int, t: float, gait: GaitState) -> None:
         """Fix the start step once the gait reaches push.swing_phase of a swing begun after push.time."""
         if self.first is not None or gait.liftoff_time < self.push.time:
             return
-        expected = gait.swing_durations[-1] if gait.swing_durations else nominal_swing
+        expected = gait.swing_durations[-1] if gait.swing_durations else self.nominal_swing
         if t - gait.liftoff_time >= self.push.swing_phase * expected:
             self.first = step
 
-    def observe(self, step: int, substeps: int, mass: float, com_velocity: np.ndarray) -> None:
+    def observe(self, step: int, substeps: int, com_velocity: np.ndarray) -> None:
         """Keep the momentum at the control tick in which the push begins and at the first one after it."""
         if self.first is None:
             return
         end = self.first + self.steps
         moment = "before" if step <= self.first < step + substeps else "after" if end <= step < end + substeps else None
         if moment:
-            self.momentum[moment] = mass * np.asarray(com_velocity, dtype=float).copy()
+            self.momentum[moment] = self.mass * np.asarray(com_velocity, dtype=float).copy()
 
     def tick_force(self, step: int, substeps: int) -> np.ndarray | None:
         """The force averaged over a control tick's engine steps [step, step + substeps), for the
@@ -55,30 +98,35 @@ class PushSchedule:
         pushed = min(step + substeps, self.first + self.steps) - max(step, self.first)
         return self.force * (pushed / substeps) if pushed > 0 else None
 
-    def apply(self, step: int, backend: Backend) -> None:
-        """Give the backend this engine step's force, if any."""
+    def before_step(self, step: int, backend: Backend) -> None:
         if self.first is not None and self.first <= step < self.first + self.steps:
             backend.apply_force(self.push.body, self.force, self.point)
 
+    def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
+        return push_figures(ts, self, fall_time)
 
-class ObstaclePlacer:
+
+class ObstaclePlacer(Disturbance):
     """Puts the box (the world's box 0) under the swing foot's planned landing at the first lift-off
     after obstacle.time, or leaves it where the scenario put it."""
 
-    def __init__(self, obstacle: Obstacle):
-        self.obstacle = obstacle
+    def __init__(self, obstacle: Obstacle, foot_radius: float):
+        self.obstacle, self.foot_radius = obstacle, foot_radius
         self.center: tuple[float, float, float] | None = None if obstacle.at_next_landing else obstacle.box(obstacle.x, obstacle.y).center
         self.placed_at: float | None = None if obstacle.at_next_landing else 0.0
 
-    def update(self, t: float, out: ControlOutput, backend: Backend) -> None:
-        if self.placed_at is not None or t < self.obstacle.time or not out.switched:
+    def after_control(self, tick: Tick, backend: Backend, series: TimeSeries) -> None:
+        if self.placed_at is not None or tick.t < self.obstacle.time or not tick.out.switched:
             return
-        box = self.obstacle.box(float(out.target_xy[0]), float(out.target_xy[1]))
+        box = self.obstacle.box(float(tick.out.target_xy[0]), float(tick.out.target_xy[1]))
         backend.move_box(0, np.array(box.center))
-        self.center, self.placed_at = box.center, t
+        self.center, self.placed_at = box.center, tick.t
+
+    def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
+        return obstacle_figures(ts, self, swing_durations, self.foot_radius)
 
 
-class JointNoise:
+class JointNoise(Disturbance):
     """Uniform white noise on the joint positions and velocities handed to the controller."""
 
     def __init__(self, noise: SensorNoise, max_position: float, max_velocity: float, seed: int):
@@ -86,9 +134,12 @@ class JointNoise:
         self.velocity_amplitude = noise.velocity_fraction * max_velocity
         self.rng = np.random.default_rng(seed)
 
-    def corrupt(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def before_control(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = len(q) - 7
         q_seen, v_seen = q.copy(), v.copy()
         q_seen[7:] += self.rng.uniform(-self.position_amplitude, self.position_amplitude, n)
         v_seen[6:] += self.rng.uniform(-self.velocity_amplitude, self.velocity_amplitude, n)
         return q_seen, v_seen
+
+    def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
+        return {"noise_position_amplitude": self.position_amplitude, "noise_velocity_amplitude": self.velocity_amplitude}

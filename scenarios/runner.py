@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import platform
 import time
 from collections.abc import Callable
@@ -16,16 +15,17 @@ import pandas as pd
 from tqdm import tqdm
 
 from backends import backend_class
-from backends.base import Backend, SimulationDiverged, rotation_from_xyzw
+from backends.base import Backend, rotation_from_xyzw
 from core_controller.controller import ControlOutput
 from core_controller.dynamics import BipedModel
+from core_controller.fall import FallCriterion
 from core_controller.gait import GaitState
 from core_controller.kernels import make_controller
 from core_controller.robot import SIDES
 
 from .config import RunConfig
-from .disturbances import JointNoise, ObstaclePlacer, PushSchedule
-from .metrics import obstacle_figures, push_figures, summarize
+from .disturbances import Disturbance, JointNoise, ObstaclePlacer, PushSchedule, Tick
+from .metrics import summarize
 from .timeseries import TimeSeries
 
 PACKAGES = ("pin", "wbos-kernel", "mujoco", "pybullet", "dartpy", "drake", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
@@ -76,126 +76,132 @@ def initial_state(config: RunConfig, model: BipedModel) -> tuple[np.ndarray, np.
     return q0, v0
 
 
+def disturbances(config: RunConfig, model: BipedModel) -> list[Disturbance]:
+    """The scenario's disturbances, in the order their figures appear in the summary."""
+    scenario, found = config.scenario, []
+    if scenario.push:
+        found.append(PushSchedule(scenario.push, config.dt, model.mass, config.resolved_controller().swing.nominal_duration))
+    if scenario.obstacle:
+        found.append(ObstaclePlacer(scenario.obstacle, config.robot.foot_radius))
+    if scenario.noise:
+        found.append(JointNoise(scenario.noise, *calibrate_noise(config), config.seed))
+    return found
+
+
 def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     """Run the closed loop for the scenario's duration or until the robot falls."""
     backend_type = backend_class(config.engine)
-    scenario, period = config.scenario, config.control_period
-    noise = JointNoise(scenario.noise, *calibrate_noise(config), config.seed) if scenario.noise else None
-    model = BipedModel(config.robot)
-    controller_params = config.resolved_controller()
-    push = PushSchedule(scenario.push, config.dt) if scenario.push else None
-    placer = ObstaclePlacer(scenario.obstacle) if scenario.obstacle else None
+    scenario, model = config.scenario, BipedModel(config.robot)
+    hooks = disturbances(config, model)
     backend = backend_type(config.robot, scenario.world(), config.dt)
     try:
         backend.set_state(*initial_state(config, model))
-        controller = make_controller(model, controller_params)
-        bar = tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False)
-        series, fall_time, wall_time = closed_loop(
-            config, backend, controller, model, (noise, push, placer), bar.update, int(round(scenario.duration / period))
-        )
-        bar.close()
-        engine_version, engine_settings = backend.version(), backend.settings()
+        controller = make_controller(model, config.resolved_controller())
+        with tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False) as bar:
+            loop = closed_loop(config, backend, controller, hooks, bar.update)
+        engine = {"version": backend.version(), "settings": backend.settings()}
     finally:
         backend.close()
-
-    ts = series.frame()
-    sim_time = float(ts["t"].iloc[-1]) + period
+    ts = loop.series.frame()
     friction = min(config.robot.foot_friction, scenario.ground_friction)
-    figures = summarize(ts, controller.gait.swing_durations, controller_params.com_height, scenario.settle_time, friction)
-    if push:
-        figures |= push_figures(ts, push, fall_time)
-    if placer:
-        figures |= obstacle_figures(ts, placer, controller.gait.swing_durations, config.robot.foot_radius)
-    if noise:
-        figures |= {"noise_position_amplitude": noise.position_amplitude, "noise_velocity_amplitude": noise.velocity_amplitude}
-    summary: dict[str, object] = {
+    swings = controller.gait.swing_durations
+    figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, friction)
+    for hook in hooks:
+        figures |= hook.figures(ts, loop.fall_time, swings)
+    return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
+
+
+def run_summary(config: RunConfig, engine: dict[str, object], loop: Loop, sim_time: float, figures: dict[str, object]) -> dict[str, object]:
+    """The summary of a run that ended (fallen or not): what ran, where, its figures and its cost."""
+    return {
         "run": config.name,
         "status": "ok",
         "error": None,
         "engine": config.engine,
-        "engine_version": engine_version,
-        "scenario": scenario.name,
+        "engine_version": engine["version"],
+        "scenario": config.scenario.name,
         "tag": config.tag,
         "sweep_id": config.sweep_id,
         "seed": config.seed,
         "dt": config.dt,
-        "control_rate": 1.0 / period,  # the controller's rate as run: the engine step's when dt > 1 / controller.rate
-        "duration": scenario.duration,
+        "control_rate": 1.0 / config.control_period,  # the controller's rate as run: the engine step's when dt > 1 / controller.rate
+        "duration": config.scenario.duration,
         "sim_time": sim_time,
-        "fell": fall_time is not None,
-        "fall_time": fall_time,
+        "fell": loop.fall_time is not None,
+        "fall_time": loop.fall_time,
         **figures,
-        "real_time_factor": sim_time / wall_time,
-        "wall_time": wall_time,
-        "engine_settings": engine_settings,
+        "real_time_factor": sim_time / loop.wall_time,
+        "wall_time": loop.wall_time,
+        "engine_settings": engine["settings"],
         "versions": package_versions(),
         "machine": f"{platform.machine()} {platform.system()} {platform.release()}, {_cpu_name()}",
         "params": config.params(),
     }
-    return RunResult(summary, ts)
+
+
+@dataclass
+class Loop:
+    series: TimeSeries
+    fall_time: float | None  # None: no fall
+    wall_time: float  # [s] of the loop
 
 
 def closed_loop(
-    config: RunConfig,
-    backend: Backend,
-    controller: Controller,
-    model: BipedModel,
-    disturbances: tuple[JointNoise | None, PushSchedule | None, ObstaclePlacer | None],
-    progress: Callable[[float], object],
-    n_ticks: int,
-) -> tuple[TimeSeries, float | None, float]:
-    """The closed loop of one run: per control tick, state -> (noise) -> controller -> record, then
-    the torque held over the tick's engine steps, the push applied at each step it covers.
-    Returns the time series, the fall time (None: no fall) and the loop's wall time [s];
+    config: RunConfig, backend: Backend, controller: Controller, hooks: list[Disturbance], progress: Callable[[float], object]
+) -> Loop:
+    """The closed loop of one run: per control tick, state -> (the hooks' view of it) -> controller
+    -> record -> hooks, then the torque held over the tick's engine steps, the hooks before each.
     `progress` is told the simulated seconds every half second of them."""
-    noise, push, placer = disturbances
-    params = config.resolved_controller()
-    truth = BipedModel(config.robot) if noise else None  # the controller's model sees the noisy state
+    fall, truth = config.resolved_controller().fall, BipedModel(config.robot)  # the controller's own model sees what it is told
     dt, substeps = config.dt, config.substeps
-    series = TimeSeries(n_ticks)
+    n_ticks = int(round(config.scenario.duration / config.control_period))
+    series, clock = TimeSeries(n_ticks), time.perf_counter
     report_every = max(1, int(round(0.5 / (substeps * dt))))
-    clock = time.perf_counter
     wall_start = tick_start = clock()
     for k in range(n_ticks):
         step = k * substeps
         t = step * dt
-        q, v = backend.state()
-        if not math.isfinite(q @ q + v @ v):  # cheaper than isfinite().all(); beyond 1e154 is diverged too
-            raise SimulationDiverged(f"non-finite state at t = {t:.3f} s")
+        q, v = backend.finite_state(t)
         contacts = backend.contacts()
-        q_seen, v_seen = noise.corrupt(q, v) if noise else (q, v)
+        q_seen, v_seen = q, v
+        for hook in hooks:
+            q_seen, v_seen = hook.before_control(q_seen, v_seen)
         control_start = clock()
         out = controller.step(t, q_seen, v_seen, {side: contacts[side].in_contact for side in SIDES})
         controller_s = clock() - control_start
-        if truth:
-            com = truth.com_state(q, v)
-            out.fell = params.fall.has_fallen(float(com[0][2]), rotation_from_xyzw(q[3:7]))
-        else:
-            com = (out.com_pos, out.com_vel)
-        if push:
-            push.arm(step, t, controller.gait, params.swing.nominal_duration)
-            push.observe(step, substeps, model.mass, com[1])
-        if placer:
-            placer.update(t, out, backend)
+        com = (out.com_pos, out.com_vel) if q_seen is q and v_seen is v else judged_on_truth(out, q, v, truth, fall)
         series.record(t, out, contacts, q, v, com)
-        if push and (force := push.tick_force(step, substeps)) is not None:
-            series.push(force)
-        engine_s = 0.0
-        if not out.fell:
-            for s in range(step, step + substeps):
-                if push:
-                    push.apply(s, backend)
-                engine_start = clock()
-                backend.step(out.tau)
-                engine_s += clock() - engine_start
+        tick = Tick(step, t, substeps, out, controller.gait, com[1])
+        for hook in hooks:
+            hook.after_control(tick, backend, series)
+        engine_s = 0.0 if out.fell else engine_steps(backend, out.tau, range(step, step + substeps), hooks, clock)
         if k % report_every == report_every - 1:
             progress(report_every * substeps * dt)
         tick_end = clock()
         series.timing(1e6 * controller_s, 1e6 * engine_s, 1e6 * (tick_end - tick_start - controller_s - engine_s))
         tick_start = tick_end
         if out.fell:
-            return series, t, clock() - wall_start
-    return series, None, clock() - wall_start
+            return Loop(series, t, clock() - wall_start)
+    return Loop(series, None, clock() - wall_start)
+
+
+def judged_on_truth(out: ControlOutput, q: np.ndarray, v: np.ndarray, truth: BipedModel, fall: FallCriterion) -> tuple[np.ndarray, np.ndarray]:
+    """The true CoM state when the controller was told another one; the fall judged on it too."""
+    com = truth.com_state(q, v)
+    out.fell = fall.has_fallen(float(com[0][2]), rotation_from_xyzw(q[3:7]))
+    return com
+
+
+def engine_steps(backend: Backend, tau: np.ndarray, steps: range, hooks: list[Disturbance], clock: Callable[[], float]) -> float:
+    """The torque held over a tick's engine steps, the hooks before each; the engine's seconds."""
+    engine_s = 0.0
+    for step in steps:
+        for hook in hooks:
+            hook.before_step(step, backend)
+        start = clock()
+        backend.step(tau)
+        engine_s += clock() - start
+    return engine_s
 
 
 def failed_summary(config: RunConfig, error: BaseException) -> dict[str, object]:

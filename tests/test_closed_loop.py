@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from backends import ENGINES
-from scenarios.definitions import get_scenario
 from scenarios.config import RunConfig
+from scenarios.definitions import get_scenario
 from scenarios.runner import simulate
 from scenarios.timeseries import COLUMNS, TIMING_COLUMNS
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from backends.mujoco_backend import MujocoBackend
-from core_controller.controller import ControllerParams
 from commands.cli import main
+from core_controller.controller import ControllerParams
+from scenarios.config import RunConfig
 from scenarios.control_rate import at_step_rate, substeps
 from scenarios.definitions import Push, get_scenario
-from scenarios.config import RunConfig
 from scenarios.runner import simulate
 
 

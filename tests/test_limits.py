@@ -8,10 +8,10 @@ import dataclasses
 import pytest
 
 from commands.cli import main
+from experiments.sweep import KINDS
+from scenarios.config import RunConfig
 from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
 from scenarios.limits import LIMITS, run_parameters
-from scenarios.config import RunConfig
-from experiments.sweep import KINDS
 
 BAD_RUNS = [
     (["--duration", "inf"], "duration must be a finite number"),

@@ -16,9 +16,9 @@ from rerun.chunk import RrdReader
 from core_controller.robot import BipedDescription
 from scenarios import layout
 from scenarios.blueprint import write_blueprint
-from scenarios.recording import RecordingParams, write_recording
-from scenarios.definitions import Obstacle, Push, get_scenario
 from scenarios.config import RunConfig
+from scenarios.definitions import Obstacle, Push, get_scenario
+from scenarios.recording import RecordingParams, write_recording
 from scenarios.runner import RunResult, simulate
 
 PARAMS = RecordingParams()

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from reports.report import build_report
+from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
 from scenarios.results import RESULTS_PARQUET, append_results, write_run
-from scenarios.config import RunConfig
 from scenarios.runner import RunResult, failed_summary, simulate
 
 FLAT = dataclasses.replace(get_scenario("flat"), duration=2.0)

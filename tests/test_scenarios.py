@@ -9,14 +9,14 @@ import pandas as pd
 import pytest
 
 from backends import ENGINES
-from scenarios import runner
 from commands.cli import main
+from experiments.matrix import run_matrix
+from scenarios import runner
+from scenarios.config import RunConfig
 from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
 from scenarios.disturbances import JointNoise
 from scenarios.limits import check_run
-from experiments.matrix import run_matrix
 from scenarios.parameters import override
-from scenarios.config import RunConfig
 from scenarios.runner import simulate
 from scenarios.timeseries import TIMING_COLUMNS
 
@@ -46,13 +46,13 @@ def test_obstacle_is_placed_under_a_landing_and_stepped_on():
 def test_joint_noise_touches_only_joint_readings_and_is_seeded():
     q, v = np.arange(13.0), np.arange(12.0)
     noise = SensorNoise()
-    q_seen, v_seen = JointNoise(noise, 1.0, 10.0, seed=3).corrupt(q, v)
+    q_seen, v_seen = JointNoise(noise, 1.0, 10.0, seed=3).before_control(q, v)
     np.testing.assert_array_equal(q, np.arange(13.0))  # the state itself is untouched
     np.testing.assert_array_equal(q_seen[:7], q[:7])
     np.testing.assert_array_equal(v_seen[:6], v[:6])
     assert 0 < np.abs(q_seen[7:] - q[7:]).max() <= 0.07 and 0 < np.abs(v_seen[6:] - v[6:]).max() <= 1.0
-    again = JointNoise(noise, 1.0, 10.0, seed=3).corrupt(q, v)
-    other = JointNoise(noise, 1.0, 10.0, seed=4).corrupt(q, v)
+    again = JointNoise(noise, 1.0, 10.0, seed=3).before_control(q, v)
+    other = JointNoise(noise, 1.0, 10.0, seed=4).before_control(q, v)
     np.testing.assert_array_equal(again[0], q_seen)
     assert not np.array_equal(other[0], q_seen)
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from experiments import speed
 from commands.cli import main
+from experiments import speed
 
 
 def test_speed_prints_the_three_loops_of_an_engine(capsys):

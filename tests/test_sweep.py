@@ -16,13 +16,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from reports import envelope
 from commands import sweep_cli
 from commands.arguments import parse_assignments
-from scenarios.definitions import Push
 from experiments.executors import DaskExecutor, LocalExecutor, run_quietly
-from scenarios.config import RunConfig
 from experiments.sweep import PAPER_IMPULSE, Bisection, PushSweep, far_side_point, plan, run_sweep
+from reports import envelope
+from scenarios.config import RunConfig
+from scenarios.definitions import Push
 
 # A push bisection of a few 1.6 s runs: pushed 0.8 s in, 0.4 s to recover, tolerance 2 N*s.
 TINY_PUSH = [

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pandas as pd
 
 from backends import ENGINES
-from experiments.validation import REFERENCE, ValidationParams, validate
 from commands.cli import main
+from experiments.validation import REFERENCE, ValidationParams, validate
 
 
 def test_validation_tables_cover_every_engine_and_pair(robot):
