@@ -48,7 +48,7 @@ sweep: $(STAMP)
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one
 # file with every engine overlaid (out/compare/).
 view: $(STAMP)
-	$(BIN)/python -m scenarios.recording --compare $(OUT)
+	$(BIN)/python -m commands.record --compare $(OUT)
 	$(BIN)/rerun $(OUT)/runs/*/recording.rrd $(OUT)/compare/*.rrd
 
 clean:

@@ -93,20 +93,24 @@ class DartBackend(Backend):
                     shape_node.getDynamicsAspect().setFrictionCoeff(robot.foot_friction)
                     self._foot_shapes[shape_node] = side
         self.skeleton.setSelfCollisionCheck(False)
+        self.sim = self._make_world(world, dt, collision_detector)
 
-        self.sim = dart.simulation.World()
-        self.sim.setTimeStep(dt)
-        self.sim.setGravity([0.0, 0.0, -world.gravity])
+    def _make_world(self, world: World, dt: float, collision_detector: str) -> dart.simulation.World:
+        """The robot, the ground and the boxes (kept in self._boxes for `move_box`) in one DART world."""
+        sim = dart.simulation.World()
+        sim.setTimeStep(dt)
+        sim.setGravity([0.0, 0.0, -world.gravity])
         # On by default in 6.20: bodies slower than 1 cm/s for 0.5 s are frozen, which is not physics.
-        deactivation = self.sim.getDeactivationOptions()
+        deactivation = sim.getDeactivationOptions()
         deactivation.mEnabled = False
-        self.sim.setDeactivationOptions(deactivation)
-        self.sim.addSkeleton(self.skeleton)
-        self.sim.addSkeleton(_static_box("ground", (0.0, 0.0, -GROUND_SIZE[2] / 2), GROUND_SIZE, world.ground_friction))
+        sim.setDeactivationOptions(deactivation)
+        sim.addSkeleton(self.skeleton)
+        sim.addSkeleton(_static_box("ground", (0.0, 0.0, -GROUND_SIZE[2] / 2), GROUND_SIZE, world.ground_friction))
         self._boxes = [_static_box(f"box{i}", box.center, box.size, box.friction) for i, box in enumerate(world.boxes)]
         for box_skeleton in self._boxes:
-            self.sim.addSkeleton(box_skeleton)
-        self.sim.getConstraintSolver().setCollisionDetector(DETECTORS[collision_detector]())
+            sim.addSkeleton(box_skeleton)
+        sim.getConstraintSolver().setCollisionDetector(DETECTORS[collision_detector]())
+        return sim
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         R = rotation_from_xyzw(q[3:7])

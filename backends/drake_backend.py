@@ -45,7 +45,7 @@ import math
 from importlib import metadata
 
 import numpy as np
-from pydrake.geometry import AddContactMaterial, Box as BoxShape, HalfSpace, ProximityProperties, RoleAssign
+from pydrake.geometry import AddContactMaterial, Box as BoxShape, HalfSpace, ProximityProperties, RoleAssign, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.parsing import Parser
@@ -56,7 +56,7 @@ from pydrake.multibody.plant import (
     ExternallyAppliedSpatialForce,
     MultibodyPlantConfig,
 )
-from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable, SpatialInertia
+from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable, Joint, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from scipy.linalg.lapack import dposv
 
@@ -100,8 +100,29 @@ class DrakeBackend(Backend):
         for joint in joints:  # in ACTUATED_JOINTS order: the actuation vector is tau itself
             plant.AddJointActuator(joint.name(), joint, math.inf)
 
-        foot_mu = max([world.ground_friction, *(box.friction for box in world.boxes)])
         self._feet = {side: plant.GetBodyByName(foot_link(side)) for side in SIDES}
+        self._box_anchors = self._add_contact_world(scene_graph, world)
+        plant.Finalize()
+        self._diagram = builder.Build()
+        self._root_context = self._diagram.CreateDefaultContext()
+        self.context = context = plant.GetMyMutableContextFromRoot(self._root_context)
+        self._index_state(joints)
+        nv = plant.num_velocities()
+        self._actuation = plant.get_actuation_input_port().FixValue(context, np.zeros(len(ACTUATED_JOINTS)))
+        self._applied = plant.get_applied_spatial_force_input_port().FixValue(context, [])
+        self._spin = plant.get_applied_generalized_force_input_port().FixValue(context, np.zeros(nv))
+        self._contact_results = plant.get_contact_results_output_port()
+        self._pending: list[ExternallyAppliedSpatialForce] = []
+        self._pushed = False  # the spatial force port holds a force to clear at the next step
+        self._spinning = False  # the generalized force port holds a torsional friction torque
+        self._foot_bodies = {body.index(): side for side, body in self._feet.items()}
+        self._contacts: list[Contact] = []
+
+    def _add_contact_world(self, scene_graph: SceneGraph, world: World) -> list[FixedOffsetFrame]:
+        """The feet's friction, the ground and the boxes; each box on an anchor frame that
+        `move_box` moves (SceneGraph's ChangeShape moved nothing)."""
+        plant = self.plant
+        foot_mu = max([world.ground_friction, *(box.friction for box in world.boxes)])
         inspector = scene_graph.model_inspector()
         for body in self._feet.values():
             for geometry in plant.GetCollisionGeometriesForBody(body):
@@ -111,18 +132,18 @@ class DrakeBackend(Backend):
         ground_pose = HalfSpace.MakePose([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
         plant.RegisterCollisionGeometry(plant.world_body(), ground_pose, HalfSpace(), "ground", _surface(world.ground_friction, foot_mu))
         boxes = plant.AddModelInstance("boxes")
-        self._box_anchors = []
+        anchors = []
         for i, box in enumerate(world.boxes):
             anchor = plant.AddFrame(FixedOffsetFrame(f"box{i}_anchor", plant.world_frame(), RigidTransform(list(box.center))))
             body = plant.AddRigidBody(f"box{i}", boxes, SpatialInertia.Zero())
             plant.WeldFrames(anchor, body.body_frame())
             plant.RegisterCollisionGeometry(body, RigidTransform(), BoxShape(*box.size), f"box{i}", _surface(box.friction, foot_mu))
-            self._box_anchors.append(anchor)
-        plant.Finalize()
-        self._diagram = builder.Build()
-        self._root_context = self._diagram.CreateDefaultContext()
-        self.context = context = plant.GetMyMutableContextFromRoot(self._root_context)
+            anchors.append(anchor)
+        return anchors
 
+    def _index_state(self, joints: list[Joint]) -> None:
+        """Where the contract's q and v sit in Drake's [q, v]."""
+        plant = self.plant
         self._torso = torso = plant.GetBodyByName("torso")
         if not torso.is_floating_base_body():
             raise RuntimeError("Drake did not make the torso a floating body")
@@ -133,15 +154,6 @@ class DrakeBackend(Backend):
         self._q_from = np.array([p + 4, p + 5, p + 6, p + 1, p + 2, p + 3, p, *(joint.position_start() for joint in joints)])
         self._v_from = np.array([w + 3, w + 4, w + 5, w, w + 1, w + 2, *(nq + joint.velocity_start() for joint in joints)])
         self._x = np.zeros(nq + nv)
-        self._actuation = plant.get_actuation_input_port().FixValue(context, np.zeros(len(ACTUATED_JOINTS)))
-        self._applied = plant.get_applied_spatial_force_input_port().FixValue(context, [])
-        self._spin = plant.get_applied_generalized_force_input_port().FixValue(context, np.zeros(nv))
-        self._contact_results = plant.get_contact_results_output_port()
-        self._pending: list[ExternallyAppliedSpatialForce] = []
-        self._pushed = False  # the spatial force port holds a force to clear at the next step
-        self._spinning = False  # the generalized force port holds a torsional friction torque
-        self._foot_bodies = {body.index(): side for side, body in self._feet.items()}
-        self._contacts: list[Contact] = []
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         R = rotation_from_xyzw(q[3:7])

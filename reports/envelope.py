@@ -17,6 +17,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 from core_controller.controller import ControllerParams
 from experiments.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
 from scenarios.definitions import SWING_HEIGHT_KEY
+from scenarios.parameters import flatten
 from scenarios.style import engine_color_hex
 
 PAPER_DIRECTION = 90.0  # [deg] the paper's push: on the right side, towards +y
@@ -63,14 +64,9 @@ def controller_variant(out: Path, sweep_id: str) -> str:
     return ", ".join(changed) or "reference (the paper's configuration)"
 
 
-def _leaves(tree: dict, prefix: str = "") -> dict[str, str]:
-    leaves: dict[str, str] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            leaves |= _leaves(value, f"{prefix}{key}.")
-        else:
-            leaves[f"{prefix}{key}"] = ",".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value)
-    return leaves
+def _leaves(tree: dict) -> dict[str, str]:
+    """Dotted keys to values as `--set` writes them (a JSON list and a dataclass tuple alike)."""
+    return {key: ",".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value) for key, value in flatten(tree).items()}
 
 
 def envelope_comparison(sweeps: list[tuple[str, pd.DataFrame]]) -> pd.DataFrame:

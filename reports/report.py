@@ -303,7 +303,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         Code("\n".join(commands(folder))),
         Paragraph(
             f"Rerun recordings ({len(list(folder.out.glob('runs/*/recording.rrd')))} in this folder): `rerun {DIR}/runs/*/recording.rrd` "
-            f"opens each run (engines of a scenario share a layout); `python -m scenarios.recording --compare {DIR}` merges each "
+            f"opens each run (engines of a scenario share a layout); `python -m commands.record --compare {DIR}` merges each "
             f"scenario's engines into `{DIR}/compare/<scenario>.rrd`, overlaid: `rerun {DIR}/compare/*.rrd`."
         ),
     ]

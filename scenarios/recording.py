@@ -2,17 +2,13 @@
 target, the swing foot and its reference, touchdowns, the push, and the time series, on one
 timeline of simulated seconds. Everything is sent in columns (`send_columns`), one call per entity,
 never one call per tick: recording a 300 s run must cost a small part of running it.
-
-    python -m scenarios.recording out/runs/mujoco__flat [...]   # (re)write the recordings of run folders
-    python -m scenarios.recording --compare out                 # out/compare/<scenario>.rrd: the engines overlaid
+(Rewriting a folder's recordings, and the engines overlaid per scenario: reports/recordings.py.)
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +16,6 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 import rerun as rr
-from rerun.chunk import RrdReader
 from scipy.spatial.transform import Rotation
 
 from core_controller.dynamics import BipedModel
@@ -30,7 +25,6 @@ from . import layout
 from .blueprint import blueprint
 from .files import atomic_write
 from .metrics import stance_changes
-from .results import read_summary
 from .steps import swing_times
 from .style import engine_color, shades
 
@@ -54,39 +48,13 @@ def write_recording(
     """Write the run's recording to `path` and return the seconds it took."""
     start = time.perf_counter()
     ts = timeseries.reset_index(drop=True)
-    _write_atomically(
+    write_atomically(
         Path(path), str(summary["scenario"]), str(summary["run"]), lambda rec: _log_run(rec, summary, ts, robot, params)
     )
     return time.perf_counter() - start
 
 
-def write_comparison(recordings: Sequence[Path], path: Path, scenario: str) -> Path:
-    """One recording made of several runs' recordings of a scenario, to overlay the engines in one
-    view: every entity that differs between engines has the engine in its path, so nothing is
-    overwritten. (`rerun rrd route --recording-id` would do it, but rerun 0.41 panics on files
-    that carry a footer.)"""
-    names = [p.parent.name for p in recordings]
-
-    def fill(rec: rr.RecordingStream) -> None:
-        rec.send_recording_name(f"{scenario}: {', '.join(names)}")
-        for recording in recordings:  # each run's own name would otherwise win
-            rec.send_chunks(RrdReader(recording).stream().drop(content="/__properties/**"))
-
-    _write_atomically(path, scenario, f"{scenario}__compared", fill)
-    return path
-
-
-def write_comparisons(out: Path) -> list[Path]:
-    """DIR/compare/<scenario>.rrd for every scenario with recordings in DIR/runs/."""
-    by_scenario: dict[str, list[Path]] = {}
-    for recording in sorted(out.glob("runs/*/recording.rrd")):
-        summary = read_summary(recording.parent)
-        if summary is not None and isinstance(summary.get("scenario"), str):
-            by_scenario.setdefault(summary["scenario"], []).append(recording)
-    return [write_comparison(paths, out / "compare" / f"{scenario}.rrd", scenario) for scenario, paths in sorted(by_scenario.items())]
-
-
-def _write_atomically(path: Path, scenario: str, recording_id: str, fill: Callable[[rr.RecordingStream], None]) -> None:
+def write_atomically(path: Path, scenario: str, recording_id: str, fill: Callable[[rr.RecordingStream], None]) -> None:
     """A recording with the blueprint as its default, whole or not at all (scenarios.files)."""
 
     def write(tmp: Path) -> None:
@@ -290,39 +258,3 @@ def _log_push(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, summary: d
 def _log_fall(rec: rr.RecordingStream, engine: str, summary: dict) -> None:
     if summary.get("fell") and summary.get("fall_time") is not None:
         rec.send_columns(layout.events(engine), indexes=[_at(summary["fall_time"])], columns=rr.TextLog.columns(text=["fell"], level=["ERROR"]))
-
-
-def robot_from_params(params: dict) -> BipedDescription:
-    """The run's robot from its summary's params (JSON turned tuples into lists)."""
-    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in (params.get("robot") or {}).items()}
-    return BipedDescription(**fields)
-
-
-def record_run_folder(folder: Path, params: RecordingParams = RecordingParams()) -> float:
-    """(Re)write `folder/recording.rrd` from the run's summary.json and timeseries.parquet."""
-    summary = read_summary(folder)
-    if summary is None:
-        raise ValueError(f"{folder}: no readable summary.json")
-    timeseries = pd.read_parquet(folder / "timeseries.parquet")
-    return write_recording(folder / "recording.rrd", summary, timeseries, robot_from_params(summary.get("params") or {}), params)
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m scenarios.recording", description="Write the Rerun recordings of run folders.")
-    parser.add_argument("folders", nargs="*", type=Path, help="run folders to (re)record, e.g. out/runs/mujoco__flat")
-    parser.add_argument("--compare", type=Path, metavar="DIR", help="then merge DIR/runs/*/recording.rrd per scenario into DIR/compare/")
-    args = parser.parse_args(argv)
-    for folder in args.folders:
-        if not (folder / "timeseries.parquet").exists() or read_summary(folder) is None:
-            print(f"{folder}: no timeseries.parquet or no readable summary.json (a failed run?), skipped")
-            continue
-        seconds = record_run_folder(folder)
-        print(f"{folder / 'recording.rrd'}: {seconds:.2f} s, {(folder / 'recording.rrd').stat().st_size / 1e6:.1f} MB")
-    if args.compare:
-        for path in write_comparisons(args.compare):
-            print(f"{path}: {path.stat().st_size / 1e6:.1f} MB")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -77,7 +77,7 @@ def test_a_damaged_folder_is_not_complete_and_is_run_again(done, capsys, damage)
     assert run(done, "--resume") == 0
     assert "complete run(s) kept" not in capsys.readouterr().out
     assert json.loads((folder / "summary.json").read_text())["status"] == "ok"
-    compare = subprocess.run([sys.executable, "-m", "scenarios.recording", "--compare", str(done)], capture_output=True, text=True, cwd=ROOT)
+    compare = subprocess.run([sys.executable, "-m", "commands.record", "--compare", str(done)], capture_output=True, text=True, cwd=ROOT)
     assert compare.returncode == 0 and "Traceback" not in compare.stderr
 
 
