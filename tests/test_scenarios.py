@@ -104,6 +104,14 @@ def test_scenarios_command_lists_keys_defaults_and_units(capsys):
     text = capsys.readouterr().out
     for expected in ("push.force", "2100.0 [N]", "obstacle.height", "noise.velocity_fraction", "controller.planner.step_width"):
         assert expected in text
+    for window in ("push.baseline_window", "push.recovery_hold"):  # what recovery is judged on, named and with its unit
+        assert window in text and "[s]" in text.split(window, 1)[1].splitlines()[0]
+
+
+def test_recovery_is_judged_on_the_push_windows():
+    with pytest.raises(ValueError, match="recovery_hold"):
+        Push(recovery_hold=0.0)
+    assert check_run(RunConfig("mujoco", override(get_scenario("push"), {"push.baseline_window": "10"}))) is None
 
 
 def test_matrix_keeps_going_past_a_run_that_raises(tmp_path, monkeypatch):
