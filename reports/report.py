@@ -25,7 +25,7 @@ from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to
 from .folder import ResultsFolder, Run, load
 from .reproduce import DIR, commands
 
-TITLE = "wbos-bench: one WBOS controller, three physics engines, and the paper"
+TITLE = "wbos-bench: one WBOS controller, four physics engines, and the paper"
 NA = "n/a"
 Row = dict[str, object]
 
