@@ -89,7 +89,7 @@ class LocalExecutor(Executor):
 
     A dying process breaks the whole pool (BrokenProcessPool fails every run in it, whichever
     died), so the pool is recreated and every run that was in it is retried. A retry runs alone:
-    if it breaks the pool again, it was the one that died, and only it becomes a failed row.
+    if it breaks the pool, it was the one that died; a run that dies alone twice becomes a failed row.
     Runs are handed to the pool only when a process is free, so "in the pool" means "running".
     """
 
@@ -97,7 +97,8 @@ class LocalExecutor(Executor):
         super().__init__(out, task)
         self.workers = workers or os.cpu_count() or 1
         self._retrying: deque[RunConfig] = deque()
-        self._running: dict[Future, tuple[RunConfig, bool]] = {}  # -> (config, is a retry)
+        self._running: dict[Future, tuple[RunConfig, bool]] = {}  # -> (config, runs alone: a retry)
+        self._deaths: dict[str, int] = {}  # run name -> deaths while running alone
         self._pool = self._new_pool()
 
     @property
@@ -145,13 +146,22 @@ class LocalExecutor(Executor):
                 done = set(self._running)
                 self._renew()
             for future in done:
-                config, retry = self._running.pop(future)
+                config, alone = self._running.pop(future)
                 error = future.exception()
-                if isinstance(error, BrokenProcessPool) and not retry:
-                    self._retrying.append(config)
-                    self.retries += 1
+                if isinstance(error, BrokenProcessPool) and self._retry(config, alone):
                     continue
                 yield config, (future.result() if error is None else self._lost(config, error))
+
+    def _retry(self, config: RunConfig, alone: bool) -> bool:
+        """Queue a run whose pool broke for a run alone, unless it already died alone once: a run
+        broken beside others may have been a bystander, so only deaths alone count."""
+        if alone:
+            self._deaths[config.name] = self._deaths.get(config.name, 0) + 1
+            if self._deaths[config.name] > 1:
+                return False
+        self._retrying.append(config)
+        self.retries += 1
+        return True
 
     def close(self, abort: bool = False) -> None:
         if abort:  # the pool has no public way to stop a running task; its processes are its own
