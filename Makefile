@@ -34,7 +34,7 @@ bench: $(STAMP)
 speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine all --duration 10
 
-# Where the controller stops coping (about 2 hours on 2 cores): the push envelope for the paper's
+# Where the controller stops coping (about 40 minutes on 2 cores with four engines): the push envelope for the paper's
 # controller and for the option that widens it, obstacle height, noise level, time step; then the
 # report, which shows every sweep in OUT/sweeps.
 sweep: $(STAMP)
