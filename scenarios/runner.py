@@ -152,7 +152,7 @@ def closed_loop(
     """The closed loop of one run: per control tick, state -> (the hooks' view of it) -> controller
     -> record -> hooks, then the torque held over the tick's engine steps, the hooks before each.
     `progress` is told the simulated seconds every half second of them."""
-    fall, truth = config.resolved_controller().fall, BipedModel(config.robot)  # the controller's own model sees what it is told
+    fall, truth = config.resolved_controller().fall, None  # truth: a model of its own, built when a hook alters the state
     dt, substeps = config.dt, config.substeps
     n_ticks = int(round(config.scenario.duration / config.control_period))
     series, clock = TimeSeries(n_ticks), time.perf_counter
@@ -169,7 +169,11 @@ def closed_loop(
         control_start = clock()
         out = controller.step(t, q_seen, v_seen, {side: contacts[side].in_contact for side in SIDES})
         controller_s = clock() - control_start
-        com = (out.com_pos, out.com_vel) if q_seen is q and v_seen is v else judged_on_truth(out, q, v, truth, fall)
+        if q_seen is q and v_seen is v:
+            com = (out.com_pos, out.com_vel)
+        else:
+            truth = truth or BipedModel(config.robot)  # the controller's own model sees what it is told
+            com = judged_on_truth(out, q, v, truth, fall)
         series.record(t, out, contacts, q, v, com)
         tick = Tick(step, t, substeps, out, controller.gait, com[1])
         for hook in hooks:
