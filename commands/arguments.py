@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from core_controller.controller import LAWS
 from scenarios.definitions import SWING_HEIGHT_KEY
 from scenarios.files import clean_stale
 from scenarios.limits import SEED_MAX
@@ -51,6 +52,15 @@ def seeds(text: str) -> list[int]:
             raise argparse.ArgumentTypeError(f"bad seed range {part!r}: LOW-HIGH with LOW <= HIGH <= {SEED_MAX}")
         seeds += [s for s in range(first, last + 1) if s not in seeds]
     return seeds
+
+
+def laws(text: str) -> list[str]:
+    """Control laws: one (qp), a list (wbos,qp) or all."""
+    names = list(LAWS) if text.strip() == "all" else [part.strip() for part in text.split(",")]
+    unknown = [name for name in names if name not in LAWS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown control law {', '.join(unknown) or repr(text)}: one or more of {', '.join(LAWS)}, or all")
+    return list(dict.fromkeys(names))
 
 
 def out_folder(text: str) -> Path:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, resolve_engines
 from core_controller.controller import ControllerParams
-from core_controller.kernels import KernelUnavailable, require_kernel
+from core_controller.kernels import KernelUnavailable, as_run, require_kernel
 from core_controller.robot import BipedDescription
 from experiments.matrix import run_matrix
 from scenarios.config import RunConfig
@@ -47,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run a scenario on an engine", formatter_class=_Help)
     run.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
     run.add_argument("--scenario", required=True, choices=[*SCENARIOS, "all"], help="a scenario, or all of them")
+    run.add_argument("--controller", type=arguments.laws, metavar="LAWS",
+                     help="control laws, one run per law: wbos, qp, a list (wbos,qp) or all (none: controller.law, wbos unless set)")
     run.add_argument("--duration", type=arguments.positive_float, help="simulated seconds (none: the scenario's)")
     run.add_argument("--seed", type=arguments.seeds, default=[0], metavar="SEEDS",
                      help="random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed")
@@ -126,8 +128,12 @@ def scenario_assignments(scenario: Scenario, assignments: dict[str, str], every_
 def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     """Every run asked for, each checked (scenarios.limits) before anything runs or is written."""
     groups = arguments.parse_assignments(args.assignments)
+    if args.controller and "law" in groups["controller"]:
+        raise ValueError("--controller and --set controller.law both choose the control law: give one of them")
     controller = override(ControllerParams(), groups["controller"])
-    require_kernel(controller.kernel)
+    controllers = [dataclasses.replace(controller, law=law) for law in args.controller or [controller.law]]
+    for each in controllers:
+        require_kernel(as_run(each).kernel)
     robot = override(BipedDescription(), groups["robot"])
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
     engines = resolve_engines(args.engine, skip_missing=False)  # a run of a missing engine is a failed row
@@ -137,7 +143,9 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
         scenario = override(base, scenario_assignments(base, groups["scenario"], args.scenario == "all"))
         if args.duration is not None:
             scenario = dataclasses.replace(scenario, duration=args.duration)
-        configs += [RunConfig(e, scenario, seed=seed, dt=args.dt, controller=controller, robot=robot) for seed in args.seed for e in engines]
+        configs += [
+            RunConfig(e, scenario, seed=seed, dt=args.dt, controller=c, robot=robot) for c in controllers for seed in args.seed for e in engines
+        ]
     for config in configs:
         check_run(config)
     return configs

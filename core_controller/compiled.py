@@ -21,8 +21,9 @@ except ImportError as error:
         "(it needs a C++17 compiler and CMake), or run with --set controller.kernel=python."
     ) from error
 
-# Loop-level choices the Python side owns: which kernel, and how often it runs.
-LOOP_FIELDS = ("kernel", "rate")
+# Choices the Python side owns: which kernel, how often it runs, and the law (the compiled tick is
+# WBOS only: kernels.as_run sends any other law to the Python controller).
+LOOP_FIELDS = ("kernel", "rate", "law", "qp")
 
 
 def to_kernel_params(params: object, target: object) -> object:

@@ -11,12 +11,15 @@ from .dynamics import BipedModel, Kinematics
 from .fall import FallCriterion
 from .gait import GaitState, SwingParams, swing_reference
 from .planner import PlannerParams, StrideVelocity, foot_target
+from .qp_law import QpLaw, QpParams
 from .robot import SIDES
 from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TaskStack, TorsoTiltTask, heading
 from .wbos import contact_force, project_contact, wbos_torques
 
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
 KERNELS = ("compiled", "python")
+# "wbos": the paper's law (wbos.py); "qp": the QP inverse-dynamics baseline (qp_law.py), Python only.
+LAWS = ("wbos", "qp")
 
 
 @dataclass(frozen=True)
@@ -32,12 +35,18 @@ class ControllerParams:
     # "compiled": the C++ tick (core_controller/kernel); "python": this module, its specification.
     kernel: str = "compiled"
     rate: float = 1000.0  # [Hz] control rate; the engine step must divide its period
+    # The torque law: "qp" runs in the Python controller whatever `kernel` says (the compiled tick
+    # is WBOS only); the run's params then record kernel=python (docs/design.md §3.1).
+    law: str = "wbos"
+    qp: QpParams = field(default_factory=QpParams)
 
     def __post_init__(self) -> None:
         if self.com_height <= 0:
             raise ValueError(f"com_height must be > 0, got {self.com_height}")
         if self.kernel not in KERNELS:
             raise ValueError(f"kernel must be one of {KERNELS}, got {self.kernel!r}")
+        if self.law not in LAWS:
+            raise ValueError(f"law must be one of {LAWS}, got {self.law!r}")
         if not (self.rate > 0 and math.isfinite(self.rate)):
             raise ValueError(f"rate must be a finite number of Hz > 0, got {self.rate}")
         if self.first_stance not in SIDES:
@@ -72,7 +81,10 @@ class WalkingController:
         self.gait = GaitState(stance=params.first_stance)
         self._com_ref = Reference(np.array([params.com_height]), np.zeros(1), np.zeros(1))
         self._tilt_ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
-        self._stack = TaskStack.zeros(self.com_task.dim + self.tilt_task.dim + FootPositionTask.dim, model.nv)
+        dims = (self.com_task.dim, self.tilt_task.dim, FootPositionTask.dim)
+        self._stack = TaskStack.zeros(sum(dims), model.nv)
+        desc = model.description
+        self._qp = QpLaw(params.qp, model.nv, model.n_actuated, dims, desc.foot_friction, desc.max_torque) if params.law == "qp" else None
         self._com_zdd = 0.0
         self.stride_velocity = StrideVelocity()
         self._started = False
@@ -108,10 +120,14 @@ class WalkingController:
         self._com_zdd = float(tasks.u[0])
 
         stance_foot = kin.feet[stance]
-        c = project_contact(kin.A_inv, stance_foot.J)
-        tau = wbos_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated)
-        limit = self.model.description.max_torque
-        np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
+        if self._qp is None:
+            limit = self.model.description.max_torque
+            c = project_contact(kin.A_inv, stance_foot.J)
+            tau = wbos_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated)
+            np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
+            grf = contact_force(c, kin.nle, stance_foot.dJv, tau)
+        else:  # its torques are inside the limits by a constraint; its force is eq. (13) of them (a test checks)
+            tau, grf = self._qp.solve(kin, stance_foot, tasks)
         return ControlOutput(
             tau=self.model.torques_to_joint_order(tau),
             stance=stance,
@@ -123,6 +139,6 @@ class WalkingController:
             com_pos=com.pos,
             com_vel=com.vel,
             com_acc_cmd=self._com_zdd,
-            grf_model=contact_force(c, kin.nle, stance_foot.dJv, tau),
+            grf_model=grf,
             fell=p.fall.has_fallen(com.pos[2], kin.torso_rotation),
         )

@@ -31,6 +31,7 @@ class PointKinematics:
 class Kinematics:
     """Everything the controller reads from the model at one state."""
 
+    A: np.ndarray  # mass matrix (computeAllTerms fills both triangles)
     A_inv: np.ndarray  # inverse mass matrix
     nle: np.ndarray  # b + g
     com: PointKinematics
@@ -89,6 +90,7 @@ class BipedModel:
             for side, f in self.foot_frame.items()
         }
         return Kinematics(
+            A=d.M,
             A_inv=A_inv,
             nle=d.nle,
             com=PointKinematics(d.com[0], d.vcom[0], d.Jcom, com_drift),

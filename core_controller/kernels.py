@@ -4,6 +4,7 @@ one imports the controller's types: choosing between them inside controller.py w
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 
 from .controller import ControllerParams, WalkingController
@@ -23,9 +24,15 @@ def require_kernel(kernel: str) -> None:
             raise KernelUnavailable(str(error)) from error
 
 
+def as_run(params: ControllerParams) -> ControllerParams:
+    """The parameters as the controller runs them: the compiled tick is WBOS only, so any other law
+    runs in the Python controller, and says so (kernel=python) in the run's params."""
+    return params if params.law == "wbos" else dataclasses.replace(params, kernel="python")
+
+
 def make_controller(model: BipedModel, params: ControllerParams) -> WalkingController:
-    """The controller `params.kernel` names; both have the same `step` and `gait`."""
-    if params.kernel == "python":
+    """The controller `params.kernel` names (after `as_run`); both have the same `step` and `gait`."""
+    if as_run(params).kernel == "python":
         return WalkingController(model, params)
     from .compiled import CompiledController  # imports the built extension, or says how to build it
 

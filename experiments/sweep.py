@@ -35,7 +35,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from core_controller.controller import ControllerParams
-from core_controller.kernels import require_kernel
+from core_controller.kernels import as_run, require_kernel
 from core_controller.robot import BipedDescription
 
 from scenarios import control_rate
@@ -450,7 +450,7 @@ def plan(
     params = override(sweep.params, {k.removeprefix("sweep."): v for k, v in groups["scenario"].items() if k.startswith("sweep.")})
     scenario = override(sweep.scenario, scenario_keys)
     controller = override(ControllerParams(), groups["controller"])
-    require_kernel(controller.kernel)
+    require_kernel(as_run(controller).kernel)
     robot = override(BipedDescription(), groups["robot"])
     check_values({f"sweep.{key}": value for key, value in dataclasses.asdict(params).items()})
     sweep_id = f"{sweep.prefix}-{sweep_id or time.strftime('%Y%m%dT%H%M%S')}"

@@ -7,6 +7,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from core_controller.controller import ControllerParams
+from core_controller.kernels import as_run
 from core_controller.robot import BipedDescription
 
 from . import control_rate
@@ -47,17 +48,19 @@ class RunConfig:
     def name(self) -> str:
         """Unique per parameter set, readable (scenarios.naming)."""
         changes = {} if self.sweep_id else differences(self.params(), self.defaults() or {})
-        return run_name(self.engine, self.scenario.name, self.sweep_id, self.tag, changes)
+        return run_name(self.engine, self.scenario.name, self.sweep_id, self.tag, changes, self.controller.law)
 
     def defaults(self) -> dict[str, object] | None:
-        """The parameters of this engine and scenario at their defaults (None: a scenario of no name we define)."""
+        """The parameters of this engine, scenario and control law at their defaults (None: a scenario
+        of no name we define). The law is a part of the name of its own, not a difference."""
         scenario = SCENARIOS.get(self.scenario.name)
-        return RunConfig(self.engine, scenario).params() if scenario else None
+        return RunConfig(self.engine, scenario, controller=ControllerParams(law=self.controller.law)).params() if scenario else None
 
     def resolved_controller(self) -> ControllerParams:
-        """The controller as run: its swing height the scenario's (definitions.SWING_HEIGHT_KEY), set here only."""
+        """The controller as run: its swing height the scenario's (definitions.SWING_HEIGHT_KEY), set here
+        only, and the kernel that runs its law (core_controller.kernels.as_run)."""
         swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)
-        return dataclasses.replace(self.controller, swing=swing)
+        return as_run(dataclasses.replace(self.controller, swing=swing))
 
     def params(self) -> dict[str, object]:
         """Every resolved parameter, enough to reproduce the run."""

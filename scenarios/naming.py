@@ -11,11 +11,14 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
+from core_controller.controller import ControllerParams
+
 from .definitions import SWING_HEIGHT_KEY
 from .files import strict
 from .parameters import flatten
 
 NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", SWING_HEIGHT_KEY)
+DEFAULT_LAW = ControllerParams.law
 MAX_DIFFERENCE = 64  # characters of the readable part; longer ones are cut and hashed
 UNSAFE = re.compile(r"[^A-Za-z0-9._,=+-]")
 
@@ -46,9 +49,10 @@ def difference_text(changes: Mapping[str, Any]) -> str:
     return f"{text[:MAX_DIFFERENCE - 10]}~{hashlib.sha1(text.encode()).hexdigest()[:8]}"
 
 
-def run_name(engine: str, scenario: str, sweep_id: str | None, tag: str, changes: Mapping[str, Any]) -> str:
-    """A sweep point by its sweep and tag; any other run by its tag and its differences from the defaults."""
-    parts = [engine, scenario, *([sweep_id, tag] if sweep_id else [tag, difference_text(changes)])]
+def run_name(engine: str, scenario: str, sweep_id: str | None, tag: str, changes: Mapping[str, Any], law: str = DEFAULT_LAW) -> str:
+    """A sweep point by its sweep and tag; any other run by its tag and its differences from the
+    defaults; either after the control law when it is not WBOS (`mujoco__flat__qp`)."""
+    parts = [engine, scenario, law if law != DEFAULT_LAW else "", *([sweep_id, tag] if sweep_id else [tag, difference_text(changes)])]
     return "__".join(part for part in parts if part)
 
 

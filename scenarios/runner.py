@@ -120,6 +120,7 @@ def run_summary(config: RunConfig, engine: dict[str, object], loop: Loop, sim_ti
         "engine": config.engine,
         "engine_version": engine["version"],
         "scenario": config.scenario.name,
+        **controller_columns(config),
         "tag": config.tag,
         "sweep_id": config.sweep_id,
         "seed": config.seed,
@@ -208,6 +209,12 @@ def engine_steps(backend: Backend, tau: np.ndarray, steps: range, hooks: list[Di
     return engine_s
 
 
+def controller_columns(config: RunConfig) -> dict[str, str]:
+    """The control law and the kernel that ran it: the controller axis of a matrix."""
+    controller = config.resolved_controller()
+    return {"controller_law": controller.law, "controller_kernel": controller.kernel}
+
+
 def failed_summary(config: RunConfig, error: BaseException) -> dict[str, object]:
     """The record of a run that crashed or blew up: a failed row, not a lost matrix."""
     return {
@@ -216,6 +223,7 @@ def failed_summary(config: RunConfig, error: BaseException) -> dict[str, object]
         "error": f"{type(error).__name__}: {error}",
         "engine": config.engine,
         "scenario": config.scenario.name,
+        **controller_columns(config),
         "tag": config.tag,
         "sweep_id": config.sweep_id,
         "seed": config.seed,
