@@ -14,6 +14,8 @@ import pyarrow.parquet as pq
 from backends import ENGINES
 from scenarios.results import RESULTS_PARQUET, ResultsUnreadable, read_results, read_summary, result_row
 
+from . import controllers
+
 VALIDATION_TABLES = ("model_agreement", "open_loop_divergence", "closed_loop")
 
 
@@ -72,9 +74,13 @@ class ResultsFolder:
         return [*ENGINES, *sorted(found - set(ENGINES))]
 
     def runs_of(self, scenario: str) -> list[Run]:
-        """The runs of a scenario that have a time series, in engine order."""
+        """The WBOS runs of a scenario that have a time series, in engine order (the other laws are
+        compared in tables, reports.controllers)."""
         order = {e: i for i, e in enumerate(self.engines())}
-        runs = [r for r in self.runs.values() if r.scenario == scenario and r.timeseries is not None and len(r.timeseries)]
+        runs = [
+            r for r in self.runs.values()
+            if r.scenario == scenario and controllers.law(r.row) == controllers.REFERENCE_LAW and r.timeseries is not None and len(r.timeseries)
+        ]
         return sorted(runs, key=lambda r: order.get(r.engine, len(order)))
 
 

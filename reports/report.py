@@ -19,7 +19,7 @@ import pandas as pd
 
 from scenarios.files import write_text
 
-from . import envelope, paper, plots
+from . import controllers, envelope, paper, plots
 from .seeds import seed_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
 from .folder import ResultsFolder, Run, load
@@ -88,17 +88,26 @@ def _ordered_rows(folder: ResultsFolder) -> list[Row]:
     return sorted(rows, key=lambda r: (str(r.get("scenario")), order.get(str(r.get("engine")), len(order)), str(r.get("run"))))
 
 
+def controller(row: Row) -> str:
+    return f"{controllers.law(row)} ({controllers.kernel(row)})"
+
+
 def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
+    """One row per run; a controller column (law and kernel) when the runs do not all share one."""
+    rows = _ordered_rows(folder)
+    mixed = len({controller(r) for r in rows}) > 1
     records = [
-        {"engine": fmt(r.get("engine")), "scenario": fmt(r.get("scenario")), **{name: fmt(get(r), spec) for name, get, spec in columns}}
-        for r in _ordered_rows(folder)
+        {"engine": fmt(r.get("engine")), "scenario": fmt(r.get("scenario")), **({"controller": controller(r)} if mixed else {}),
+         **{name: fmt(get(r), spec) for name, get, spec in columns}}
+        for r in rows
     ]
-    return pd.DataFrame(records, columns=["engine", "scenario", *(name for name, _, _ in columns)])
+    return pd.DataFrame(records, columns=["engine", "scenario", *(["controller"] if mixed else []), *(name for name, _, _ in columns)])
 
 
 def paper_table(folder: ResultsFolder) -> pd.DataFrame:
-    """The paper's figures beside each engine's, and ours - paper."""
-    by_key = {(str(r.get("engine")), str(r.get("scenario"))): r for r in folder.table.to_dict("records")}
+    """The paper's figures beside each engine's WBOS run (the compiled kernel's where both ran), and ours - paper."""
+    wbos = [r for r in folder.table.to_dict("records") if controllers.law(r) == controllers.REFERENCE_LAW]
+    by_key = {(str(r.get("engine")), str(r.get("scenario"))): r for r in sorted(wbos, key=lambda r: controllers.kernel(r) == "compiled")}
     engines = [e for e in folder.engines() if any(k[0] == e for k in by_key)]
     records = []
     for figure in paper.FIGURES:
@@ -253,6 +262,33 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
     return blocks
 
 
+def controller_blocks(folder: ResultsFolder) -> list[Block]:
+    """WBOS against the other laws, when the folder has runs that differ only in the law."""
+    table = controllers.comparison(folder.table.to_dict("records"))
+    if table.empty:
+        return []
+    shown = table.copy()
+    for column, spec in (("fall time [s]", "{:.2f}"), ("swing mean [s]", "{:.4f}"), ("z_CoM band [mm]", "{:.2f}"),
+                         ("stance force pulling", "{:.2%}"), ("stance force outside cone", "{:.2%}"), ("tick median [us]", "{:.1f}"),
+                         ("tick p99 [us]", "{:.1f}"), ("tick / compiled WBOS", "{:.2f}"), ("tick / Python WBOS", "{:.2f}"), ("swings", "{:.0f}")):
+        shown[column] = table[column].map(lambda value, spec=spec: fmt(value, spec))
+    for column in ("fell", "push recovered"):
+        shown[column] = table[column].map(fmt)
+    return [
+        Heading("Controllers: WBOS against the QP inverse-dynamics law"),
+        Paragraph(
+            "The QP law (docs/design.md §3.1) has WBOS's tasks, gains, references, planner and gait, and adds what WBOS "
+            "assumes: the stance force pushes and stays in the friction cone (an inscribed pyramid), the torques stay in "
+            "their limits. It is TSID's formulation solved with proxsuite (libtsid has no wheel on this registry, and its "
+            "sdist builds in minutes, not seconds) and runs in the Python controller. The stance force of a QP run is its "
+            "own, which is eq. (13) of its torques. The tick is the controller's whole tick (kinematics, tasks, law)."
+        ),
+        Paragraph(controllers.answer(table)),
+        Table(shown, "Runs that differ only in the controller, per engine and scenario; the ratios are of median ticks, "
+              "against the WBOS run of the same parameters (n/a: no such run in this folder)"),
+    ]
+
+
 def seed_blocks(folder: ResultsFolder) -> list[Block]:
     seeds = seed_table(folder.table)
     if seeds.empty:
@@ -285,6 +321,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         *sweep_blocks(folder.out, params),
         Heading("Speed"),
         Table(run_table(folder, SPEED_COLUMNS), "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor"),
+        *controller_blocks(folder),
     ]
     if folder.validation:
         blocks.append(Heading("Cross-engine validation"))

@@ -1,0 +1,89 @@
+"""The control law as an axis of a matrix: `--controller`, run names and summaries that carry the law,
+a default run unchanged, and the report's comparison of the laws."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from commands.cli import main
+from core_controller.controller import ControllerParams
+from reports import controllers
+from reports.report import build_report
+from scenarios.config import RunConfig
+from scenarios.definitions import get_scenario
+
+from .test_report import RUNS, table_rows
+
+FLAT = dataclasses.replace(get_scenario("flat"), duration=0.5)
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("laws") / "out"
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--controller", "all",
+                 "--workers", "1", "--out", str(out)]) == 0
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5",
+                 "--set", "controller.kernel=python", "--out", str(out)]) == 0
+    return out
+
+
+def test_each_law_has_its_run_named_after_it(out):
+    runs = sorted(p.name for p in (out / "runs").iterdir())
+    assert runs == ["mujoco__flat__controller.kernel=python,duration=0.5", "mujoco__flat__duration=0.5", "mujoco__flat__qp__duration=0.5"]
+    table = pd.read_parquet(out / "results.parquet").set_index("run")
+    assert table.loc["mujoco__flat__qp__duration=0.5", ["controller_law", "controller_kernel"]].tolist() == ["qp", "python"]
+    assert table.loc["mujoco__flat__duration=0.5", ["controller_law", "controller_kernel"]].tolist() == ["wbos", "compiled"]
+    params = json.loads((out / "runs" / "mujoco__flat__qp__duration=0.5" / "summary.json").read_text())["params"]["controller"]
+    assert params["law"] == "qp" and params["kernel"] == "python"  # the kernel that ran it, said in its params
+
+
+def test_the_default_run_keeps_its_name_and_the_compiled_kernel():
+    config = RunConfig("mujoco", get_scenario("flat"))
+    assert config.name == "mujoco__flat"
+    assert config.resolved_controller().kernel == "compiled"
+    assert RunConfig("mujoco", get_scenario("flat"), controller=ControllerParams(law="qp")).name == "mujoco__flat__qp"
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--controller", "lqr"], "unknown control law lqr"),
+        (["--controller", "qp", "--set", "controller.law=wbos"], "both choose the control law"),
+        (["--set", "controller.law=mpc"], "law must be one of"),
+    ],
+)
+def test_a_bad_law_is_refused_before_anything_runs(tmp_path, capsys, args, message):
+    target = tmp_path / "out"
+    try:
+        code = main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", *args, "--out", str(target)])
+    except SystemExit as exit_info:
+        code = exit_info.code
+    assert code == 2 and message in capsys.readouterr().err
+    assert not target.exists()
+
+
+def test_the_report_compares_the_laws_run_by_run(out):
+    markdown = build_report(out)["markdown"].read_text()
+    assert "## Controllers: WBOS against the QP inverse-dynamics law" in markdown
+    caption = next(line.strip("*") for line in markdown.splitlines() if line.startswith("**Runs that differ only in the controller"))
+    rows = {(row[2], row[3]): row for row in table_rows(markdown, caption)}
+    assert set(rows) == {("wbos", "compiled"), ("wbos", "python"), ("qp", "python")}
+    ticks = pd.read_parquet(out / "results.parquet").set_index("run")["controller_us_median"]
+    ratio = ticks["mujoco__flat__qp__duration=0.5"] / ticks["mujoco__flat__duration=0.5"]
+    assert rows[("qp", "python")][-2] == f"{ratio:.2f}" and rows[("wbos", "compiled")][-2] == "1.00"
+    assert controllers.CLAIM in markdown and "x the Python WBOS tick" in markdown
+    assert sorted(row[2] for row in table_rows(markdown, RUNS)) == ["qp (python)", "wbos (compiled)", "wbos (python)"]  # runs told apart
+
+
+def test_runs_of_other_parameters_are_not_compared():
+    base = {"status": "ok", "engine": "mujoco", "scenario": "flat", "controller_us_median": 10.0}
+    wbos = RunConfig("mujoco", FLAT).params()
+    qp = RunConfig("mujoco", dataclasses.replace(FLAT, duration=0.7), controller=ControllerParams(law="qp")).params()
+    rows = [{**base, "controller_law": "wbos", "params_json": json.dumps(wbos)}, {**base, "controller_law": "qp", "params_json": json.dumps(qp)}]
+    assert controllers.groups(rows) == [[rows[1]]]
+    assert controllers.comparison(rows)["tick / compiled WBOS"].isna().all()
