@@ -89,6 +89,11 @@ class WalkingController:
         self.stride_velocity = StrideVelocity()
         self._started = False
 
+    @property
+    def unsolved_ticks(self) -> int:
+        """Ticks whose law found no solution (the QP's; WBOS always has one)."""
+        return 0 if self._qp is None else self._qp.unsolved
+
     def _reach_origin(self, kin: Kinematics, swing: str) -> np.ndarray:
         if self.params.planner.reach_origin == "torso":
             return kin.torso_position

@@ -25,6 +25,7 @@ from proxsuite import proxqp
 
 from .dynamics import Kinematics, PointKinematics
 from .tasks import TaskStack
+from .wbos import contact_force, project_contact
 
 UNBOUNDED = 1e20  # proxsuite's infinity: a bound this large is never active
 FRICTION_ROWS = 5  # f_z >= min, and two facets per tangent axis of the inscribed pyramid
@@ -49,7 +50,10 @@ class QpParams:
 
 class QpLaw:
     """One QP object per controller: the problem's shape never changes, each tick warm-starts from
-    the last solution."""
+    the last solution (walking, a tick takes about 3 iterations). A tick whose QP has no solution
+    (infeasible: no force in the cone and torque in the limits holds the foot, as before a fall) or
+    reaches the iteration cap is counted in `unsolved`; it sends ProxQP's last iterate's torques
+    clipped to the limits, and reports the force those make (eq. 13), not the iterate's."""
 
     def __init__(self, params: QpParams, nv: int, n_actuated: int, task_dims: tuple[int, int, int], friction: float, max_torque: float):
         self.params, self.nv, self.n_actuated = params, nv, n_actuated
@@ -61,6 +65,7 @@ class QpLaw:
         settings.eps_abs, settings.eps_rel, settings.max_iter = params.tolerance, 0.0, params.max_iterations
         settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._initialised = False
+        self.unsolved = 0  # ticks without a solution
         self._H, self._g = np.zeros((n, n)), np.zeros(n)
         self._A, self._b = np.zeros((self.n_eq, n)), np.zeros(self.n_eq)
         self._C, self._l, self._u = np.zeros((self.n_in, n)), np.zeros(self.n_in), np.zeros(self.n_in)
@@ -95,4 +100,8 @@ class QpLaw:
         x = qp.results.x
         qdd, force = x[:nv], x[nv:]
         tau = A[base:] @ qdd + kin.nle[base:] - stance.J[:, base:].T @ force
-        return tau, force.copy()
+        if qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED:
+            return tau, force.copy()
+        self.unsolved += 1
+        np.clip(tau, -self._max_torque, self._max_torque, out=tau)
+        return tau, contact_force(project_contact(kin.A_inv, stance.J), kin.nle, stance.dJv, tau)

@@ -85,6 +85,7 @@ def comparison(rows: list[Row]) -> pd.DataFrame:
                 "push recovered": row.get("recovered") if row.get("push_impulse") is not None else None,
                 "stance force pulling": row.get("grf_model_pulling_fraction"),
                 "stance force outside cone": row.get("grf_model_outside_cone_fraction"),
+                "ticks without solution": row.get("law_unsolved_ticks"),
                 "tick median [us]": _tick(row), "tick p99 [us]": paper.number(row, "controller_us_p99"),
                 "tick / compiled WBOS": _ratio(row, compiled), "tick / Python WBOS": _ratio(row, python),
             })

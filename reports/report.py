@@ -270,7 +270,8 @@ def controller_blocks(folder: ResultsFolder) -> list[Block]:
     shown = table.copy()
     for column, spec in (("fall time [s]", "{:.2f}"), ("swing mean [s]", "{:.4f}"), ("z_CoM band [mm]", "{:.2f}"),
                          ("stance force pulling", "{:.2%}"), ("stance force outside cone", "{:.2%}"), ("tick median [us]", "{:.1f}"),
-                         ("tick p99 [us]", "{:.1f}"), ("tick / compiled WBOS", "{:.2f}"), ("tick / Python WBOS", "{:.2f}"), ("swings", "{:.0f}")):
+                         ("tick p99 [us]", "{:.1f}"), ("tick / compiled WBOS", "{:.2f}"), ("tick / Python WBOS", "{:.2f}"), ("swings", "{:.0f}"),
+                         ("ticks without solution", "{:.0f}")):
         shown[column] = table[column].map(lambda value, spec=spec: fmt(value, spec))
     for column in ("fell", "push recovered"):
         shown[column] = table[column].map(fmt)
@@ -280,8 +281,10 @@ def controller_blocks(folder: ResultsFolder) -> list[Block]:
             "The QP law (docs/design.md §3.1) has WBOS's tasks, gains, references, planner and gait, and adds what WBOS "
             "assumes: the stance force pushes and stays in the friction cone (an inscribed pyramid), the torques stay in "
             "their limits. It is TSID's formulation solved with proxsuite (libtsid has no wheel on this registry, and its "
-            "sdist builds in minutes, not seconds) and runs in the Python controller. The stance force of a QP run is its "
-            "own, which is eq. (13) of its torques. The tick is the controller's whole tick (kinematics, tasks, law)."
+            "sdist builds too slowly for a fresh set-up: docs/design.md §3.1) and runs in the Python controller. The stance force of a QP run is its "
+            "own, which is eq. (13) of its torques; on a tick whose QP has no solution (infeasible, as before a fall) the "
+            "torques are the solver's last iterate clipped to the limits and the force is eq. (13) of them, so it may pull. "
+            "The tick is the controller's whole tick (kinematics, tasks, law)."
         ),
         Paragraph(controllers.answer(table)),
         Table(shown, "Runs that differ only in the controller, per engine and scenario; the ratios are of median ticks, "

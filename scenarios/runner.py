@@ -35,6 +35,7 @@ class Controller(Protocol):
     """What the loop needs of a controller, whichever kernel `make_controller` built."""
 
     gait: GaitState
+    unsolved_ticks: int
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput: ...
 
@@ -106,6 +107,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     friction = min(config.robot.foot_friction, scenario.ground_friction)
     swings = controller.gait.swing_durations
     figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, friction)
+    figures["law_unsolved_ticks"] = controller.unsolved_ticks
     for hook in hooks:
         figures |= hook.figures(ts, loop.fall_time, swings)
     return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)

@@ -51,7 +51,9 @@ def test_with_no_constraint_binding_the_tasks_accelerate_as_wbos_makes_them(mode
         f_wbos = contact_force(c, kin.nle, foot.dJv, tau_wbos)
         if not (inside_pyramid(f_wbos, mu, 1.0) and np.abs(tau_wbos).max() < limit - 1.0):
             continue  # an inequality would bind: that case is the next test's
-        tau, force = qp_law(model).solve(kin, foot, tasks)
+        law = qp_law(model)
+        tau, force = law.solve(kin, foot, tasks)
+        assert law.unsolved == 0
         qdd, _ = constrained_dynamics(M, kin.nle, foot.J, foot.dJv, tau)
         np.testing.assert_allclose(tasks.J @ qdd + tasks.dJv, tasks.u, atol=1e-6)
         np.testing.assert_allclose(tau, tau_wbos, atol=1e-5 * max(1.0, np.abs(tau_wbos).max()))
@@ -72,7 +74,9 @@ def test_when_the_wbos_force_pulls_the_qp_force_pushes_and_stays_in_the_cone(mod
         c = project_contact(kin.A_inv, foot.J)
         f_wbos = contact_force(c, kin.nle, foot.dJv, wbos_torques(c, kin.nle, foot.dJv, tasks.J, tasks.dJv, u, N_ACTUATED))
         assert f_wbos[2] < 0  # the construction works: WBOS pulls
-        tau, force = qp_law(model).solve(kin, foot, tasks)
+        law = qp_law(model)
+        tau, force = law.solve(kin, foot, tasks)
+        assert law.unsolved == 0
         assert force[2] >= -1e-6
         assert max(abs(force[0]), abs(force[1])) <= mu / math.sqrt(2) * force[2] + 1e-6
         assert np.abs(tau).max() <= limit + 1e-6
@@ -94,6 +98,19 @@ def test_its_force_is_eq_13_of_its_torques(model):
         np.testing.assert_allclose(implied, force, atol=1e-5 * max(1.0, np.abs(force).max()))
 
 
+def test_a_tick_without_solution_is_counted_and_sends_torques_inside_the_limits(model):
+    """A 1000 N push on the ground through a leg of 1 N*m joints: no QP solution; the torques are
+    clipped and the force is theirs."""
+    desc = model.description
+    law = QpLaw(QpParams(min_normal_force=1000.0), model.nv, N_ACTUATED, TASK_DIMS, desc.foot_friction, max_torque=1.0)
+    q, v, kin, M, rng = next(states(model, 1, seed=15))
+    foot = kin.feet["right"]
+    tau, force = law.solve(kin, foot, stack(kin, "left", np.zeros(6)))
+    assert law.unsolved == 1
+    assert np.abs(tau).max() <= 1.0
+    np.testing.assert_allclose(force, contact_force(project_contact(kin.A_inv, foot.J), kin.nle, foot.dJv, tau))
+
+
 def test_the_law_is_checked():
     with pytest.raises(ValueError, match="law must be one of"):
         ControllerParams(law="lqr")
@@ -111,3 +128,4 @@ def test_the_qp_law_walks_on_every_engine(engine):
     assert s["fell"] is False and s["steps"] >= 8
     assert abs(s["com_z_min"] - 0.9) < 0.02 and abs(s["com_z_max"] - 0.9) < 0.02
     assert s["grf_model_pulling_fraction"] == 0.0 and s["grf_model_outside_cone_fraction"] == 0.0
+    assert s["law_unsolved_ticks"] == 0
