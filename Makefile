@@ -30,7 +30,7 @@ bench: $(STAMP)
 	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded
-# torque sequence replayed), the closed loop with the compiled kernel and with the Python one.
+# torque sequence replayed), the closed loop with the compiled kernel, the Python one and the QP law.
 speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine all --duration 10
 

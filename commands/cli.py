@@ -70,9 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("folder", type=arguments.out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)")
     sweep_cli.register(commands, _Help)
     speed = commands.add_parser(
-        "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel",
+        "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel and the QP law",
         description="The flat scenario per engine, one engine after the other: the engine stepping alone (a closed-loop run's "
-        "torques replayed, no controller), the closed loop with the compiled kernel and with the Python kernel: "
+        "torques replayed, no controller), the closed loop with the compiled kernel, with the Python kernel and with the QP law: "
         "microseconds per control tick, real-time factor, where the time goes, and the ratios. Timings are this machine's.",
     )
     speed.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")

@@ -1,8 +1,9 @@
 """`wbos-bench speed`: where a closed-loop tick's time goes on this machine, per engine.
 
-Three ways of running each engine on the flat scenario: the engine stepping alone (the torques
+Four ways of running each engine on the flat scenario: the engine stepping alone (the torques
 of a closed-loop run replayed from the same start, no controller in the loop), the closed loop
-with the compiled kernel and the closed loop with the Python kernel. Each engine is measured in
+with the compiled kernel, with the Python kernel, and with the QP law (docs/design.md §3.1; Python
+only). Each engine is measured in
 a process of its own, one engine after the other, so that engines neither share the cores nor
 inherit each other's state. The figures are this machine's: noisy when it is shared.
 """
@@ -45,17 +46,18 @@ class Loop:
     note: str = ""  # why there is no figure, or how the replay followed the closed loop
 
 
-def config(engine: str, duration: float, dt: float, kernel: str = "python") -> RunConfig:
+def config(engine: str, duration: float, dt: float, kernel: str = "python", law: str = "wbos") -> RunConfig:
     scenario = dataclasses.replace(get_scenario("flat"), duration=duration)
-    return RunConfig(engine, scenario, dt=dt, controller=ControllerParams(kernel=kernel), recording=False)
+    return RunConfig(engine, scenario, dt=dt, controller=ControllerParams(kernel=kernel, law=law), recording=False)
 
 
 def time_closed_loop(run: RunConfig) -> tuple[Loop, pd.DataFrame]:
     result = simulate(run, progress=False)
     s, ts = result.summary, result.timeseries
     spent = ts[list(TIMING_COLUMNS)].to_numpy()
+    controller = run.resolved_controller()
     loop = Loop(
-        f"closed loop, {run.controller.kernel} kernel",
+        f"closed loop, {controller.kernel} kernel" + (f", {controller.law} law" if controller.law != "wbos" else ""),
         us_per_tick=1e6 * float(s["wall_time"]) / len(ts),
         real_time_factor=float(s["real_time_factor"]),
         engine_step_us=float(s["engine_step_us_median"]),
@@ -89,8 +91,9 @@ def time_engine_alone(run: RunConfig, ts: pd.DataFrame) -> Loop:
 
 
 def measure(engine: str, duration: float, dt: float) -> list[Loop]:
-    """The three loops of one engine, in this process: the Python kernel's closed loop first (the
-    replay takes its torques), then the replay, then the compiled kernel's closed loop, or why not."""
+    """The four loops of one engine, in this process: the Python kernel's closed loop first (the
+    replay takes its torques), then the replay, then the compiled kernel's closed loop, or why not,
+    then the QP law's."""
     python, ts = time_closed_loop(config(engine, duration, dt))
     alone = time_engine_alone(config(engine, duration, dt), ts)
     try:
@@ -99,7 +102,8 @@ def measure(engine: str, duration: float, dt: float) -> list[Loop]:
         compiled = Loop("closed loop, compiled kernel", note=f"compiled kernel: NOT MEASURED, not importable: {error}")
     else:
         compiled, _ = time_closed_loop(config(engine, duration, dt, kernel="compiled"))
-    return [alone, compiled, python]
+    qp, _ = time_closed_loop(config(engine, duration, dt, law="qp"))
+    return [alone, compiled, python, qp]
 
 
 def measure_apart(engine: str, duration: float, dt: float) -> list[Loop]:
