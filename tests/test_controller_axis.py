@@ -87,3 +87,18 @@ def test_runs_of_other_parameters_are_not_compared():
     rows = [{**base, "controller_law": "wbos", "params_json": json.dumps(wbos)}, {**base, "controller_law": "qp", "params_json": json.dumps(qp)}]
     assert controllers.groups(rows) == [[rows[1]]]
     assert controllers.comparison(rows)["tick / compiled WBOS"].isna().all()
+
+
+def test_the_answer_says_what_the_qp_bought_and_where_it_had_no_solution():
+    def row(law: str, kernel: str, tick: float, pulling: float, **more) -> dict:
+        params = json.dumps({"engine": "mujoco", "controller": {"law": law, "kernel": kernel}})
+        return {"status": "ok", "engine": "mujoco", "scenario": "flat", "controller_law": law, "controller_kernel": kernel,
+                "params_json": params, "controller_us_median": tick, "grf_model_pulling_fraction": pulling,
+                "grf_model_outside_cone_fraction": 0.0, "fell": True, **more}
+
+    table = controllers.comparison([row("wbos", "compiled", 10.0, 0.11), row("wbos", "python", 100.0, 0.11),
+                                    row("qp", "python", 150.0, 0.01, law_unsolved_ticks=30)])
+    text = controllers.answer(table)
+    assert "1.50 x the Python WBOS tick" in text and "WBOS is the cheaper law" in text and "15.0 x the compiled WBOS tick" in text
+    assert "pulled in 11.00% of ticks" in text and "the QP's in 1.00%" in text
+    assert "no solution on 30 tick(s) of 1 run(s), 1 of which fell" in text
