@@ -42,6 +42,7 @@ def to_kernel_params(params: object, target: object) -> object:
 
 class CompiledController:
     unsolved_ticks = 0  # WBOS, the one law compiled, always has a solution
+
     def __init__(self, model: BipedModel, params: ControllerParams):
         self.model, self.params = model, params
         desc = model.description

@@ -131,7 +131,7 @@ class WalkingController:
             tau = wbos_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated)
             np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
             grf = contact_force(c, kin.nle, stance_foot.dJv, tau)
-        else:  # its torques are inside the limits by a constraint; its force is eq. (13) of them (a test checks)
+        else:  # torques inside the limits by a constraint (clipped on a tick without solution), force eq. (13) of them
             tau, grf = self._qp.solve(kin, stance_foot, tasks)
         return ControlOutput(
             tau=self.model.torques_to_joint_order(tau),
