@@ -8,6 +8,7 @@ import shlex
 from collections.abc import Iterable, Mapping
 
 from backends import ENGINES
+from core_controller.controller import ControllerParams
 from scenarios.definitions import SCENARIOS
 from scenarios.naming import differences
 from scenarios.config import RunConfig
@@ -26,8 +27,12 @@ def run_options(engine: str, scenario: str, params: Mapping[str, object]) -> lis
     version does not define."""
     if scenario not in SCENARIOS:
         return None
-    options: list[str] = []
-    for key, value in differences(params, RunConfig(engine, SCENARIOS[scenario]).params()).items():
+    controller = params.get("controller")
+    law = controller.get("law", ControllerParams.law) if isinstance(controller, Mapping) else ControllerParams.law
+    # a law's defaults are those it runs with (the QP's kernel is the Python one): only --controller says it
+    options: list[str] = [] if law == ControllerParams.law else [f"--controller {law}"]
+    defaults = RunConfig(engine, SCENARIOS[scenario], controller=ControllerParams(law=law)).params()
+    for key, value in differences(params, defaults).items():
         if key == "duration":
             options.append(f"--duration {value:g}")
         elif key in ("seed", "dt"):

@@ -78,6 +78,7 @@ def test_the_report_compares_the_laws_run_by_run(out):
     assert rows[("qp", "python")][-2] == f"{ratio:.2f}" and rows[("wbos", "compiled")][-2] == "1.00"
     assert controllers.CLAIM in markdown and "x the Python WBOS tick" in markdown
     assert sorted(row[2] for row in table_rows(markdown, RUNS)) == ["qp (python)", "wbos (compiled)", "wbos (python)"]  # runs told apart
+    assert "wbos-bench run --engine mujoco --scenario flat --controller qp --duration 0.5 --out DIR" in markdown  # reproduced as run
 
 
 def test_runs_of_other_parameters_are_not_compared():
