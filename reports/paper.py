@@ -17,12 +17,54 @@ PAPER_DURATION = 300.0  # [s] of the paper's flat run
 
 
 @dataclass(frozen=True)
+class Tolerance:
+    """How far ours may be from the paper's figure and still reproduce it: within a fraction of it
+    (`relative`), within `absolute` of it, or at most the paper's (a bound the paper met, e.g. the
+    z band). Yes/no figures are within when they are the same."""
+
+    relative: float | None = None
+    absolute: float | None = None
+    at_most: bool = False
+
+    def within(self, paper: float, ours: float) -> bool:
+        if self.at_most:
+            return ours <= paper
+        allowed = self.relative * abs(paper) if self.relative is not None else self.absolute
+        return abs(ours - paper) <= allowed  # type: ignore[operator]
+
+    def label(self, unit: str) -> str:
+        if self.at_most:
+            return "at most the paper's"
+        if self.relative is not None:
+            return f"+/- {100 * self.relative:.0f} %"
+        return f"+/- {self.absolute:g} {unit}".rstrip()
+
+
+SAME = Tolerance()  # for yes/no figures: the same answer
+WITHIN_10_PERCENT = Tolerance(relative=0.10)  # counts and times: the paper's run-to-run scale is not reported
+
+
+@dataclass(frozen=True)
 class PaperFigure:
     scenario: str
     label: str
     paper: float | bool | str  # a number or yes/no is compared; text is shown only
     ours: Callable[[Row], float | bool | None]
     unit: str = ""
+    tolerance: Tolerance | None = None  # None: shown, not judged (text, or a figure the paper only implies)
+
+    def within(self, ours: float | bool | None) -> bool | None:
+        """Whether ours reproduces the paper's figure; None when it is not judged or there is no value."""
+        if ours is None or self.tolerance is None or isinstance(self.paper, str):
+            return None
+        if isinstance(self.paper, bool):
+            return bool(ours) == self.paper
+        return self.tolerance.within(self.paper, float(ours))
+
+    def tolerance_label(self) -> str:
+        if self.tolerance is None or isinstance(self.paper, str):
+            return ""
+        return "the same" if isinstance(self.paper, bool) else self.tolerance.label(self.unit)
 
 
 def number(row: Row, key: str) -> float | None:
@@ -75,23 +117,25 @@ def _impulse(row: Row) -> float | None:
 
 
 FIGURES: tuple[PaperFigure, ...] = (
-    PaperFigure("flat", "strides in 300 s (the paper's 717 'steps')", 717.0, lambda r: per_paper_duration(strides(r), r)),
+    PaperFigure("flat", "strides in 300 s (the paper's 717 'steps')", 717.0, lambda r: per_paper_duration(strides(r), r), tolerance=WITHIN_10_PERCENT),
     PaperFigure(
         "flat", "swings in 300 s (our 'steps')", "not reported (~1900 implied by 0.158 s swings)", lambda r: per_paper_duration(swings(r), r)
     ),
-    PaperFigure("flat", "no fall", True, _not_fallen),
-    PaperFigure("flat", "z_CoM min", 0.9072, lambda r: number(r, "com_z_min"), "m"),
-    PaperFigure("flat", "z_CoM max", 0.9084, lambda r: number(r, "com_z_max"), "m"),
-    PaperFigure("flat", "z_CoM band (0.9 m desired)", 1.2, _mm("com_z_band"), "mm"),
-    PaperFigure("flat", "mean swing time, alpha 0.2 m", 0.158, lambda r: number(r, "swing_time_mean"), "s"),
-    PaperFigure("swing_high", "mean swing time, alpha 0.3 m", 0.177, lambda r: number(r, "swing_time_mean"), "s"),
-    PaperFigure("swing_high", "no fall", True, _not_fallen),
-    PaperFigure("push", "push impulse applied", 4.2, _impulse, "N*s"),
-    PaperFigure("push", "recovered", True, lambda r: flag(r, "recovered")),
+    PaperFigure("flat", "no fall", True, _not_fallen, tolerance=SAME),
+    # Absolute heights: within one paper band (1.2 mm) of the paper's.
+    PaperFigure("flat", "z_CoM min", 0.9072, lambda r: number(r, "com_z_min"), "m", Tolerance(absolute=0.0012)),
+    PaperFigure("flat", "z_CoM max", 0.9084, lambda r: number(r, "com_z_max"), "m", Tolerance(absolute=0.0012)),
+    PaperFigure("flat", "z_CoM band (0.9 m desired)", 1.2, _mm("com_z_band"), "mm", Tolerance(at_most=True)),
+    PaperFigure("flat", "mean swing time, alpha 0.2 m", 0.158, lambda r: number(r, "swing_time_mean"), "s", WITHIN_10_PERCENT),
+    PaperFigure("swing_high", "mean swing time, alpha 0.3 m", 0.177, lambda r: number(r, "swing_time_mean"), "s", WITHIN_10_PERCENT),
+    PaperFigure("swing_high", "no fall", True, _not_fallen, tolerance=SAME),
+    # The engines apply a force over whole ticks: 2 % covers the rounding of the push's duration.
+    PaperFigure("push", "push impulse applied", 4.2, _impulse, "N*s", Tolerance(relative=0.02)),
+    PaperFigure("push", "recovered", True, lambda r: flag(r, "recovered"), tolerance=SAME),
     PaperFigure("push", "steps to recover", "a few", lambda r: number(r, "steps_to_recover")),
-    PaperFigure("obstacle", "touchdowns on the obstacle", 2.0, lambda r: number(r, "obstacle_touchdowns")),
-    PaperFigure("obstacle", "no fall (keeps stepping)", True, _not_fallen),
-    PaperFigure("noise", "no fall (phase space bounded)", True, _not_fallen),
+    PaperFigure("obstacle", "touchdowns on the obstacle", 2.0, lambda r: number(r, "obstacle_touchdowns"), tolerance=Tolerance(absolute=1.0)),
+    PaperFigure("obstacle", "no fall (keeps stepping)", True, _not_fallen, tolerance=SAME),
+    PaperFigure("noise", "no fall (phase space bounded)", True, _not_fallen, tolerance=SAME),
 )
 
 # The paper's mean swing time per swing height, drawn on the swing-time histograms (fig. 4).
@@ -108,4 +152,4 @@ def difference(paper: float | bool | str, ours: float | bool | None) -> str | fl
     return float(ours) - paper
 
 
-__all__ = ["FIGURES", "PaperFigure", "difference", "number", "flag", "swings", "strides", "SWING_TIME_MEAN", "COM_Z_BAND"]
+__all__ = ["FIGURES", "PaperFigure", "Tolerance", "difference", "number", "flag", "swings", "strides", "SWING_TIME_MEAN", "COM_Z_BAND"]

@@ -97,20 +97,35 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
 
 
 def paper_table(folder: ResultsFolder) -> pd.DataFrame:
-    """The paper's figures beside each engine's, and ours - paper."""
+    """The paper's figures beside each engine's, ours - paper, and the engines within the figure's tolerance."""
     by_key = {(str(r.get("engine")), str(r.get("scenario"))): r for r in folder.table.to_dict("records")}
     engines = [e for e in folder.engines() if any(k[0] == e for k in by_key)]
     records = []
     for figure in paper.FIGURES:
         record = {"scenario": figure.scenario, "figure": figure.label, "unit": figure.unit, "paper": fmt(figure.paper)}
+        verdicts = {}
         for engine in engines:
             row = by_key.get((engine, figure.scenario))
             ours = figure.ours(row) if row is not None and row.get("status") == "ok" else None
             record[engine] = fmt(ours)
             difference = paper.difference(figure.paper, ours)
             record[f"{engine} - paper"] = fmt(difference, "{:+.4g}")
+            verdicts[engine] = figure.within(ours)
+        record["tolerance"] = figure.tolerance_label()
+        record["within tolerance"] = _within(verdicts) if figure.tolerance_label() else ""
         records.append(record)
     return pd.DataFrame(records)
+
+
+def _within(verdicts: dict[str, bool | None]) -> str:
+    """Which engines reproduce a figure: all, none, or those that do (n/a: no engine has the figure)."""
+    judged = {engine: ok for engine, ok in verdicts.items() if ok is not None}
+    if not judged:
+        return "n/a"
+    within = [engine for engine, ok in judged.items() if ok]
+    if len(within) == len(verdicts):
+        return "all"
+    return ", ".join(within) or "none"
 
 
 def _validation_table(frame: pd.DataFrame) -> pd.DataFrame:
@@ -280,7 +295,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         Table(run_table(folder, RESULT_COLUMNS), "One row per run (results.parquet)"),
         *seed_blocks(folder),
         Heading("Against the paper"),
-        Table(paper_table(folder), "The paper's figures, ours per engine, and ours - paper (n/a: no such run, or a figure the run does not have)"),
+        Table(paper_table(folder), "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance (n/a: no such run, or a figure the run does not have)"),
         *figure_blocks(folder, params),
         *sweep_blocks(folder.out, params),
         Heading("Speed"),

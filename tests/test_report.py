@@ -66,6 +66,31 @@ def test_table_is_built_from_the_results_files_and_follows_them(run: RunResult, 
     assert paper["mean swing time, alpha 0.2 m"][3:6] == ["0.158", "0.1234", f"{0.1234 - 0.158:+.4g}"]
 
 
+def paper_rows(markdown: str) -> dict[str, list[str]]:
+    """The paper table's rows by "scenario: figure"."""
+    caption = next(line[2:-2] for line in markdown.splitlines() if line.startswith("**The paper's figures"))
+    return {f"{row[0]}: {row[1]}": row for row in table_rows(markdown, caption)}
+
+
+@pytest.mark.parametrize(
+    ("figures", "judged"),
+    [
+        ({"swing_time_mean": 0.1234, "com_z_band": 0.0011}, {"flat: mean swing time, alpha 0.2 m": "none", "flat: z_CoM band (0.9 m desired)": "all"}),
+        ({"swing_time_mean": 0.1700, "com_z_band": 0.0013}, {"flat: mean swing time, alpha 0.2 m": "all", "flat: z_CoM band (0.9 m desired)": "none"}),
+        ({"fell": True}, {"flat: no fall": "none"}),
+    ],
+)
+def test_the_paper_table_says_which_engines_are_within_each_tolerance(run: RunResult, out: Path, figures: dict, judged: dict) -> None:
+    append_results(out, [{**run.summary, **figures}])
+    rows = paper_rows(build_report(out)["markdown"].read_text())
+    for figure, within in judged.items():
+        assert rows[figure][-1] == within, rows[figure]
+    assert rows["flat: mean swing time, alpha 0.2 m"][-2] == "+/- 10 %"
+    assert rows["flat: z_CoM band (0.9 m desired)"][-2] == "at most the paper's"
+    assert rows["push: steps to recover"][-2:] == ["", ""]  # text: shown, not judged
+    assert rows["push: recovered"][-1] == "n/a"  # no push run in this folder
+
+
 def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
     name = "mujoco__flat__duration=2"
     shutil.rmtree(out / "runs" / name)
