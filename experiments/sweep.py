@@ -247,6 +247,7 @@ class Ladder(Search):
     level_name: str
     levels: list[tuple[float, RunConfig]]
     extras: tuple[str, ...]  # summary figures copied into the rows
+    took_place: Callable[[float, Summary], bool] = lambda level, summary: True  # else the level is not survived
     results: list[dict[str, object]] = field(default_factory=list)
     waiting: bool = False
 
@@ -265,7 +266,7 @@ class Ladder(Search):
         self.results.append({
             "engine": config.engine,
             self.level_name: level,
-            "survived": survived(summary),
+            "survived": survived(summary) and self.took_place(level, summary),
             "status": summary["status"],
             "fell": summary["fell"],
             "fall_time": summary.get("fall_time"),
@@ -383,7 +384,11 @@ def obstacle_searches(base: RunConfig, params: ObstacleSweep) -> list[Search]:
         obstacle = dataclasses.replace(base.scenario.obstacle, height=height) if height > 0 else None
         return dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, obstacle=obstacle), tag=f"obstacle_h{100 * height:g}cm")
 
-    return [Ladder("obstacle_height", [(h, at(h)) for h in sorted(params.heights)], ("obstacle_touchdowns", "obstacle_placed_at"))]
+    def placed(height: float, summary: Summary) -> bool:  # a box higher than the swing foot rises is never placed
+        return height <= 0 or summary.get("obstacle_placed_at") is not None
+
+    levels = [(h, at(h)) for h in sorted(params.heights)]
+    return [Ladder("obstacle_height", levels, ("obstacle_touchdowns", "obstacle_placed_at"), placed)]
 
 
 def noise_searches(base: RunConfig, params: NoiseSweep) -> list[Search]:

@@ -58,7 +58,7 @@ class Obstacle:
     height: float = param(0.03, "m", "box height")
     length: float = param(0.25, "m", "box size along x")
     width: float = param(0.15, "m", "box size along y")
-    time: float = param(5.0, "s", "the box is placed at the first swing lift-off after this time")
+    time: float = param(5.0, "s", "the box is placed after this time, once the swing foot is clear above its top")
     at_next_landing: bool = param(True, "", "place the box under the swing foot's planned landing point (else at x, y)")
     x: float = param(0.0, "m", "box centre x when at_next_landing is false")
     y: float = param(-0.12, "m", "box centre y when at_next_landing is false")

@@ -107,8 +107,10 @@ class PushSchedule(Disturbance):
 
 
 class ObstaclePlacer(Disturbance):
-    """Puts the box (the world's box 0) under the swing foot's planned landing at the first lift-off
-    after obstacle.time, or leaves it where the scenario put it."""
+    """Puts the box (the world's box 0) under the swing foot's planned landing at the first tick after
+    obstacle.time at which that foot is clear above the box's top, or leaves it where the scenario
+    put it. Placed at lift-off instead, stepping in place, the box would appear around the foot that
+    is leaving the ground and trap it inside (docs/design.md §6)."""
 
     def __init__(self, obstacle: Obstacle, foot_radius: float):
         self.obstacle, self.foot_radius = obstacle, foot_radius
@@ -116,7 +118,9 @@ class ObstaclePlacer(Disturbance):
         self.placed_at: float | None = None if obstacle.at_next_landing else 0.0
 
     def after_control(self, tick: Tick, backend: Backend, series: TimeSeries) -> None:
-        if self.placed_at is not None or tick.t < self.obstacle.time or not tick.out.switched:
+        if self.placed_at is not None or tick.t < self.obstacle.time:
+            return
+        if tick.out.swing_pos[2] - self.foot_radius <= self.obstacle.height:  # the foot's lowest point
             return
         box = self.obstacle.box(float(tick.out.target_xy[0]), float(tick.out.target_xy[1]))
         backend.move_box(0, np.array(box.center))

@@ -43,6 +43,17 @@ def test_obstacle_is_placed_under_a_landing_and_stepped_on():
     assert s["fell"] is False
 
 
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
+def test_a_5_cm_box_met_at_any_moment_appears_clear_of_the_foot_and_is_stepped_on(engine):
+    # Placed at lift-off, it appeared around the foot leaving the ground and felled both engines.
+    s = simulate(short("obstacle", engine=engine, duration=4.0, obstacle=Obstacle(height=0.05, time=1.37)), progress=False)
+    placed_at = s.summary["obstacle_placed_at"]
+    at_placement = s.timeseries[s.timeseries["t"] >= placed_at].iloc[0]
+    assert at_placement["swing_z"] - 0.02 > 0.05  # the swing foot's lowest point above the box's top
+    assert s.summary["fell"] is False
+    assert s.summary["obstacle_touchdowns"] >= 2
+
+
 def test_joint_noise_touches_only_joint_readings_and_is_seeded():
     q, v = np.arange(13.0), np.arange(12.0)
     noise = SensorNoise()

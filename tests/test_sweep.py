@@ -81,12 +81,18 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
         (config,) = obstacle.proposals()
         assert obstacle.proposals() == []  # one at a time
         seen.append(config)
-        obstacle.record({"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None})
+        placed = 5.0 if config.scenario.obstacle else None
+        obstacle.record({"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None, "obstacle_placed_at": placed})
     assert obstacle.proposals() == [] and obstacle.runs_left() == 0
     assert seen[0].scenario.obstacle is None and seen[2].scenario.obstacle.height == 0.04
     assert [c.tag for c in seen] == ["obstacle_h0cm", "obstacle_h2cm", "obstacle_h4cm"]
     assert all(c.sweep_id == "obstacle-height-x" for c in seen)
     assert [r["survived"] for r in obstacle.rows(Path())] == [True, True, False]
+    _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0.02,0.2"]), sweep_id="y")
+    for placed in (5.0, None):  # a box too high for the swing foot to clear is never placed: not survived
+        (config,) = obstacle.proposals()
+        obstacle.record({"run": config.name, "status": "ok", "fell": False, "obstacle_placed_at": placed})
+    assert [r["survived"] for r in obstacle.rows(Path())] == [True, False]
     _, (noise,) = plan("noise", ["dart"], parse_assignments(["sweep.scales=0,2"]), sweep_id="x")
     quiet, = noise.proposals()
     noise.record({"run": quiet.name, "status": "ok", "fell": False})
