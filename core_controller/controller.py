@@ -22,7 +22,7 @@ KERNELS = ("compiled", "python")
 @dataclass(frozen=True)
 class ControllerParams:
     com_height: float = 0.9  # [m] desired z_CoM
-    com_gains: Gains = Gains(400.0, 40.0)
+    com_gains: Gains = Gains(1600.0, 80.0)  # 400/40 left a z band of 1.7-2.0 mm against the paper's 1.2 (docs/design.md §3)
     posture_gains: Gains = Gains(400.0, 40.0)
     swing_gains: Gains = Gains(400.0, 40.0)  # ~900 s^-2 breaks unilaterality (docs/design.md §3)
     swing: SwingParams = field(default_factory=SwingParams)
