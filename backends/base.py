@@ -155,6 +155,18 @@ def as_slice(indices: Sequence[int]) -> slice | np.ndarray:
     return slice(first, first + len(indices)) if np.array_equal(indices, np.arange(first, first + len(indices))) else indices
 
 
+def rotate_into_base(quat_xyzw: np.ndarray, vector: np.ndarray) -> None:
+    """vector <- R^T vector in place, R the rotation of the quaternion (normalized, as
+    `rotation_from_xyzw`): a world-frame vector in the base frame. On floats, in about a microsecond
+    (building R and the product on numpy took four)."""
+    x, y, z, w = quat_xyzw.tolist()
+    scale = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x * scale, y * scale, z * scale, w * scale
+    vx, vy, vz = vector.tolist()
+    tx, ty, tz = 2.0 * (z * vy - y * vz), 2.0 * (x * vz - z * vx), 2.0 * (y * vx - x * vy)  # t = 2 v x u
+    vector[0], vector[1], vector[2] = vx + w * tx - (y * tz - z * ty), vy + w * ty - (z * tx - x * tz), vz + w * tz - (x * ty - y * tx)
+
+
 def rotation_from_xyzw(q: np.ndarray) -> np.ndarray:
     # Pinocchio's (Eigen's) quaternion: 3 us, against 12 us for the same algebra in numpy.
     return pin.Quaternion(np.asarray(q, dtype=float)).normalized().toRotationMatrix()

@@ -62,7 +62,7 @@ from scipy.linalg.lapack import dposv
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, World, rotation_from_xyzw
+from .base import Backend, FootContact, World, rotate_into_base, rotation_from_xyzw
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")  # MultibodyPlantConfig's names
@@ -165,7 +165,8 @@ class DrakeBackend(Backend):
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         x = self.plant.GetPositionsAndVelocities(self.context)
         q, v = x[self._q_from], x[self._v_from]
-        v[:6] = (v[:6].reshape(2, 3) @ rotation_from_xyzw(q[3:7])).ravel()  # rows x^T R = (R^T x)^T: into the base frame
+        rotate_into_base(q[3:7], v[:3])  # Drake's floating body velocities are in the world frame
+        rotate_into_base(q[3:7], v[3:6])
         return q, v
 
     def step(self, tau: np.ndarray) -> None:

@@ -16,7 +16,7 @@ import numpy as np
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, SimulationDiverged, World, as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotation_from_xyzw
+from .base import Backend, FootContact, SimulationDiverged, World, as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotate_into_base, rotation_from_xyzw
 
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
 
@@ -93,7 +93,7 @@ class MujocoBackend(Backend):
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         q, v = self._qpos_view[self._q_from], self._qvel_view[self._v_from]
-        v[:3] = rotation_from_xyzw(q[3:7]).T @ v[:3]  # the free joint's world linear velocity, in the base frame
+        rotate_into_base(q[3:7], v[:3])  # the free joint's linear velocity is in the world frame
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
@@ -118,25 +118,31 @@ class MujocoBackend(Backend):
 
     def contacts(self) -> dict[str, FootContact]:
         m, d = self.model, self.data
-        out = {side: FootContact() for side in SIDES}
         wrench, geom_side = self._wrench, self._geom_side
         found = d.contact  # one wrapper for all contacts; its fields are arrays over them
         geoms, frames, points = found.geom, found.frame, found.pos
+        sums: dict[str, list[float]] = {}  # per foot: normal force, force x, y, z (floats: numpy on 3-vectors costs more)
+        point: dict[str, np.ndarray] = {}
         for i in range(d.ncon):
-            side2 = geom_side.get(geoms[i, 1])
-            side = geom_side.get(geoms[i, 0]) or side2
+            geom1, geom2 = geoms[i].tolist()
+            side2 = geom_side.get(geom2)
+            side = geom_side.get(geom1) or side2
             if side is None:
                 continue
             mujoco.mj_contactForce(m, d, i, wrench)
-            force = frames[i].reshape(3, 3).T @ wrench[:3]
-            if side2 != side:  # the contact force acts on geom2 along the normal from geom1 to geom2
-                force = -force
-            foot = out[side]
-            foot.in_contact = True
-            foot.normal_force += float(wrench[0])
-            foot.force = foot.force + force
-            foot.point = points[i].copy()
-        return out
+            normal, t1, t2 = wrench[:3].tolist()
+            f = frames[i].tolist()  # rows: the normal (from geom1 to geom2) and the two tangents, world frame
+            # The contact force acts on geom2: on the foot when the foot is geom2, else its opposite.
+            sign = 1.0 if side2 == side else -1.0
+            total = sums.setdefault(side, [0.0, 0.0, 0.0, 0.0])
+            total[0] += normal
+            for axis in range(3):
+                total[axis + 1] += sign * (normal * f[axis] + t1 * f[3 + axis] + t2 * f[6 + axis])
+            point[side] = points[i].copy()
+        return {
+            side: FootContact(True, sums[side][0], np.array(sums[side][1:]), point[side]) if side in sums else FootContact()
+            for side in SIDES
+        }
 
     def move_box(self, index: int, center: np.ndarray) -> None:
         # A world-body geom: its pose is geom_pos itself, read again at the next step.

@@ -121,6 +121,7 @@ class PybulletBackend(Backend):
         self._com_local_quat = [np.array(info[4]) for info in dynamics]
         self._com_local_R_T = [rotation_from_xyzw(quat).T for quat in self._com_local_quat]
         self._base_from_com_quat = tuple(_quat_conjugate(self._com_local_quat[0]).tolist())  # floats: scalar algebra
+        self._com_local_floats = tuple(self._com_local[0].tolist())
         for link in self._links:
             p.changeDynamics(b, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
         p.setJointMotorControlArray(b, self._joints, p.VELOCITY_CONTROL, forces=[0.0] * len(self._joints), physicsClientId=c)
@@ -178,16 +179,23 @@ class PybulletBackend(Backend):
             p.resetJointState(b, joint, q[7 + i], v[6 + i], physicsClientId=c)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        b, c = self._body, self._client  # three calls: base pose, base velocity, joints
+        # Three engine calls (base pose, base velocity, joints) and the frame change on floats: on
+        # 3-vectors each numpy call costs about a microsecond, which made this half the loop's overhead.
+        b, c = self._body, self._client
         com, com_quat = p.getBasePositionAndOrientation(b, physicsClientId=c)
-        com_velocity, angular = p.getBaseVelocity(b, physicsClientId=c)
+        (vx, vy, vz), (wx, wy, wz) = p.getBaseVelocity(b, physicsClientId=c)
         joints = p.getJointStates(b, self._joints, physicsClientId=c)
-        position, R = self._link_frame(BASE, np.array(com), np.array(com_quat))
-        omega = R.T @ np.array(angular)
-        linear = R.T @ np.array(com_velocity) - _cross(omega, self._com_local[0])
+        quat = _quat_multiply(com_quat, self._base_from_com_quat)
+        r = p.getMatrixFromQuaternion(quat)  # the base's rotation R, row-major
+        cx, cy, cz = self._com_local_floats  # the base's CoM in its own frame
+        ox, oy, oz = r[0] * wx + r[3] * wy + r[6] * wz, r[1] * wx + r[4] * wy + r[7] * wz, r[2] * wx + r[5] * wy + r[8] * wz  # R^T omega
+        lx, ly, lz = r[0] * vx + r[3] * vy + r[6] * vz, r[1] * vx + r[4] * vy + r[7] * vz, r[2] * vx + r[5] * vy + r[8] * vz
         q, v = np.empty(7 + len(joints)), np.empty(6 + len(joints))
-        q[:3], q[3:7], q[7:] = position, _quat_multiply(com_quat, self._base_from_com_quat), [s[0] for s in joints]
-        v[:3], v[3:6], v[6:] = linear, omega, [s[1] for s in joints]
+        q[:3] = com[0] - (r[0] * cx + r[1] * cy + r[2] * cz), com[1] - (r[3] * cx + r[4] * cy + r[5] * cz), com[2] - (r[6] * cx + r[7] * cy + r[8] * cz)
+        q[3:7], q[7:] = quat, [s[0] for s in joints]
+        # The origin's velocity: the CoM's less omega x (CoM offset), in the base frame.
+        v[:6] = lx - (oy * cz - oz * cy), ly - (oz * cx - ox * cz), lz - (ox * cy - oy * cx), ox, oy, oz
+        v[6:] = [s[1] for s in joints]
         return q, v
 
     def step(self, tau: np.ndarray) -> None:

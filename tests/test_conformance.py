@@ -8,6 +8,7 @@ import pinocchio as pin
 import pytest
 
 from backends import ENGINES, Box, World, backend_class
+from backends.base import rotate_into_base, rotation_from_xyzw
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription
 
 from .conftest import random_state
@@ -159,3 +160,12 @@ def test_impulse_on_torso_changes_linear_momentum_by_the_impulse(engine, robot, 
     assert change[1] == pytest.approx(-4.2, rel=0.05)
     assert abs(change[0]) < 0.05 * 4.2
     assert change[2] == pytest.approx(-model.mass * 9.81 * 3 * dt, abs=0.05 * 4.2)  # gravity only
+
+
+def test_rotate_into_base_is_the_transposed_rotation_of_the_normalized_quaternion():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        quat, vector = rng.normal(size=4) * rng.uniform(0.5, 2.0), rng.normal(size=3)
+        expected = rotation_from_xyzw(quat).T @ vector
+        rotate_into_base(quat, vector)
+        np.testing.assert_allclose(vector, expected, rtol=0, atol=1e-14)
