@@ -175,9 +175,10 @@ def closed_loop(
             truth = truth or BipedModel(config.robot)  # the controller's own model sees what it is told
             com = judged_on_truth(out, q, v, truth, fall)
         series.record(t, out, contacts, q, v, com)
-        tick = Tick(step, t, substeps, out, controller.gait, com[1])
-        for hook in hooks:
-            hook.after_control(tick, backend, series)
+        if hooks:  # a Tick costs a microsecond, a fifteenth of the loop's own time on MuJoCo
+            tick = Tick(step, t, substeps, out, controller.gait, com[1])
+            for hook in hooks:
+                hook.after_control(tick, backend, series)
         engine_s = 0.0 if out.fell else engine_steps(backend, out.tau, range(step, step + substeps), hooks, clock)
         if k % report_every == report_every - 1:
             progress(report_every * substeps * dt)
