@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from scenarios.definitions import SWING_HEIGHT_KEY
+from scenarios.definitions import SCENARIO_OWNED
 from scenarios.files import clean_stale
 from scenarios.limits import SEED_MAX
 from scenarios.results import check_writable, read_results, rebuild_results
@@ -69,8 +69,8 @@ def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
         head, _, rest = key.partition(".")
         if key in ("name", "description"):
             raise ValueError(f"{key!r} names a scenario; it is not a parameter")
-        if key == SWING_HEIGHT_KEY:
-            raise ValueError("the swing height is the scenario's: use --set swing_height=VALUE")
+        if key in SCENARIO_OWNED:
+            raise ValueError(f"{key} is the scenario's: use --set {SCENARIO_OWNED[key]}=VALUE")
         if head in ("controller", "robot") and rest:
             groups[head][rest] = value
         else:

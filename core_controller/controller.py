@@ -90,7 +90,7 @@ class WalkingController:
         feet_pos = {side: kin.feet[side].pos for side in SIDES}
         if not self._started:
             self.gait.start(t, feet_pos[self.gait.swing])
-            self._home_xy = kin.com.pos[:2].copy()
+            self._home_xy, self._start_time = kin.com.pos[:2].copy(), t
             self._started = True
         switched = self.gait.update(t, contact[self.gait.swing], feet_pos, p.swing)
         stance, swing = self.gait.stance, self.gait.swing
@@ -98,8 +98,9 @@ class WalkingController:
         com = kin.com
         if switched:
             self.stride_velocity.touchdown(t, com.pos[:2])
+        home = self._home_xy + (t - self._start_time) * np.asarray(p.planner.commanded_velocity)  # moves when walking
         target = foot_target(
-            com.pos[:2], com.vel[:2], self.stride_velocity.value, self._home_xy, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
+            com.pos[:2], com.vel[:2], self.stride_velocity.value, home, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
             heading(kin.torso_rotation), self._reach_origin(kin, swing), feet_pos[stance], p.planner,
         )
         swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)

@@ -36,6 +36,10 @@ class PlannerParams:
     # starting point. Eq. (11) alone regulates velocity, not position: on MuJoCo the CoM wandered
     # ~1.3 m in 30 s (about 4 cm/s forward); 0.1 kept it within 0.1 m. 0 is the paper's planner.
     position_gain: float = 0.1
+    # Walking, not in the paper: the station-keeping home moves at this velocity (world x, y), so the
+    # CoM is pulled along it and eq. (11) places the feet to follow; (0, 0) steps in place. The
+    # scenario's `walk_velocity` sets it (docs/design.md §4).
+    commanded_velocity: tuple[float, float] = (0.0, 0.0)  # [m/s]
     # An option that widens the push envelope (not in the paper; "torso" is the paper's): the
     # reachable set centred on the swing leg's own hip. At the standing height |r_foot - r_torso|
     # <= 0.88 m allows only 0.11 m horizontally, the leg's own reach ~0.2 m; on DART the largest
@@ -45,6 +49,8 @@ class PlannerParams:
     def __post_init__(self) -> None:
         if self.step_width < 0 or self.max_reach <= 0:
             raise ValueError("planner: step_width must be >= 0 and max_reach > 0")
+        if any(self.commanded_velocity) and self.position_gain <= 0:
+            raise ValueError("planner.commanded_velocity needs planner.position_gain > 0: the moving home is what the CoM follows")
         if self.reach_origin not in REACH_ORIGINS:
             raise ValueError(f"planner.reach_origin must be one of {REACH_ORIGINS}, got {self.reach_origin!r}")
 

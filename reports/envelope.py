@@ -16,7 +16,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 
 from core_controller.controller import ControllerParams
 from experiments.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
-from scenarios.definitions import SWING_HEIGHT_KEY
+from scenarios.definitions import SCENARIO_OWNED
 from scenarios.parameters import flatten
 from scenarios.style import engine_color_hex
 
@@ -60,7 +60,7 @@ def controller_variant(out: Path, sweep_id: str) -> str:
         return "unknown"
     used = _leaves(json.loads(rows["params_json"].iloc[0]).get("controller") or {})
     defaults = _leaves(dataclasses.asdict(ControllerParams()))
-    changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and f"controller.{k}" != SWING_HEIGHT_KEY]
+    changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and f"controller.{k}" not in SCENARIO_OWNED]
     return ", ".join(changed) or "reference (the paper's configuration)"
 
 

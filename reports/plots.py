@@ -13,6 +13,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from scenarios.metrics import stride_velocities
 from scenarios.steps import swing_times
 from scenarios.style import engine_color_hex
 
@@ -21,7 +22,7 @@ from .folder import Run
 
 AXES = ("x", "y", "z")
 COLUMNS = (  # of the time series that the plots read
-    "t", "stance", *(f"com_{a}" for a in AXES), *(f"com_v{a}" for a in AXES),
+    "t", "stance", *(f"com_{a}" for a in AXES), *(f"com_v{a}" for a in AXES),  # com_x, com_y: the walking path
     "grf_model_y", "grf_left_y", "grf_right_y", "push_x", "push_y", "push_z",
 )
 
@@ -224,4 +225,28 @@ def swing_time_per_step(runs: Sequence[Run], params: PlotParams, title: str) -> 
     ax.set(title=title, xlabel="touchdown time [s]", ylabel="swing time [s]")
     ax.grid(alpha=0.3)
     _legend(ax)
+    return _png(fig, params)
+
+
+def speed_tracking(runs: Sequence[Run], params: PlotParams) -> bytes:
+    """Walking: the CoM's speed per stride along the commanded velocity against time (dashed: the
+    command), and the CoM's path seen from above."""
+    fig = Figure(layout="constrained", figsize=(13, 4.2))
+    speed_ax, path_ax = fig.subplots(1, 2, width_ratios=(2, 1))
+    for run in runs:
+        color = engine_color_hex(run.engine)
+        command = np.asarray((run.summary or {}).get("walk_velocity_commanded") or (0.0, 0.0), float)
+        norm = float(np.hypot(*command))
+        ends, velocities = stride_velocities(run.timeseries, 0.0)
+        along = velocities @ (command / norm) if norm > 0 else np.hypot(velocities[:, 0], velocities[:, 1])
+        speed_ax.plot(ends, along, ".-", ms=2, lw=0.6, color=color, label=_label(run))
+        speed_ax.axhline(norm, color=color, ls="--", lw=0.8)
+        ts = _thin(run.timeseries, params)
+        path_ax.plot(ts["com_x"], ts["com_y"], lw=0.8, color=color, label=run.engine)
+    speed_ax.set(title="speed per stride along the command (dashed: commanded)", xlabel="t [s]", ylabel="[m/s]")
+    path_ax.set(title="CoM path", xlabel="x [m]", ylabel="y [m]")
+    path_ax.set_aspect("equal", adjustable="datalim")
+    for ax in (speed_ax, path_ax):
+        ax.grid(alpha=0.3)
+    _legend(speed_ax)
     return _png(fig, params)

@@ -212,6 +212,8 @@ def figure_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block
         runs = folder.runs_of(scenario)
         if scenario in covered or not runs:
             continue
+        if any(any((r.summary or {}).get("walk_velocity_commanded") or ()) for r in runs):
+            blocks.append(Image(plots.speed_tracking(runs, params), f"{scenario}: achieved against commanded velocity, per engine."))
         blocks.append(Image(plots.phase_portraits({scenario: runs}, params), f"{scenario}: CoM phase portraits x, y, z after settling."))
         title = f"{scenario}: swing time per step"
         blocks.append(Image(plots.swing_time_per_step(runs, params, title), f"{title}."))

@@ -55,9 +55,11 @@ class RunConfig:
         return RunConfig(self.engine, scenario).params() if scenario else None
 
     def resolved_controller(self) -> ControllerParams:
-        """The controller as run: its swing height the scenario's (definitions.SWING_HEIGHT_KEY), set here only."""
+        """The controller as run: its swing height and commanded velocity the scenario's
+        (definitions.SCENARIO_OWNED), set here only."""
         swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)
-        return dataclasses.replace(self.controller, swing=swing)
+        planner = dataclasses.replace(self.controller.planner, commanded_velocity=tuple(self.scenario.walk_velocity))
+        return dataclasses.replace(self.controller, swing=swing, planner=planner)
 
     def params(self) -> dict[str, object]:
         """Every resolved parameter, enough to reproduce the run."""

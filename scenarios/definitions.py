@@ -11,9 +11,11 @@ from backends.base import Box, World
 
 from .parameters import nested, param
 
-# The controller's swing height is the scenario's `swing_height` (RunConfig.resolved_controller sets
-# it): never a parameter of its own, so no `--set`, no part of a run's name, no column of a table.
+# Controller parameters that are the scenario's (RunConfig.resolved_controller sets them from the
+# scenario key): never parameters of their own, so no `--set`, no part of a run's name, no column.
 SWING_HEIGHT_KEY = "controller.swing.height"
+WALK_VELOCITY_KEY = "controller.planner.commanded_velocity"
+SCENARIO_OWNED = {SWING_HEIGHT_KEY: "swing_height", WALK_VELOCITY_KEY: "walk_velocity"}
 HIDDEN = (50.0, 50.0)  # where a not-yet-placed obstacle waits, far from the robot
 
 
@@ -92,6 +94,7 @@ class Scenario:
     description: str = param("", "", "what it is")
     duration: float = param(300.0, "s", "simulated time")
     swing_height: float = param(0.2, "m", "alpha of the swing trajectory z = alpha sin(omega_f t)")
+    walk_velocity: tuple[float, float] = param((0.0, 0.0), "m/s", "commanded CoM velocity, world x and y; (0, 0) steps in place")
     ground_friction: float = param(1.0, "", "Coulomb friction of ground and boxes")
     initial_base_velocity: tuple[float, float, float] = param((0.0, 0.0, 0.0), "m/s", "world-frame base velocity at t = 0")
     settle_time: float = param(1.0, "s", "start of the window for the z_CoM band and CoM bounds")
@@ -120,6 +123,7 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("push", "4.2 N*s on the right side of the torso at t = 20 s (paper: recovers in a few steps)", duration=40.0, push=Push()),
         Scenario("obstacle", "a 3 cm box, unknown to the controller, under a planned landing (paper: steps on it, keeps stepping)", duration=30.0, obstacle=Obstacle()),
         Scenario("noise", "white noise on joint positions (7%) and velocities (10%) (paper: phase space stays bounded)", duration=60.0, noise=SensorNoise()),
+        Scenario("walk", "walking forward at a commanded 0.3 m/s on flat ground (not in the paper, which steps in place)", duration=60.0, walk_velocity=(0.3, 0.0), settle_time=5.0),
     )
 }
 

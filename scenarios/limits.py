@@ -51,6 +51,7 @@ LIMITS: dict[str, Range] = {
     "swing_height": Range(0, 0.5, "m", open_low=True),
     "ground_friction": Range(0, 5),
     "initial_base_velocity": Range(-5, 5, "m/s"),
+    "walk_velocity": Range(-2, 2, "m/s"),
     "settle_time": TIME,
     "push.time": TIME,
     "push.force": Range(0, 1e5, "N"),
@@ -107,7 +108,7 @@ LIMITS: dict[str, Range] = {
 
 
 def run_parameters(config: RunConfig) -> dict[str, Any]:
-    """Every parameter of a run by the key that sets it (not SWING_HEIGHT_KEY: it follows swing_height)."""
+    """Every parameter of a run by the key that sets it (not SCENARIO_OWNED's: they follow their scenario keys)."""
     return {
         key.removeprefix("scenario."): value
         for key, value in flatten(config.params()).items()

@@ -67,6 +67,43 @@ def stance_changes(ts: pd.DataFrame) -> np.ndarray:
     return np.nonzero(np.diff(codes) != 0)[0] + 1
 
 
+def stride_velocities(ts: pd.DataFrame, since: float) -> tuple[np.ndarray, np.ndarray]:
+    """The CoM's mean (x, y) velocity over each stride that starts at or after `since`: a touchdown
+    to the second touchdown after it. Returns the strides' end times and their velocities (n x 2)."""
+    rows = [i for i in stance_changes(ts) if ts["t"].iat[i] >= since]
+    t, xy = ts["t"].to_numpy(), ts[["com_x", "com_y"]].to_numpy()
+    ends = np.array([t[b] for b in rows[2:]])
+    velocities = np.array([(xy[b] - xy[a]) / (t[b] - t[a]) for a, b in zip(rows[:-2], rows[2:])]).reshape(-1, 2)
+    return ends, velocities
+
+
+def walk_figures(ts: pd.DataFrame, commanded: tuple[float, float], settle_time: float) -> dict[str, object]:
+    """Achieved against commanded CoM velocity, per stride (touchdown to the second touchdown after,
+    so that the lateral sway cancels) from `settle_time` on: mean and std of the velocity along the
+    command (for a zero command, of the speed: the drift), mean across it, and the heading's drift,
+    which no task controls (docs/design.md §4)."""
+    command = np.asarray(commanded, float)
+    speed = float(np.hypot(*command))
+    along = command / speed if speed > 0 else None
+    _, velocities = stride_velocities(ts, settle_time)
+    if along is not None:
+        forward, across = velocities @ along, velocities @ np.array([-along[1], along[0]])
+    else:
+        forward, across = np.hypot(velocities[:, 0], velocities[:, 1]), np.zeros(len(velocities))
+    yaw = np.unwrap(np.arctan2(
+        2 * (ts["base_qw"] * ts["base_qz"] + ts["base_qx"] * ts["base_qy"]), 1 - 2 * (ts["base_qy"] ** 2 + ts["base_qz"] ** 2)
+    ).to_numpy())
+    figures: dict[str, object] = {
+        "walk_velocity_commanded": command.tolist(),
+        "walk_speed_mean": float(forward.mean()) if forward.size else float("nan"),
+        "walk_speed_std": float(forward.std()) if forward.size else float("nan"),
+        "walk_lateral_speed_mean": float(across.mean()) if across.size else float("nan"),
+        "walk_speed_error": float(forward.mean() / speed - 1) if speed > 0 and forward.size else None,
+        "yaw_drift": float(yaw[-1] - yaw[0]) if yaw.size else float("nan"),
+    }
+    return figures
+
+
 PHASE = ("com_x", "com_vx", "com_y", "com_vy")
 PHASE_FLOOR = (0.01, 0.05, 0.01, 0.05)  # [m, m/s] least widening of the pre-push band
 

@@ -11,11 +11,11 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
-from .definitions import SWING_HEIGHT_KEY
+from .definitions import SCENARIO_OWNED
 from .files import strict
 from .parameters import flatten
 
-NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", SWING_HEIGHT_KEY)
+NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", *SCENARIO_OWNED)
 MAX_DIFFERENCE = 64  # characters of the readable part; longer ones are cut and hashed
 UNSAFE = re.compile(r"[^A-Za-z0-9._,=+-]")
 

@@ -25,7 +25,7 @@ from core_controller.robot import SIDES
 
 from .config import RunConfig
 from .disturbances import Disturbance, JointNoise, ObstaclePlacer, PushSchedule, Tick
-from .metrics import summarize
+from .metrics import summarize, walk_figures
 from .timeseries import TimeSeries
 
 PACKAGES = ("pin", "wbos-kernel", "mujoco", "pybullet", "dartpy", "drake", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
@@ -106,6 +106,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     friction = min(config.robot.foot_friction, scenario.ground_friction)
     swings = controller.gait.swing_durations
     figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, friction)
+    figures |= walk_figures(ts, scenario.walk_velocity, scenario.settle_time)
     for hook in hooks:
         figures |= hook.figures(ts, loop.fall_time, swings)
     return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)

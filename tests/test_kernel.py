@@ -47,8 +47,10 @@ def assert_same_tick(python, compiled) -> None:
 
 
 def test_both_kernels_agree_on_random_states_with_every_option(model):
-    """Options off by default (velocity bias, hip-centred reach, swing feed-forward) take other branches."""
-    planner = dataclasses.replace(ControllerParams().planner, velocity_gain=0.2, desired_velocity=(0.3, -0.1), reach_origin="hip")
+    """Options off by default (velocity bias, walking, hip-centred reach, swing feed-forward) take other branches."""
+    planner = dataclasses.replace(
+        ControllerParams().planner, velocity_gain=0.2, desired_velocity=(0.3, -0.1), commanded_velocity=(0.25, -0.05), reach_origin="hip"
+    )
     swing = dataclasses.replace(ControllerParams().swing, velocity_feedforward=True, touchdown_depth=0.2)
     params = ControllerParams(planner=planner, swing=swing, first_stance="left")
     python, compiled = WalkingController(model, params), CompiledController(model, params)

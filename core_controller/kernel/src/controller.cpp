@@ -56,13 +56,15 @@ TickFlags WalkingController::step(double t, const double* q, const double* v, bo
   if (!started_) {
     gait_.start(t, k.feet[gait_.swing()].pos);
     home_xy_ = k.com.pos.head<2>();
+    start_time_ = t;
     started_ = true;
   }
   const bool in_contact[2] = {left_in_contact, right_in_contact};
   const bool switched = gait_.update(t, in_contact[gait_.swing()], k.feet, p_.swing);
   const int stance = gait_.stance, swing = gait_.swing();
   if (switched) stride_velocity_.touchdown(t, k.com.pos.head<2>());
-  const Vector2 target = foot_target(k.com.pos.head<2>(), k.com.vel.head<2>(), stride_velocity_.value, home_xy_, k.com.pos[2], com_zdd_,
+  const Vector2 home = home_xy_ + (t - start_time_) * Vector2(p_.planner.commanded_velocity[0], p_.planner.commanded_velocity[1]);
+  const Vector2 target = foot_target(k.com.pos.head<2>(), k.com.vel.head<2>(), stride_velocity_.value, home, k.com.pos[2], com_zdd_,
                                      side_sign(swing), heading(k.torso_rotation), reach_origin(k, swing), k.feet[stance].pos, p_.planner);
   const SwingReference swing_ref = swing_reference(t - gait_.liftoff_time, gait_.liftoff_pos, target, p_.swing);
 

@@ -43,7 +43,8 @@ class WalkingController {
   RobotGeometry robot_;
   GaitState gait_;
   StrideVelocity stride_velocity_;
-  Vector2 home_xy_ = Vector2::Zero();
+  Vector2 home_xy_ = Vector2::Zero();  // the CoM at the first tick; the home moves at planner.commanded_velocity from start_time_
+  double start_time_ = 0.0;
   double com_zdd_ = 0.0;
   bool started_ = false;
   std::array<double, out::SIZE> outputs_{};

@@ -34,6 +34,7 @@ NB_MODULE(wbos_kernel, m) {
       .def_rw("velocity_gain", &PlannerParams::velocity_gain)
       .def_rw("desired_velocity", &PlannerParams::desired_velocity)
       .def_rw("position_gain", &PlannerParams::position_gain)
+      .def_rw("commanded_velocity", &PlannerParams::commanded_velocity)
       .def_rw("reach_origin", &PlannerParams::reach_origin);
   nb::class_<FallCriterion>(m, "FallCriterion")
       .def(nb::init<>())

@@ -22,6 +22,7 @@ struct PlannerParams {
   double velocity_gain = 0.0;
   std::array<double, 2> desired_velocity{0.0, 0.0};
   double position_gain = 0.0;
+  std::array<double, 2> commanded_velocity{0.0, 0.0};
   std::string reach_origin = "torso";
 };
 
