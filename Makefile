@@ -34,13 +34,16 @@ bench: $(STAMP)
 speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine all --duration 10
 
-# Where the controller stops coping (about 40 minutes on 2 cores with four engines): the push envelope for the paper's
-# controller and for the option that widens it, obstacle height, noise level, time step; then the
+# Where the controller stops coping (about 45 minutes on 2 cores with four engines): the push envelope for the paper's
+# controller and for the option that widens it, obstacle height (stepping in place and walking),
+# walking speed, noise level, time step; then the
 # report, which shows every sweep in OUT/sweeps.
 sweep: $(STAMP)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id reference --out $(OUT)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)
 	$(BIN)/wbos-bench sweep obstacle --engine all --out $(OUT)
+	$(BIN)/wbos-bench sweep walk-obstacle --engine all --out $(OUT)
+	$(BIN)/wbos-bench sweep speed --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep noise --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep dt --engine all --out $(OUT)
 	$(BIN)/wbos-bench report --out $(OUT)

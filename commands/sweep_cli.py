@@ -24,7 +24,8 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
         "the derived figures go to DIR/sweeps/<sweep id>.{parquet,csv}.",
     )
     sweep.add_argument("kind", choices=list(KINDS), help="push: largest recovered impulse per direction and gait moment; "
-                       "obstacle, noise: raised until the first fall; dt: real-time factor against divergence")
+                       "obstacle (stepping in place), walk-obstacle (walking), noise: raised until the first fall; "
+                       "speed: commanded walking speed raised until not sustained; dt: real-time factor against divergence")
     sweep.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
     sweep.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")

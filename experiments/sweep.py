@@ -13,7 +13,10 @@ from them land in DIR/sweeps/<sweep_id>.{parquet,csv}.
   band `recovered` compares against starts after the 1 s settling, and the recovery window is
   5 s instead of the paper scenario's 20 s: a shorter run per probe, and a push that is not
   absorbed within 5 s is not a recovery in a few steps either.
-- obstacle, noise: box height / noise scale raised until the first fall, per engine.
+- obstacle, walk-obstacle, noise: box height (under a landing stepping in place; in the path of
+  the robot walking at 0.3 m/s) / noise scale raised until the first fall, per engine.
+- speed: the commanded walking speed raised in 0.1 m/s steps until the first that a 30 s walk does
+  not sustain (a fall, or a mean more than 10 % off the command).
 - dt: the flat scenario at several engine time steps under the same 1 kHz controller (a step
   longer than 1 ms runs it at the step's rate): real-time factor against CoM divergence from the
   finest step, so that the curve measures the engines, not the controller's sampling.
@@ -356,6 +359,12 @@ class ObstacleSweep:
 
 
 @dataclass(frozen=True)
+class SpeedSweep:
+    speeds: tuple[float, ...] = param(tuple(v / 10 for v in range(11)), "m/s", "commanded forward speeds, ascending")
+    speed_tolerance: float = param(0.1, "", "a speed is sustained when the run does not fall and its mean is within this fraction of the command")
+
+
+@dataclass(frozen=True)
 class NoiseSweep:
     scales: tuple[float, ...] = param((0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0), "", "multiples of the scenario's noise fractions (paper: 7 %, 10 %); 0 = no noise")
 
@@ -389,6 +398,18 @@ def obstacle_searches(base: RunConfig, params: ObstacleSweep) -> list[Search]:
 
     levels = [(h, at(h)) for h in sorted(params.heights)]
     return [Ladder("obstacle_height", levels, ("obstacle_touchdowns", "obstacle_placed_at"), placed)]
+
+
+def speed_searches(base: RunConfig, params: SpeedSweep) -> list[Search]:
+    def at(speed: float) -> RunConfig:
+        return dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, walk_velocity=(speed, 0.0)), tag=f"speed_{speed:g}mps")
+
+    def tracked(speed: float, summary: Summary) -> bool:  # walking, but not at the command, is not sustaining it
+        error = summary.get("walk_speed_error")
+        return speed <= 0 or (error is not None and abs(error) <= params.speed_tolerance)
+
+    levels = [(v, at(v)) for v in sorted(params.speeds)]
+    return [Ladder("walk_speed", levels, ("walk_speed_mean", "walk_speed_std", "walk_speed_error", "yaw_drift"), tracked)]
 
 
 def noise_searches(base: RunConfig, params: NoiseSweep) -> list[Search]:
@@ -427,6 +448,10 @@ KINDS: dict[str, SweepKind] = {
         push_searches,
     ),
     "obstacle": SweepKind("obstacle-height", dataclasses.replace(SCENARIOS["obstacle"], duration=10.0), ObstacleSweep(), ("obstacle", "obstacle.height"), obstacle_searches),
+    "walk-obstacle": SweepKind(
+        "walk-obstacle-height", SCENARIOS["walk_obstacle"], ObstacleSweep(), ("obstacle", "obstacle.height"), obstacle_searches
+    ),
+    "speed": SweepKind("walk-speed", dataclasses.replace(SCENARIOS["walk"], duration=30.0), SpeedSweep(), ("walk_velocity",), speed_searches),
     "noise": SweepKind("noise-level", dataclasses.replace(SCENARIOS["noise"], duration=10.0), NoiseSweep(), ("noise",), noise_searches),
     "dt": SweepKind("dt-accuracy", dataclasses.replace(SCENARIOS["flat"], duration=10.0), DtSweep(), (), dt_searches),
 }

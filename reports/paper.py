@@ -116,6 +116,11 @@ def _impulse(row: Row) -> float | None:
     return applied if applied is not None else number(row, "push_impulse")
 
 
+def _shorter_on_box(row: Row) -> bool | None:
+    on, off = number(row, "swing_time_on_obstacle_mean"), number(row, "swing_time_off_obstacle_mean")
+    return None if on is None or off is None else on < off
+
+
 FIGURES: tuple[PaperFigure, ...] = (
     PaperFigure("flat", "strides in 300 s (the paper's 717 'steps')", 717.0, lambda r: per_paper_duration(strides(r), r), tolerance=WITHIN_10_PERCENT),
     PaperFigure(
@@ -134,7 +139,12 @@ FIGURES: tuple[PaperFigure, ...] = (
     PaperFigure("push", "recovered", True, lambda r: flag(r, "recovered"), tolerance=SAME),
     PaperFigure("push", "steps to recover", "a few", lambda r: number(r, "steps_to_recover")),
     PaperFigure("obstacle", "touchdowns on the obstacle", 2.0, lambda r: number(r, "obstacle_touchdowns"), tolerance=Tolerance(absolute=1.0)),
+    PaperFigure("obstacle", "swing shorter on the box (fig. 10)", True, _shorter_on_box, tolerance=SAME),
     PaperFigure("obstacle", "no fall (keeps stepping)", True, _not_fallen, tolerance=SAME),
+    # Fig. 9 meets the box on the way: our walk_obstacle walks into one.
+    PaperFigure("walk_obstacle", "touchdowns on the box, walked over", 2.0, lambda r: number(r, "obstacle_touchdowns"), tolerance=Tolerance(absolute=1.0)),
+    PaperFigure("walk_obstacle", "swing shorter on the box (fig. 10)", True, _shorter_on_box, tolerance=SAME),
+    PaperFigure("walk_obstacle", "no fall (back on flat ground)", True, _not_fallen, tolerance=SAME),
     PaperFigure("noise", "no fall (phase space bounded)", True, _not_fallen, tolerance=SAME),
 )
 

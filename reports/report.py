@@ -253,7 +253,7 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
         ]
     if len(sweeps.get("push", [])) > 1:
         blocks.append(Table(envelope.envelope_comparison(sweeps["push"]).map(fmt), "every push sweep side by side: largest recovered impulse [N*s]"))
-    for kind, level in (("obstacle", "obstacle_height"), ("noise", "noise_scale")):
+    for kind, level in (("obstacle", "obstacle_height"), ("walk-obstacle", "obstacle_height"), ("speed", "walk_speed"), ("noise", "noise_scale")):
         for sweep_id, table in sweeps.get(kind, []):
             blocks += [
                 Image(plots._png(envelope.survival_curve(table, level), params), f"{sweep_id}: survival per level, raised until the first fall."),

@@ -124,6 +124,10 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("obstacle", "a 3 cm box, unknown to the controller, under a planned landing (paper: steps on it, keeps stepping)", duration=30.0, obstacle=Obstacle()),
         Scenario("noise", "white noise on joint positions (7%) and velocities (10%) (paper: phase space stays bounded)", duration=60.0, noise=SensorNoise()),
         Scenario("walk", "walking forward at a commanded 0.3 m/s on flat ground (not in the paper, which steps in place)", duration=60.0, walk_velocity=(0.3, 0.0), settle_time=5.0),
+        Scenario(
+            "walk_obstacle", "walking at 0.3 m/s over a fixed 3 cm box 1.5 m ahead, unknown to the controller (paper fig. 9: steps on it, then flat ground)",
+            duration=20.0, walk_velocity=(0.3, 0.0), settle_time=5.0, obstacle=Obstacle(at_next_landing=False, x=1.5, y=0.0, width=0.6),
+        ),
     )
 }
 

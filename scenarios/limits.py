@@ -103,6 +103,8 @@ LIMITS: dict[str, Range] = {
     "sweep.swing_allowance": Range(0, 10, "s", open_low=True),
     "sweep.heights": Range(0, 0.25, "m"),  # 0: no box
     "sweep.scales": Range(0, 10),
+    "sweep.speeds": Range(0, 2, "m/s"),
+    "sweep.speed_tolerance": Range(0, 1, open_low=True),
     "sweep.steps": Range(1e-5, 0.01, "s"),
 }
 

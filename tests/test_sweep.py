@@ -93,6 +93,15 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
         (config,) = obstacle.proposals()
         obstacle.record({"run": config.name, "status": "ok", "fell": False, "obstacle_placed_at": placed})
     assert [r["survived"] for r in obstacle.rows(Path())] == [True, False]
+    _, (speed,) = plan("speed", ["pybullet"], parse_assignments(["sweep.speeds=0,0.3,0.6,0.9"]), sweep_id="x")
+    for error in (None, -0.02, -0.15):  # 0.6 m/s walked, but 15 % slow: not sustained
+        (config,) = speed.proposals()
+        speed.record({"run": config.name, "status": "ok", "fell": False, "walk_speed_error": error})
+    assert speed.proposals() == [] and [r["survived"] for r in speed.rows(Path())] == [True, True, False]
+    assert config.scenario.walk_velocity == (0.6, 0.0) and config.scenario.duration == 30.0 and config.tag == "speed_0.6mps"
+    _, (walk_obstacle,) = plan("walk-obstacle", ["dart"], parse_assignments(["sweep.heights=0.05"]), sweep_id="x")
+    (config,) = walk_obstacle.proposals()
+    assert config.scenario.walk_velocity == (0.3, 0.0) and config.scenario.obstacle.height == 0.05 and not config.scenario.obstacle.at_next_landing
     _, (noise,) = plan("noise", ["dart"], parse_assignments(["sweep.scales=0,2"]), sweep_id="x")
     quiet, = noise.proposals()
     noise.record({"run": quiet.name, "status": "ok", "fell": False})
