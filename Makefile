@@ -35,14 +35,15 @@ speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine all --duration 10
 
 # Where the controller stops coping (about 40 minutes on 2 cores with four engines): the push envelope for the paper's
-# controller and for the option that widens it, obstacle height, noise level, time step; then the
-# report, which shows every sweep in OUT/sweeps.
+# controller and for the option that widens it, obstacle height, noise level, time step; each engine's
+# own settings one at a time (about 30 minutes more); then the report, which shows every sweep in OUT/sweeps.
 sweep: $(STAMP)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id reference --out $(OUT)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)
 	$(BIN)/wbos-bench sweep obstacle --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep noise --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep dt --engine all --out $(OUT)
+	$(BIN)/wbos-bench sweep settings --engine all --out $(OUT)
 	$(BIN)/wbos-bench report --out $(OUT)
 
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one

@@ -46,6 +46,12 @@ class World:
     ground_friction: float = 1.0
     gravity: float = STANDARD_GRAVITY
 
+    @property
+    def largest_friction(self) -> float:
+        """Of the ground and the boxes: what engines that combine by min (DART) or by 2ab/(a+b)
+        (Drake) give the feet, so that each surface sets its own pair's coefficient."""
+        return max([self.ground_friction, *(box.friction for box in self.boxes)])
+
 
 @dataclass
 class FootContact:

@@ -10,12 +10,14 @@ name. DART leaves joint limits off: they are switched on, which enforces the URD
 velocity limits. `World.step` clears joint forces (so torques are set every step) and external
 forces (so `apply_force` acts for exactly one step). Sleeping bodies (on by default) are off.
 
-Contact: rigid LCP contacts (BoxedLcpConstraintSolver, Dantzig, PGS fallback), a friction pyramid
-of two tangent directions; the pair's friction is min(foot, surface). DART has no torsional
+Contact: rigid LCP contacts (BoxedLcpConstraintSolver; `lcp_solver` "dantzig", DART's default:
+Dantzig with PGS where it fails, or "pgs": PGS alone), a friction pyramid of two tangent
+directions. Friction (docs/design.md §5): DART gives a pair min(foot, surface), so the feet get
+the largest surface coefficient of the world and the pair has exactly the surface's. DART has no torsional
 friction (no such contact row or surface property in 6.20; DART issue #473), so the adapter
 adds the robot's `foot_torsional_friction` as a Coulomb torque about the contact normal
 (`_torsional_friction`; `torsional_friction=False` shows DART without it).
-Collision detector: ODE. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
+Collision detector (`collision_detector`): ODE by default. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
 on an edge); Bullet missed the sphere resting on a box edge. Penetration is corrected down to
 `contact_slop`, not to zero (see `_set_contact_error_allowance`). The ground is a static box whose
 top face is z = 0. Only the feet have collision shapes and self-collision is off, so the feet
@@ -36,6 +38,7 @@ from .base import Backend, FootContact, World, as_slice, rotation_from_xyzw, wri
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0
+LCP_SOLVERS = ("dantzig", "pgs")
 DETECTORS = {
     "ode": dart.collision.OdeCollisionDetector,
     "bullet": dart.collision.BulletCollisionDetector,
@@ -57,6 +60,7 @@ class DartBackend(Backend):
         robot: BipedDescription,
         world: World,
         dt: float,
+        lcp_solver: str = "dantzig",
         collision_detector: str = "ode",
         contact_slop: float = 1e-4,
         torsional_friction: bool = True,
@@ -64,7 +68,9 @@ class DartBackend(Backend):
         super().__init__(robot, world, dt)
         if collision_detector not in DETECTORS:
             raise ValueError(f"unknown collision detector {collision_detector!r}; choose from {', '.join(DETECTORS)}")
-        self.collision_detector, self.contact_slop = collision_detector, contact_slop
+        if lcp_solver not in LCP_SOLVERS:
+            raise ValueError(f"unknown LCP solver {lcp_solver!r}; choose from {', '.join(LCP_SOLVERS)}")
+        self.lcp_solver, self.collision_detector, self.contact_slop = lcp_solver, collision_detector, contact_slop
         self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
         _set_contact_error_allowance(contact_slop)
         loader = dart.utils.DartLoader()
@@ -90,7 +96,7 @@ class DartBackend(Backend):
         for side in SIDES:
             for shape_node in self.skeleton.getBodyNode(foot_link(side)).getShapeNodes():
                 if shape_node.hasCollisionAspect():
-                    shape_node.getDynamicsAspect().setFrictionCoeff(robot.foot_friction)
+                    shape_node.getDynamicsAspect().setFrictionCoeff(world.largest_friction)
                     self._foot_shapes[shape_node] = side
         self.skeleton.setSelfCollisionCheck(False)
         self.sim = self._make_world(world, dt, collision_detector)
@@ -109,7 +115,14 @@ class DartBackend(Backend):
         self._boxes = [_static_box(f"box{i}", box.center, box.size, box.friction) for i, box in enumerate(world.boxes)]
         for box_skeleton in self._boxes:
             sim.addSkeleton(box_skeleton)
-        sim.getConstraintSolver().setCollisionDetector(DETECTORS[collision_detector]())
+        solver = sim.getConstraintSolver()
+        solver.setCollisionDetector(DETECTORS[collision_detector]())
+        if self.lcp_solver == "pgs":
+            # dartpy cannot construct a PGS solver: the fallback's becomes the primary, and DART
+            # ignores a primary that is also the secondary, so the fallback goes first.
+            pgs = solver.getSecondaryBoxedLcpSolver()
+            solver.setSecondaryBoxedLcpSolver(None)
+            solver.setBoxedLcpSolver(pgs)
         return sim
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -191,12 +204,14 @@ class DartBackend(Backend):
         return metadata.version("dartpy")
 
     def settings(self) -> dict[str, object]:
+        solver = self.sim.getConstraintSolver()
         return {
             "dt": self.dt,
-            "collision_detector": self.collision_detector,
+            "collision_detector": solver.getCollisionDetector().getType(),
             "contact_slop": self.contact_slop,
-            "solver": "BoxedLcpConstraintSolver (Dantzig, PGS fallback)",
-            "friction": "pyramid, 2 directions, min(foot, surface)",
+            "lcp_solver": self.lcp_solver,
+            "lcp_solvers": [type(s).__name__ for s in (solver.getBoxedLcpSolver(), solver.getSecondaryBoxedLcpSolver()) if s is not None],
+            "friction": "pyramid, 2 directions, the surface's (min(foot, surface), the foot's the largest)",
             "torsional_friction": "added by the adapter (DART has none)" if self.torsional_friction else "none",
             "deactivation": False,
             "integrator": "semi-implicit Euler",

@@ -18,15 +18,16 @@ the port would solve the next step's contact problem again, for the new state.) 
 into the ports' fixed values in place (a new FixValue each step cost 4-16 us): joint torques into
 the actuation port; `apply_force` into the applied spatial force port, for exactly the next step.
 
-Contact: point contact (the URDF declares no hydroelastic properties; a hydroelastic foot would
-make its yaw friction a function of its pressure patch, not the robot's coefficient), Drake's
-default point-contact material (1e6 N/m per geometry, combined in series; Hunt-Crossley
+Contact: by default point contact (`contact_model="point"`), Drake's default point-contact material (1e6 N/m per geometry, combined in series; Hunt-Crossley
 dissipation 50 s/m, or for "sap" a 0.1 s relaxation time), solved with the discrete approximation
-`approximation`, by default "lagged", Drake's default: the convex SAP solver, Hunt-Crossley
+`discrete_solver`, by default "lagged", Drake's default: the convex SAP solver, Hunt-Crossley
 dissipation, the friction bound from the previous step's normal force. All four walk alike (flat
 20 s: 90 steps, 0.220-0.221 s swing, 1.7 mm z band); "tamsi" costs about a third per step (~45
 against ~110-150 us for the update while walking) but is not convex and is deprecated for removal
-from Drake after 2026-09.
+from Drake after 2026-09. `contact_model="hydroelastic"` makes the feet compliant hydroelastic
+spheres (modulus HYDROELASTIC_MODULUS, Hunt-Crossley dissipation as above) on a rigid ground and
+rigid boxes: each contact is a pressure patch, read as its total force at the patch's centroid
+along its area-weighted normal; the patch's own yaw friction is small beside the added one (below).
 The ground is a half space, top face z = 0; a box is a massless body welded to an anchor frame on
 the world, moved by that frame's pose in the context (anchored geometry moved in the context with
 SceneGraph.ChangeShape touched nothing afterwards, at its old place or its new, in Drake 1.51).
@@ -45,7 +46,13 @@ import math
 from importlib import metadata
 
 import numpy as np
-from pydrake.geometry import AddContactMaterial, Box as BoxShape, HalfSpace, ProximityProperties, RoleAssign, SceneGraph
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddContactMaterial,
+    AddRigidHydroelasticProperties,
+    Box as BoxShape,
+)
+from pydrake.geometry import HalfSpace, ProximityProperties, RoleAssign, SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.parsing import Parser
@@ -53,6 +60,7 @@ from pydrake.multibody.plant import (
     AddMultibodyPlant,
     ContactResults,
     CoulombFriction,
+    HydroelasticContactInfo,
     ExternallyAppliedSpatialForce,
     MultibodyPlantConfig,
 )
@@ -66,6 +74,9 @@ from .base import Backend, FootContact, World, rotation_from_xyzw
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")  # MultibodyPlantConfig's names
+CONTACT_MODELS = {"point": "point", "hydroelastic": "hydroelastic_with_fallback"}
+HYDROELASTIC_MODULUS = 5e7  # [Pa] a stiff rubber: the foot sinks about a millimetre under the robot's weight
+HYDROELASTIC_RESOLUTION = 0.01  # [m] of the foot sphere's pressure-field mesh
 
 # Said once per process on registering the ground; the robot has no deformable bodies.
 logging.getLogger("drake").addFilter(lambda record: not record.getMessage().startswith("Rigid (non-deformable) half spaces"))
@@ -80,17 +91,19 @@ class DrakeBackend(Backend):
         robot: BipedDescription,
         world: World,
         dt: float,
-        approximation: str = "lagged",
+        discrete_solver: str = "lagged",
+        contact_model: str = "point",
         torsional_friction: bool = True,
     ):
         super().__init__(robot, world, dt)
-        if approximation not in DISCRETE_APPROXIMATIONS:
-            raise ValueError(f"unknown discrete approximation {approximation!r}; choose from {', '.join(DISCRETE_APPROXIMATIONS)}")
-        self.approximation = approximation
+        if discrete_solver not in DISCRETE_APPROXIMATIONS or contact_model not in CONTACT_MODELS:
+            raise ValueError(f"discrete_solver is one of {', '.join(DISCRETE_APPROXIMATIONS)} and contact_model one of {', '.join(CONTACT_MODELS)}")
+        self.discrete_solver, self.contact_model = discrete_solver, contact_model
         self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
         builder = DiagramBuilder()
         config = MultibodyPlantConfig(
-            time_step=dt, contact_model="point", discrete_contact_approximation=approximation, use_sampled_output_ports=False
+            time_step=dt, contact_model=CONTACT_MODELS[contact_model], discrete_contact_approximation=discrete_solver,
+            use_sampled_output_ports=False,
         )
         plant, scene_graph = AddMultibodyPlant(config, builder)
         self.plant = plant
@@ -116,18 +129,21 @@ class DrakeBackend(Backend):
         self._pushed = False  # the spatial force port holds a force to clear at the next step
         self._spinning = False  # the generalized force port holds a torsional friction torque
         self._foot_bodies = {body.index(): side for side, body in self._feet.items()}
+        self._foot_geometries = {g: side for side, body in self._feet.items() for g in plant.GetCollisionGeometriesForBody(body)}
         self._contacts: list[Contact] = []
 
     def _add_contact_world(self, scene_graph: SceneGraph, world: World) -> list[FixedOffsetFrame]:
         """The feet's friction, the ground and the boxes; each box on an anchor frame that
         `move_box` moves (SceneGraph's ChangeShape moved nothing)."""
         plant = self.plant
-        foot_mu = max([world.ground_friction, *(box.friction for box in world.boxes)])
+        foot_mu = world.largest_friction
         inspector = scene_graph.model_inspector()
         for body in self._feet.values():
             for geometry in plant.GetCollisionGeometriesForBody(body):
                 properties = ProximityProperties(inspector.GetProximityProperties(geometry))
                 properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(foot_mu, foot_mu))
+                if self.contact_model == "hydroelastic":
+                    AddCompliantHydroelasticProperties(HYDROELASTIC_RESOLUTION, HYDROELASTIC_MODULUS, properties)
                 scene_graph.AssignRole(plant.get_source_id(), geometry, properties, RoleAssign.kReplace)
         ground_pose = HalfSpace.MakePose([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
         plant.RegisterCollisionGeometry(plant.world_body(), ground_pose, HalfSpace(), "ground", _surface(world.ground_friction, foot_mu))
@@ -192,7 +208,21 @@ class DrakeBackend(Backend):
                 found.append(Contact(side, force, -nhat, info.contact_point(), -float(force @ nhat)))
             elif (side := feet.get(info.bodyA_index())) is not None:
                 found.append(Contact(side, -force, nhat, info.contact_point(), -float(force @ nhat)))
+        for i in range(results.num_hydroelastic_contacts()):
+            found += self._patch(results.hydroelastic_contact_info(i))
         return found
+
+    def _patch(self, info: HydroelasticContactInfo) -> list[Contact]:
+        """A hydroelastic contact as one Contact: its force on the foot at the patch's centroid, along
+        its area-weighted normal. Drake's force acts on geometry M's body, the face normals point into M."""
+        surface, geometries = info.contact_surface(), self._foot_geometries
+        normal = sum(surface.area(f) * surface.face_normal(f) for f in range(surface.num_faces()))
+        normal = normal / np.linalg.norm(normal)
+        force = info.F_Ac_W().translational()
+        side = geometries.get(surface.id_M())
+        if side is None:
+            side, force, normal = geometries.get(surface.id_N()), -force, -normal
+        return [] if side is None else [Contact(side, force, normal, surface.centroid(), float(force @ normal))]
 
     def contacts(self) -> dict[str, FootContact]:
         return feet_contacts(self._contacts)
@@ -238,9 +268,11 @@ class DrakeBackend(Backend):
     def settings(self) -> dict[str, object]:
         return {
             "dt": self.dt,
-            "contact_model": "point",
-            "discrete_approximation": self.approximation,
+            "contact_model": self.contact_model,
+            "plant_contact_model": self.plant.get_contact_model().name,
+            "discrete_solver": self.plant.get_discrete_contact_approximation().name.removeprefix("k").lower(),
             "point_contact": "Drake's defaults: 1e6 N/m per geometry, Hunt-Crossley 50 s/m (SAP: relaxation 0.1 s)",
+            **({"hydroelastic_modulus": HYDROELASTIC_MODULUS, "hydroelastic_resolution": HYDROELASTIC_RESOLUTION} if self.contact_model == "hydroelastic" else {}),
             "friction": "the surface's coefficient (the feet's combined to it)",
             "torsional_friction": "added by the adapter (Drake's point contact has none)" if self.torsional_friction else "none",
         }
@@ -281,4 +313,5 @@ def _surface(friction: float, foot_friction: float) -> ProximityProperties:
     coefficient = friction * foot_friction / (2 * foot_friction - friction) if friction > 0 else 0.0
     properties = ProximityProperties()
     AddContactMaterial(properties=properties, friction=CoulombFriction(coefficient, coefficient))
+    AddRigidHydroelasticProperties(properties)  # read only under hydroelastic contact
     return properties

@@ -5,8 +5,15 @@ free joint reports the body (= URDF root) frame pose, quaternion wxyz, linear ve
 frame and angular velocity in the BODY frame. Static links are kept (fusestatic off) so the feet
 stay bodies of their own. Feet use condim 4: sliding plus torsional friction (the passive foot's
 yaw friction), no rolling friction (that would be an ankle torque). Feet do not collide with each
-other, as in the other engines. Integrator: implicitfast. Torques go through qfrc_applied;
-xfrc_applied persists, so it is zeroed after a step that had a force.
+other, as in the other engines. Integrator (default implicitfast), friction cone (default
+pyramidal) and the foot contact's time constant are the adapter's keyword arguments (the run's
+engine settings). Torques go through qfrc_applied; xfrc_applied persists, so it is zeroed after a
+step that had a force.
+
+Friction (docs/design.md §5): MuJoCo takes the larger of two geoms' coefficients, unless one geom
+has the higher `priority`, whose parameters the contact then takes alone. The ground and the boxes
+have priority 1: a foot's contact gets exactly the surface's sliding friction, the robot's
+torsional friction (carried by the surfaces for that reason) and the foot's time constant.
 """
 
 from __future__ import annotations
@@ -21,6 +28,11 @@ from .base import Backend, FootContact, SimulationDiverged, World, as_slice, bas
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
 
 
+def _name(value: object) -> str:
+    """mjINT_RK4 -> rk4: the setting's own spelling."""
+    return value.name.partition("_")[2].lower()
+
+
 class MujocoBackend(Backend):
     name = "mujoco"
     package = "mujoco"
@@ -31,7 +43,8 @@ class MujocoBackend(Backend):
         world: World,
         dt: float,
         integrator: str = "implicitfast",
-        contact_timeconst: float = 0.004,
+        cone: str = "pyramidal",
+        contact_timeconst: float = 0.012,
     ):
         super().__init__(robot, world, dt)
         compiler = '<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>'
@@ -39,24 +52,25 @@ class MujocoBackend(Backend):
         spec.body("torso").add_freejoint(name="root")
         spec.option.timestep = dt
         spec.option.gravity = [0.0, 0.0, -world.gravity]
-        self.integrator = integrator
+        # MuJoCo's default soft contact (solref 0.02 s) acts as a trampoline under a point foot: the
+        # landing foot sinks 5 mm and is pushed back over ~50 ms, launching the robot. 0.012 s is
+        # what the feet had before the surfaces' priority: the mean of the foot's 0.004 s and the
+        # ground's default 0.02 s, MuJoCo's mixing of two geoms' solref. MuJoCo's floor is 2 dt.
         self.contact_timeconst = max(contact_timeconst, 2 * dt)
         spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+        spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{cone.upper()}")
         for side in SIDES:
             for geom in spec.body(foot_link(side)).geoms:
                 geom.condim = 4
-                geom.friction = [robot.foot_friction, robot.foot_torsional_friction, 0.0]
+                geom.friction = [0.0, 0.0, 0.0]  # the surfaces' (their priority)
                 geom.contype, geom.conaffinity = ROBOT_GEOM, 0
-                # MuJoCo's default soft contact (solref 0.02 s) acts as a trampoline under a point foot:
-                # the landing foot sinks 5 mm and is pushed back over ~50 ms, launching the robot.
-                geom.solref = [max(contact_timeconst, 2 * dt), 1.0]
         ground = spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], name="ground")
-        self._static(ground, world.ground_friction)
+        self._surface(ground, world.ground_friction)
         for i, box in enumerate(world.boxes):
             geom = spec.worldbody.add_geom(
                 type=mujoco.mjtGeom.mjGEOM_BOX, name=f"box{i}", pos=list(box.center), size=[s / 2 for s in box.size]
             )
-            self._static(geom, box.friction)
+            self._surface(geom, box.friction)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -76,11 +90,13 @@ class MujocoBackend(Backend):
         self._bad_acceleration = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live, read after each step
         mujoco.mj_forward(m, d)
 
-    @staticmethod
-    def _static(geom: object, friction: float) -> None:
+    def _surface(self, geom: object, friction: float) -> None:
+        """A world geom whose contact with a foot has exactly `friction`, the robot's torsional friction
+        and the contact time constant: its priority is the higher, so the contact takes its parameters."""
         geom.contype, geom.conaffinity = WORLD_GEOM, ROBOT_GEOM
-        geom.condim = 4
-        geom.friction = [friction, 0.0, 0.0]
+        geom.condim, geom.priority = 4, 1
+        geom.friction = [friction, self.robot.foot_torsional_friction, 0.0]
+        geom.solref = [self.contact_timeconst, 1.0]
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         d = self.data
@@ -147,7 +163,11 @@ class MujocoBackend(Backend):
         return mujoco.__version__
 
     def settings(self) -> dict[str, object]:
-        return {"dt": self.dt, "integrator": self.integrator, "solver": "Newton", "cone": "pyramidal", "foot_condim": 4, "foot_solref": [self.contact_timeconst, 1.0]}
+        return {
+            "dt": self.dt, "integrator": _name(mujoco.mjtIntegrator(self.model.opt.integrator)), "solver": "Newton",
+            "cone": _name(mujoco.mjtCone(self.model.opt.cone)), "foot_condim": 4,
+            "contact_solref": [self.contact_timeconst, 1.0], "friction": "the surface's (surfaces have the higher priority)",
+        }
 
     def _to_pinocchio_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """Engine dof indices in Pinocchio's order (base, then ACTUATED_JOINTS), and the base map T."""

@@ -18,14 +18,18 @@ cleared by PyBullet after every step, so `apply_force` stores them until the nex
 
 Contact: only the feet have collision shapes; self-collision is off (PyBullet's default), so the
 feet do not touch each other. Contact is rigid (constraint-based, no penetration model), so landing
-impacts show as short force peaks. Bullet combines the two bodies' coefficients: sliding friction
-is the PRODUCT of foot and ground friction (MuJoCo takes the maximum; they agree at 1.0), spinning
-friction is foot_spin * ground_friction + ground_spin * foot_friction with ground_spin = 0. The
-spinning friction is a torsional constraint about the contact normal bounded by coefficient [m] x
-normal force (checked: a sphere starts to spin at 0.05 x N): the passive foot's yaw friction.
-Rolling friction is 0 (it would be an ankle torque). `contacts()` reads the contact points of the
-last stepSimulation (none before the first step). Solver: PyBullet's defaults (sequential impulse,
-50 iterations, no restitution), unchanged: the closed loop walks with them.
+impacts show as short force peaks. Friction (docs/design.md §5): Bullet combines the two bodies'
+coefficients, sliding friction as their PRODUCT, spinning friction as foot_spin x surface_friction
++ surface_spin x foot_friction; so the feet get sliding friction 1 and spinning friction 0, and each
+surface its own sliding friction and the robot's spinning friction: the pair has exactly the
+surface's sliding friction and the robot's torsional friction. The spinning friction is a torsional
+constraint about the contact normal bounded by coefficient [m] x normal force (checked: a sphere
+starts to spin at 0.05 x N): the passive foot's yaw friction. Rolling friction is 0 (it would be an
+ankle torque). `contacts()` reads the contact points of the last stepSimulation (none before the
+first step). Solver: sequential impulse, no restitution; its iterations (PyBullet's default 50)
+and contact ERP (PyBullet's contactERP, default 0.08: found by setting it and comparing the time
+series bit for bit; the share of a contact's penetration corrected per step; the plain `erp` acts
+on joints only, not on contacts) are the adapter's keyword arguments (the run's engine settings).
 """
 
 from __future__ import annotations
@@ -100,10 +104,12 @@ class PybulletBackend(Backend):
     name = "pybullet"
     package = "pybullet"
 
-    def __init__(self, robot: BipedDescription, world: World, dt: float):
+    def __init__(self, robot: BipedDescription, world: World, dt: float, solver_iterations: int = 50, contact_erp: float = 0.08):
         super().__init__(robot, world, dt)
         self._client = c = p.connect(p.DIRECT)
+        self.contact_erp = contact_erp
         p.setTimeStep(dt, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=solver_iterations, contactERP=contact_erp, physicsClientId=c)
         p.setGravity(0.0, 0.0, -world.gravity, physicsClientId=c)
         urdf = write_urdf(robot)
         self._body = b = p.loadURDF(str(urdf), useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
@@ -129,8 +135,8 @@ class PybulletBackend(Backend):
             p.changeDynamics(
                 b,
                 foot,
-                lateralFriction=robot.foot_friction,
-                spinningFriction=robot.foot_torsional_friction,
+                lateralFriction=1.0,  # times the surface's: the surface's
+                spinningFriction=0.0,  # the surface carries the robot's
                 rollingFriction=0.0,
                 restitution=0.0,
                 physicsClientId=c,
@@ -146,7 +152,8 @@ class PybulletBackend(Backend):
 
     def _static(self, body: int, friction: float) -> None:
         p.changeDynamics(
-            body, BASE, lateralFriction=friction, spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=self._client
+            body, BASE, lateralFriction=friction, spinningFriction=self.robot.foot_torsional_friction, rollingFriction=0.0,
+            restitution=0.0, physicsClientId=self._client,
         )
 
     def _com_state(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -223,13 +230,13 @@ class PybulletBackend(Backend):
         engine = p.getPhysicsEngineParameters(physicsClientId=self._client)
         return {
             "dt": self.dt,
-            "solver": "btMultiBodyConstraintSolver (sequential impulse), PyBullet defaults",
+            "solver": "btMultiBodyConstraintSolver (sequential impulse)",
             "num_solver_iterations": engine["numSolverIterations"],
+            "contact_erp": self.contact_erp,
             "num_sub_steps": engine["numSubSteps"],
-            "friction_combination": "product of the two bodies' coefficients",
-            "foot_lateral_friction": self.robot.foot_friction,
-            "foot_spinning_friction": self.robot.foot_torsional_friction,
-            "foot_rolling_friction": 0.0,
+            "friction": "the surface's (foot 1 x surface, Bullet's product)",
+            "spinning_friction": self.robot.foot_torsional_friction,
+            "rolling_friction": 0.0,
             "restitution": 0.0,
         }
 

@@ -60,8 +60,8 @@ def out_folder(text: str) -> Path:
 
 
 def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
-    """KEY=VALUE texts, grouped by what they set: the scenario, the controller or the robot."""
-    groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}}
+    """KEY=VALUE texts, grouped by what they set: the scenario, the controller, the robot or the engine."""
+    groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}, "engine": {}}
     for text in texts:
         key, sep, value = text.partition("=")
         if not sep or not key or not value:
@@ -71,7 +71,7 @@ def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
             raise ValueError(f"{key!r} names a scenario; it is not a parameter")
         if key == SWING_HEIGHT_KEY:
             raise ValueError("the swing height is the scenario's: use --set swing_height=VALUE")
-        if head in ("controller", "robot") and rest:
+        if head in ("controller", "robot", "engine") and rest:
             groups[head][rest] = value
         else:
             groups["scenario"][key] = value

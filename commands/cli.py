@@ -19,6 +19,7 @@ from core_controller.robot import BipedDescription
 from experiments.matrix import run_matrix
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Scenario, get_scenario
+from scenarios.engine_settings import PREFIX, SETTINGS, engine_settings
 from scenarios.execute import execute
 from scenarios.files import write_table
 from scenarios.limits import LIMITS, check_run
@@ -55,8 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
         help="override a parameter (repeatable): a scenario key (push.force=3000, obstacle.height=0.05), "
-        "controller.KEY or robot.KEY; `wbos-bench scenarios` lists them. A disturbance's key turns it on in a scenario "
-        "without it; with --scenario all it sets it only in the scenarios that have it",
+        "controller.KEY, robot.KEY or engine.KEY (an engine's own setting); `wbos-bench scenarios` lists them. A disturbance's "
+        "key turns it on in a scenario without it; with --scenario all it sets it only in the scenarios that have it, and with "
+        "--engine all an engine.KEY sets it only in the engine that has it",
     )
     run.add_argument("--workers", type=arguments.positive_int, help="parallel runs (none: one per core)")
     run.add_argument("--resume", action="store_true", help="skip runs whose folders are complete with the same parameters, "
@@ -97,6 +99,7 @@ FIGURES = (
     ("push_peak_excursion", "{:.3f} m"), ("push_peak_velocity", "{:.3f} m/s"), ("steps_to_recover", "{}"), ("recovered", "{}"),
     ("obstacle_placed_at", "{:.3f} s"), ("obstacle_touchdowns", "{}"),
     ("swing_time_on_obstacle_mean", "{:.4f} s"), ("swing_time_off_obstacle_mean", "{:.4f} s"),
+    ("slip_distance", "{:.4f} m"), ("slip_per_step_mean", "{:.5f} m"),
     ("noise_position_amplitude", "{:.4f} rad"), ("noise_velocity_amplitude", "{:.4f} rad/s"),
     ("control_rate", "{:g} Hz"),
     *((f"{column}_{stat}", "{:.1f} us") for column in TIMING_COLUMNS for stat in ("median", "p99")),
@@ -131,13 +134,17 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     robot = override(BipedDescription(), groups["robot"])
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
     engines = resolve_engines(args.engine, skip_missing=False)  # a run of a missing engine is a failed row
+    settings = {e: engine_settings(e, groups["engine"], every_engine=args.engine == "all") for e in engines}
     configs = []
     for name in names:
         base = get_scenario(name)
         scenario = override(base, scenario_assignments(base, groups["scenario"], args.scenario == "all"))
         if args.duration is not None:
             scenario = dataclasses.replace(scenario, duration=args.duration)
-        configs += [RunConfig(e, scenario, seed=seed, dt=args.dt, controller=controller, robot=robot) for seed in args.seed for e in engines]
+        configs += [
+            RunConfig(e, scenario, seed=seed, dt=args.dt, controller=controller, robot=robot, settings=settings[e])
+            for seed in args.seed for e in engines
+        ]
     for config in configs:
         check_run(config)
     return configs
@@ -170,6 +177,8 @@ def command_scenarios(args: argparse.Namespace) -> int:
         {**r, "key": f"{prefix}.{r['key']}"}
         for prefix, obj in (("controller", ControllerParams()), ("robot", BipedDescription()))
         for r in describe(obj)
+    ] + [
+        {**r, "key": f"{PREFIX}{r['key']}", "help": f"{engine}: {r['help']}"} for engine, settings in SETTINGS.items() for r in describe(settings())
     ]
     width = max(len(r["key"]) for r in rows)
     print("\nparameters (`--set KEY=VALUE`; defaults of the base scenario, each scenario's own are in its description):")

@@ -1,4 +1,4 @@
-"""`wbos-bench sweep {push,obstacle,noise,dt}`: the command line of experiments.sweep."""
+"""`wbos-bench sweep {push,obstacle,noise,dt,settings}`: the command line of experiments.sweep."""
 
 from __future__ import annotations
 
@@ -19,12 +19,13 @@ from . import arguments
 
 def register(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter] = argparse.ArgumentDefaultsHelpFormatter) -> None:
     sweep = commands.add_parser(
-        "sweep", help="map the controller's limits: push envelope, obstacle height, noise level, time step", formatter_class=formatter,
+        "sweep", help="map the controller's limits: push envelope, obstacle height, noise level, time step, engine settings", formatter_class=formatter,
         description="Each point is an ordinary run (DIR/runs, DIR/results) tagged with the point and the sweep id; "
         "the derived figures go to DIR/sweeps/<sweep id>.{parquet,csv}.",
     )
     sweep.add_argument("kind", choices=list(KINDS), help="push: largest recovered impulse per direction and gait moment; "
-                       "obstacle, noise: raised until the first fall; dt: real-time factor against divergence")
+                       "obstacle, noise: raised until the first fall; dt: real-time factor against divergence; settings: each engine's own settings, "
+                       "one changed at a time: flat, push and the lateral envelope at mid swing")
     sweep.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
     sweep.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
@@ -37,7 +38,7 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
         help="a scenario, controller.KEY or robot.KEY parameter as for `run`, or the sweep's own sweep.KEY "
         "(push: sweep.directions, sweep.phases, sweep.tolerance, sweep.verify, sweep.first_high, sweep.cap, sweep.swing_allowance; "
-        "obstacle: sweep.heights; noise: sweep.scales; dt: sweep.steps)",
+        "obstacle: sweep.heights; noise: sweep.scales; dt: sweep.steps; settings: those of push and sweep.flat_duration)",
     )
     sweep.add_argument("--seed", type=arguments.non_negative_int, default=0, help="random seed of the sensor noise")
     sweep.add_argument("--dt", type=arguments.positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")

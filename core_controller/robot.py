@@ -64,8 +64,8 @@ class BipedDescription:
     max_torque: float = 300.0
     max_joint_velocity: float = 30.0
     name: str = "passive_foot_biped"
-    # Coulomb friction of the foot; torsional friction torque = coefficient [m] x normal force.
-    foot_friction: float = 1.0
+    # The foot's Coulomb friction is the surface's (docs/design.md §5); its torsional friction
+    # torque = coefficient [m] x normal force.
     # 0.05 m is a foot of ~10 cm across; 0.02 let the torso yaw 0.77 rad in 30 s, 0.05 0.23 rad.
     foot_torsional_friction: float = 0.05
 

@@ -19,7 +19,7 @@ import pandas as pd
 
 from scenarios.files import write_text
 
-from . import envelope, paper, plots
+from . import envelope, paper, plots, settings
 from .seeds import seed_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
 from .folder import ResultsFolder, Run, load
@@ -69,6 +69,8 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("push recovered", lambda r: r.get("recovered"), "{}"),
     ("steps to recover", lambda r: r.get("steps_to_recover"), "{:.0f}"),
     ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),
+    ("slip per step [mm]", lambda r: None if paper.number(r, "slip_per_step_mean") is None else 1000 * paper.number(r, "slip_per_step_mean"), "{:.2f}"),
+    ("slip total [m]", lambda r: r.get("slip_distance"), "{:.3f}"),
 )
 SPEED_COLUMNS: tuple[Column, ...] = (
     ("control rate [Hz]", lambda r: r.get("control_rate"), "{:g}"),
@@ -242,6 +244,18 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
                 Image(plots._png(envelope.survival_curve(table, level), params), f"{sweep_id}: survival per level, raised until the first fall."),
                 Table(envelope.survival_limits(table, level).map(fmt), f"{sweep_id}: the highest level survived and the first that was not"),
             ]
+    for sweep_id, table in sweeps.get("settings", []):
+        flat = ", ".join(f"{d:g}" for d in sorted(set(table["flat_duration"])))
+        blocks += [
+            Table(
+                settings.spread_table(table),
+                f"{sweep_id}: per figure, the engines' spread at their defaults beside each engine's spread over its own settings "
+                f"(one changed at a time; flat runs of {flat} s, push as the push sweep's, envelope at mid swing, 90 and 270 deg): "
+                "low (who) .. high (who): spread",
+            ),
+            Table(settings.largest_moves(table).map(fmt), f"{sweep_id}: the settings that move a figure most from their engine's default (the real-time factor left out: it moves with the machine's load)"),
+            Table(settings.rows_table(table).map(fmt), f"{sweep_id}: every engine and setting"),
+        ]
     for sweep_id, table in sweeps.get("dt", []):
         blocks.append(
             Image(

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 from core_controller.controller import ControllerParams
 from core_controller.robot import BipedDescription
 
 from . import control_rate
 from .definitions import SCENARIOS, Scenario
+from .engine_settings import SETTINGS, default_settings
 from .naming import differences, run_name
 
 
@@ -22,6 +24,7 @@ class RunConfig:
     dt: float = 0.001
     controller: ControllerParams = field(default_factory=ControllerParams)
     robot: BipedDescription = field(default_factory=BipedDescription)
+    settings: Any = None  # the engine's own settings (scenarios.engine_settings); None: its defaults
     tag: str = ""  # tells apart runs of one engine and scenario (sweep points); part of the name
     sweep_id: str | None = None  # part of the name too: two sweeps never share a run folder
     recording: bool = True  # write recording.rrd (an output choice, not a parameter of the run)
@@ -32,6 +35,10 @@ class RunConfig:
         if self.seed < 0:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
         control_rate.substeps(self.controller.rate, self.dt)  # a dt that does not divide the control period is refused here
+        if self.settings is None:
+            object.__setattr__(self, "settings", default_settings(self.engine))
+        elif type(self.settings) is not SETTINGS.get(self.engine):
+            raise ValueError(f"{type(self.settings).__name__} are not settings of engine {self.engine!r}")
 
     @property
     def substeps(self) -> int:
@@ -63,6 +70,7 @@ class RunConfig:
         """Every resolved parameter, enough to reproduce the run."""
         return {
             "engine": self.engine,
+            "engine_settings": dataclasses.asdict(self.settings) if self.settings is not None else {},
             "scenario": dataclasses.asdict(self.scenario),
             "seed": self.seed,
             "dt": self.dt,

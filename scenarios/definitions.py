@@ -92,7 +92,7 @@ class Scenario:
     description: str = param("", "", "what it is")
     duration: float = param(300.0, "s", "simulated time")
     swing_height: float = param(0.2, "m", "alpha of the swing trajectory z = alpha sin(omega_f t)")
-    ground_friction: float = param(1.0, "", "Coulomb friction of ground and boxes")
+    ground_friction: float = param(1.0, "", "Coulomb friction of a foot on the ground or a box: the pair's, on every engine")
     initial_base_velocity: tuple[float, float, float] = param((0.0, 0.0, 0.0), "m/s", "world-frame base velocity at t = 0")
     settle_time: float = param(1.0, "s", "start of the window for the z_CoM band and CoM bounds")
     push: Push | None = nested(lambda: None, "an impulse on the torso (off unless set)")
@@ -120,6 +120,7 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("push", "4.2 N*s on the right side of the torso at t = 20 s (paper: recovers in a few steps)", duration=40.0, push=Push()),
         Scenario("obstacle", "a 3 cm box, unknown to the controller, under a planned landing (paper: steps on it, keeps stepping)", duration=30.0, obstacle=Obstacle()),
         Scenario("noise", "white noise on joint positions (7%) and velocities (10%) (paper: phase space stays bounded)", duration=60.0, noise=SensorNoise()),
+        Scenario("slippery", "stepping in place on ground of friction 0.3, the same pair coefficient on every engine (not in the paper)", duration=30.0, ground_friction=0.3),
     )
 }
 

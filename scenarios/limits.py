@@ -11,7 +11,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from .naming import NOT_PARAMETERS
+from .naming import NOT_PARAMETERS, parameter_key
 from .parameters import flatten
 from .config import RunConfig
 
@@ -93,8 +93,10 @@ LIMITS: dict[str, Range] = {
     **_every(("robot.hip_roll_range", "robot.hip_pitch_range", "robot.knee_range"), Range(-PI, PI, "rad")),
     "robot.max_torque": Range(0, 1e4, "N*m", open_low=True),
     "robot.max_joint_velocity": Range(0, 1000, "rad/s", open_low=True),
-    "robot.foot_friction": Range(0, 5),
     "robot.foot_torsional_friction": Range(0, 0.2, "m"),
+    "engine.contact_timeconst": Range(0, 1, "s", open_low=True),
+    "engine.solver_iterations": Range(1, 10000),
+    "engine.contact_erp": Range(0, 1),
     "sweep.directions": Range(-360, 360, "deg"),
     "sweep.phases": Range(0, 1),
     "sweep.tolerance": Range(0.05, 64, "N*s"),
@@ -103,13 +105,14 @@ LIMITS: dict[str, Range] = {
     "sweep.heights": Range(0, 0.25, "m"),  # 0: no box
     "sweep.scales": Range(0, 10),
     "sweep.steps": Range(1e-5, 0.01, "s"),
+    "sweep.flat_duration": Range(0, 3600, "s", open_low=True),
 }
 
 
 def run_parameters(config: RunConfig) -> dict[str, Any]:
     """Every parameter of a run by the key that sets it (not SWING_HEIGHT_KEY: it follows swing_height)."""
     return {
-        key.removeprefix("scenario."): value
+        parameter_key(key): value
         for key, value in flatten(config.params()).items()
         if key not in NOT_PARAMETERS
     }

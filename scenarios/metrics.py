@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import pinocchio as pin
 
-from core_controller.robot import SIDES
+from core_controller.dynamics import BipedModel
+from core_controller.robot import ACTUATED_JOINTS, SIDES
 
 from .timeseries import TIMING_COLUMNS
 
@@ -59,6 +61,37 @@ def timing_figures(ts: pd.DataFrame) -> dict[str, float]:
         figures[f"{column}_median"] = float(np.median(values))
         figures[f"{column}_p99"] = float(np.percentile(values, 99))
     return figures
+
+
+Q_COLUMNS = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw", *(f"q_{j}" for j in ACTUATED_JOINTS))
+
+
+def slip_figures(ts: pd.DataFrame, model: BipedModel, foot_radius: float) -> dict[str, object]:
+    """How far the stance foot slides while in contact (docs/design.md §7): from one tick to the
+    next that both have it in stance and in contact, the horizontal travel of its sphere's lowest
+    point as a point of the foot, i.e. the centre's travel less R (dtheta x z), what rolling
+    without sliding gives; summed over the run and per stance phase. From the true state."""
+    q, stance = ts[list(Q_COLUMNS)].to_numpy(), ts["stance"].astype(str).to_numpy()
+    zero_v, up = np.zeros(model.nv), np.array([0.0, 0.0, 1.0])
+    phase = np.concatenate([[0], np.cumsum(stance[1:] != stance[:-1])])
+    per_phase: dict[int, float] = {}
+    for side in SIDES:
+        held = (stance == side) & ts[f"contact_{side}"].to_numpy(dtype=bool)
+        rows = np.nonzero(held[:-1] & held[1:])[0]
+        frame, placements = model.foot_frame[side], {}
+        for row in sorted({*rows, *(rows + 1)}):
+            pin.framesForwardKinematics(model.model, model.data, model.to_pinocchio(q[row], zero_v)[0])
+            placements[row] = model.data.oMf[frame].copy()
+        for row in rows:
+            before, after = placements[row], placements[row + 1]
+            rolled = foot_radius * np.cross(pin.log3(after.rotation @ before.rotation.T), up)
+            per_phase[phase[row]] = per_phase.get(phase[row], 0.0) + float(np.hypot(*(after.translation - before.translation - rolled)[:2]))
+    slips = list(per_phase.values())
+    return {
+        "slip_distance": float(sum(slips)),
+        "slip_per_step_mean": float(np.mean(slips)) if slips else float("nan"),
+        "slip_per_step_max": float(max(slips, default=float("nan"))),
+    }
 
 
 def stance_changes(ts: pd.DataFrame) -> np.ndarray:

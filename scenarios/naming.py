@@ -20,12 +20,17 @@ MAX_DIFFERENCE = 64  # characters of the readable part; longer ones are cut and 
 UNSAFE = re.compile(r"[^A-Za-z0-9._,=+-]")
 
 
+def parameter_key(key: str) -> str:
+    """A flattened `params()` key as `--set` takes it: scenario keys bare, engine settings engine.KEY."""
+    return key.removeprefix("scenario.").replace("engine_settings.", "engine.", 1)
+
+
 def differences(params: Mapping[str, Any], defaults: Mapping[str, Any]) -> dict[str, Any]:
     """The parameters (as JSON data, by the key that sets them: scenario keys bare) whose value is
     not the default's; a key the defaults lack counts as different."""
     actual, default = flatten(strict(params)), flatten(strict(defaults))
     return {
-        key.removeprefix("scenario."): value
+        parameter_key(key): value
         for key, value in sorted(actual.items())
         if key not in NOT_PARAMETERS and (key not in default or default[key] != value)
     }
@@ -52,4 +57,4 @@ def run_name(engine: str, scenario: str, sweep_id: str | None, tag: str, changes
     return "__".join(part for part in parts if part)
 
 
-__all__ = ["NOT_PARAMETERS", "difference_text", "differences", "run_name"]
+__all__ = ["NOT_PARAMETERS", "difference_text", "differences", "parameter_key", "run_name"]

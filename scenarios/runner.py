@@ -25,7 +25,7 @@ from core_controller.robot import SIDES
 
 from .config import RunConfig
 from .disturbances import Disturbance, JointNoise, ObstaclePlacer, PushSchedule, Tick
-from .metrics import summarize
+from .metrics import slip_figures, summarize
 from .timeseries import TimeSeries
 
 PACKAGES = ("pin", "wbos-kernel", "mujoco", "pybullet", "dartpy", "drake", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
@@ -93,7 +93,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     backend_type = backend_class(config.engine)
     scenario, model = config.scenario, BipedModel(config.robot)
     hooks = disturbances(config, model)
-    backend = backend_type(config.robot, scenario.world(), config.dt)
+    backend = backend_type(config.robot, scenario.world(), config.dt, **dataclasses.asdict(config.settings))
     try:
         backend.set_state(*initial_state(config, model))
         controller = make_controller(model, config.resolved_controller())
@@ -103,9 +103,9 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     finally:
         backend.close()
     ts = loop.series.frame()
-    friction = min(config.robot.foot_friction, scenario.ground_friction)
     swings = controller.gait.swing_durations
-    figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, friction)
+    figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, scenario.ground_friction)
+    figures |= slip_figures(ts, model, config.robot.foot_radius)
     for hook in hooks:
         figures |= hook.figures(ts, loop.fall_time, swings)
     return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)

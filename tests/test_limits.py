@@ -32,7 +32,7 @@ BAD_RUNS = [
     (["--set", "robot.torso_mass=0"], "robot.torso_mass = 0 is outside [1, 200] kg"),
     (["--set", "robot.foot_radius=0"], "robot.foot_radius = 0 is outside"),
     (["--set", "ground_friction=nan"], "ground_friction must be a finite number"),
-    (["--set", "robot.foot_friction=-1"], "robot.foot_friction = -1 is outside [0, 5]"),
+    (["--set", "robot.foot_torsional_friction=-1"], "robot.foot_torsional_friction = -1 is outside [0, 0.2] m"),
     (["--set", "robot.knee_range=1,0.5"], "LOW < HIGH"),
     (["--set", "controller.rate=nan"], "rate must be a finite number"),
     (["--scenario", "push", "--set", "push.time=20.1"], "recovery window need a run of 40.1 s, not 40 s"),

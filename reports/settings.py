@@ -1,0 +1,91 @@
+"""The settings sweep (`wbos-bench sweep settings`) read back: per figure, how far apart the engines
+are at their defaults beside how far one engine's own settings move it, so that a reader sees
+which differences the engines own and which their knobs."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from experiments.sweep import DEFAULT_SETTING
+
+# figure column -> (label, unit, scale to the unit)
+FIGURES = {
+    "swing_time_mean": ("swing time, flat", "s", 1.0),
+    "com_z_band": ("z_CoM band, flat", "mm", 1000.0),
+    "landing_force_peak": ("landing-force peak, flat", "N", 1.0),
+    "recovered_impulse": ("recovered impulse, mid swing, the smaller of left and right", "N*s", 1.0),
+    "real_time_factor": ("real-time factor, flat", "", 1.0),
+}
+
+
+def _number(value: object) -> float | None:
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else float(value)
+
+
+def _range(values: dict[str, float], scale: float) -> str:
+    if not values:
+        return "n/a"
+    low, high = min(values, key=values.get), max(values, key=values.get)
+    return f"{scale * values[low]:.4g} ({low}) .. {scale * values[high]:.4g} ({high}): {scale * (values[high] - values[low]):.3g}"
+
+
+def spread_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Per figure: the range across engines at their defaults, and per engine the range across its
+    settings (its defaults included), each with who is at either end and the spread."""
+    engines = list(dict.fromkeys(table["engine"]))
+    records = []
+    for column, (label, unit, scale) in FIGURES.items():
+        record = {"figure": f"{label} [{unit}]" if unit else label}
+        defaults = {r["engine"]: _number(r[column]) for _, r in table[table["setting"] == DEFAULT_SETTING].iterrows()}
+        record["across engines, at defaults"] = _range({k: v for k, v in defaults.items() if v is not None}, scale)
+        for engine in engines:
+            rows = table[table["engine"] == engine]
+            values = {r["setting"]: _number(r[column]) for _, r in rows.iterrows()}
+            record[f"{engine}, across its settings"] = _range({k: v for k, v in values.items() if v is not None}, scale)
+        records.append(record)
+    return pd.DataFrame(records)
+
+
+PHYSICAL = tuple(f for f in FIGURES if f != "real_time_factor")  # a real-time factor moves with the machine's load too
+
+
+def largest_moves(table: pd.DataFrame, count: int = 3) -> pd.DataFrame:
+    """The settings that move a figure of the physics (PHYSICAL) most from their engine's default, by relative change."""
+    moves = []
+    for engine, rows in table.groupby("engine", sort=False):
+        base = rows[rows["setting"] == DEFAULT_SETTING]
+        if base.empty:
+            continue
+        for column in PHYSICAL:
+            label, unit, scale = FIGURES[column]
+            default = _number(base[column].iloc[0])
+            for _, row in rows[rows["setting"] != DEFAULT_SETTING].iterrows():
+                value = _number(row[column])
+                if default and value is not None:
+                    moves.append({
+                        "engine": engine, "setting": row["setting"], "figure": label,
+                        "default": f"{scale * default:.4g} {unit}".strip(), "changed": f"{scale * value:.4g} {unit}".strip(),
+                        "change": (value - default) / abs(default),
+                    })
+    frame = pd.DataFrame(moves, columns=["engine", "setting", "figure", "default", "changed", "change"])
+    frame = frame.reindex(frame["change"].abs().sort_values(ascending=False).index).head(count)
+    return frame.assign(change=frame["change"].map("{:+.0%}".format))
+
+
+def rows_table(table: pd.DataFrame) -> pd.DataFrame:
+    """One row per engine and setting, the figures in their units and the outcomes."""
+    columns = {
+        "engine": "engine", "setting": "setting", "flat_fell": "flat fell", "swing_time_mean": "swing [s]", "com_z_band": "z band [mm]",
+        "landing_force_peak": "landing peak [N]", "real_time_factor": "real-time factor", "push_fell": "push fell",
+        "push_recovered": "push recovered", "recovered_impulse_dir90": "envelope 90 deg [N*s]",
+        "recovered_impulse_dir270": "envelope 270 deg [N*s]", "envelope_censored": "censored", "flat_duration": "flat run [s]",
+    }
+    shown = table[[c for c in columns if c in table]].rename(columns=columns)
+    if "z band [mm]" in shown:
+        shown["z band [mm]"] = 1000 * shown["z band [mm]"]
+    return shown
+
+
+__all__ = ["FIGURES", "PHYSICAL", "largest_moves", "rows_table", "spread_table"]
