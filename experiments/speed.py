@@ -25,6 +25,7 @@ from core_controller.kernels import KernelUnavailable, require_kernel
 
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
+from scenarios.engine_settings import adapter_arguments
 from scenarios.runner import initial_state, simulate
 from scenarios.timeseries import Q, TAU, TIMING_COLUMNS
 
@@ -70,7 +71,7 @@ def time_engine_alone(run: RunConfig, ts: pd.DataFrame) -> Loop:
     """The closed loop's torques, each held over its tick's engine steps, up to its last tick; then
     the state against the one the closed loop recorded there."""
     torques, recorded = ts.iloc[:, TAU].to_numpy(), ts.iloc[-1, Q].to_numpy(dtype=float)
-    backend = backend_class(run.engine)(run.robot, run.scenario.world(), run.dt, **dataclasses.asdict(run.settings))
+    backend = backend_class(run.engine)(run.robot, run.scenario.world(), run.dt, **adapter_arguments(run.settings))
     try:
         backend.set_state(*initial_state(run, BipedModel(run.robot)))
         substeps, clock = run.substeps, time.perf_counter

@@ -72,18 +72,24 @@ def owner(key: str) -> str:
 
 def engine_settings(engine: str, assignments: dict[str, str], every_engine: bool = False) -> Any:
     """The settings of `engine` with the --set engine.KEY values that are its own. A key of
-    another engine is an error for a run of one engine; with `every_engine` it is that engine's."""
+    another engine is an error for a run of one engine; with `every_engine` it is that engine's.
+    None for an engine that has no settings dataclass (one registered without any)."""
     own = {}
     for key, text in assignments.items():
         if owner(key) == engine:
             own[key] = text
         elif not every_engine:
             raise ValueError(f"{PREFIX}{key} is a setting of {owner(key)}, not of {engine}")
-    return override(SETTINGS[engine](), own)
+    return override(SETTINGS[engine](), own) if engine in SETTINGS else None
 
 
 def default_settings(engine: str) -> Any:
     return SETTINGS[engine]() if engine in SETTINGS else None
 
 
-__all__ = ["DartSettings", "DrakeSettings", "MujocoSettings", "PREFIX", "PybulletSettings", "SETTINGS", "default_settings", "engine_settings", "owner"]
+def adapter_arguments(settings: Any) -> dict[str, Any]:
+    """The keyword arguments of the engine's adapter that `settings` are."""
+    return dataclasses.asdict(settings) if settings is not None else {}
+
+
+__all__ = ["adapter_arguments", "DartSettings", "DrakeSettings", "MujocoSettings", "PREFIX", "PybulletSettings", "SETTINGS", "default_settings", "engine_settings", "owner"]

@@ -25,6 +25,7 @@ from core_controller.robot import SIDES
 
 from .config import RunConfig
 from .disturbances import Disturbance, JointNoise, ObstaclePlacer, PushSchedule, Tick
+from .engine_settings import adapter_arguments
 from .metrics import slip_figures, summarize
 from .timeseries import TimeSeries
 
@@ -93,7 +94,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     backend_type = backend_class(config.engine)
     scenario, model = config.scenario, BipedModel(config.robot)
     hooks = disturbances(config, model)
-    backend = backend_type(config.robot, scenario.world(), config.dt, **dataclasses.asdict(config.settings))
+    backend = backend_type(config.robot, scenario.world(), config.dt, **adapter_arguments(config.settings))
     try:
         backend.set_state(*initial_state(config, model))
         controller = make_controller(model, config.resolved_controller())

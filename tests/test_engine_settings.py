@@ -14,7 +14,7 @@ from backends import ENGINES, backend_class
 from commands.cli import main
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS
-from scenarios.engine_settings import SETTINGS, engine_settings
+from scenarios.engine_settings import SETTINGS, adapter_arguments, engine_settings
 
 
 @pytest.mark.parametrize("engine", sorted(ENGINES))
@@ -50,7 +50,7 @@ def test_a_changed_setting_reaches_the_engine_and_names_the_run(engine, tmp_path
 
 
 def backend_settings(config: RunConfig) -> dict[str, object]:
-    backend = backend_class(config.engine)(config.robot, config.scenario.world(), config.dt, **dataclasses.asdict(config.settings))
+    backend = backend_class(config.engine)(config.robot, config.scenario.world(), config.dt, **adapter_arguments(config.settings))
     try:
         return backend.settings()
     finally:

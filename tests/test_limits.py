@@ -7,10 +7,11 @@ import dataclasses
 
 import pytest
 
+from backends import ENGINES
 from commands.cli import main
 from experiments.sweep import KINDS
 from scenarios.config import RunConfig
-from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
+from scenarios.definitions import SCENARIOS, Obstacle, Push, SensorNoise, get_scenario
 from scenarios.limits import LIMITS, run_parameters
 
 BAD_RUNS = [
@@ -77,7 +78,7 @@ def test_a_bad_sweep_value_is_refused_with_exit_2_and_nothing_written(tmp_path, 
 def test_every_numeric_parameter_has_a_range_and_every_range_a_parameter():
     scenario = dataclasses.replace(get_scenario("flat"), push=Push(swing_phase=0.5), obstacle=Obstacle(), noise=SensorNoise())
     numeric = {
-        key for key, value in run_parameters(RunConfig("mujoco", scenario)).items()
+        key for engine in ENGINES for key, value in run_parameters(RunConfig(engine, scenario)).items()
         if isinstance(value, (int, float, tuple)) and not isinstance(value, bool)
     }
     swept = {f"sweep.{f.name}" for kind in KINDS.values() for f in dataclasses.fields(kind.params)}
@@ -90,7 +91,7 @@ def test_the_defaults_and_the_sweeps_defaults_pass(tmp_path):
         from experiments.sweep import plan
 
         plan(kind, ["mujoco"], parse_assignments([]))
-    for name in ("flat", "swing_high", "push", "obstacle", "noise"):
+    for name in SCENARIOS:
         from scenarios.limits import check_run
 
         check_run(RunConfig("mujoco", get_scenario(name)))
