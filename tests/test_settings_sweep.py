@@ -8,8 +8,12 @@ import pandas as pd
 import pytest
 
 from commands.arguments import parse_assignments
-from experiments.sweep import ALTERNATIVES, DEFAULT_SETTING, SettingSearch, plan
+from experiments.sweep import ALTERNATIVES, DEFAULT_SETTING, SWEEPS, SettingSearch, plan
+from reports.document import Table
+from reports.plots import PlotParams
+from reports.report import sweep_blocks
 from reports.settings import largest_moves, spread_table
+from scenarios.files import write_table
 from scenarios.engine_settings import SETTINGS
 
 
@@ -46,7 +50,7 @@ def summaries_of(search: SettingSearch, figures: dict[str, float], threshold: fl
             })
 
 
-def test_rows_and_spreads_from_the_runs():
+def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
     _, searches = plan("settings", ["mujoco", "pybullet"], parse_assignments(["sweep.tolerance=1"]), sweep_id="t")
     for i, search in enumerate(searches):
         moved = search.setting == "contact_timeconst=0.002"  # the one that moves the landing peak
@@ -61,3 +65,8 @@ def test_rows_and_spreads_from_the_runs():
     assert "(mujoco)" in spread.loc["recovered impulse, mid swing, the smaller of left and right [N*s]", "across engines, at defaults"]
     top = largest_moves(table, 1).iloc[0]
     assert (top["engine"], top["setting"], top["figure"]) == ("mujoco", "contact_timeconst=0.002", "landing-force peak, flat")
+    table.insert(0, "sweep_id", "engine-settings-t")
+    write_table(table, tmp_path / SWEEPS / "engine-settings-t")
+    captions = [b.caption for b in sweep_blocks(tmp_path, PlotParams()) if isinstance(b, Table)]
+    assert any("spread at their defaults beside each engine's spread over its own settings (one changed at a time; flat runs of 20 s" in c for c in captions)
+    assert any("move a figure most" in c for c in captions) and any("every engine and setting" in c for c in captions)
