@@ -1,5 +1,6 @@
-"""What one run is: engine, scenario, seed, step, controller and robot, and every parameter it
-resolves to (`params()`, recorded with the run and compared with the defaults for its name)."""
+"""What one run is: engine and its settings, scenario, seed, step, controller and robot, and every
+parameter it resolves to (`params()`, recorded with the run and compared with the defaults for its
+name)."""
 
 from __future__ import annotations
 

@@ -22,7 +22,9 @@ UNSAFE = re.compile(r"[^A-Za-z0-9._,=+-]")
 
 def parameter_key(key: str) -> str:
     """A flattened `params()` key as `--set` takes it: scenario keys bare, engine settings engine.KEY."""
-    return key.removeprefix("scenario.").replace("engine_settings.", "engine.", 1)
+    if key.startswith("engine_settings."):
+        return "engine." + key.removeprefix("engine_settings.")
+    return key.removeprefix("scenario.")
 
 
 def differences(params: Mapping[str, Any], defaults: Mapping[str, Any]) -> dict[str, Any]:
