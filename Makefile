@@ -36,7 +36,7 @@ speed: $(STAMP)
 
 # Where the controller stops coping (about 40 minutes on 2 cores with four engines): the push envelope for the paper's
 # controller and for the option that widens it, obstacle height, noise level, time step; each engine's
-# own settings one at a time (about 30 minutes more); then the report, which shows every sweep in OUT/sweeps.
+# own settings one at a time (382 runs, 16 minutes more); then the report, which shows every sweep in OUT/sweeps.
 sweep: $(STAMP)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id reference --out $(OUT)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)

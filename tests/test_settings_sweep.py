@@ -13,6 +13,7 @@ from reports.document import Table
 from reports.plots import PlotParams
 from reports.report import sweep_blocks
 from reports.settings import largest_moves, spread_table
+from scenarios.engine_settings import SETTINGS
 from scenarios.files import write_table
 from scenarios.engine_settings import SETTINGS
 
@@ -70,3 +71,12 @@ def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
     captions = [b.caption for b in sweep_blocks(tmp_path, PlotParams()) if isinstance(b, Table)]
     assert any("spread at their defaults beside each engine's spread over its own settings (one changed at a time; flat runs of 20 s" in c for c in captions)
     assert any("move a figure most" in c for c in captions) and any("every engine and setting" in c for c in captions)
+
+
+def test_other_sweeps_take_engine_settings_as_runs_do():
+    _, searches = plan("dt", ["mujoco"], parse_assignments(["engine.cone=elliptic", "sweep.steps=0.001"]), sweep_id="t")
+    assert searches[0].configs[0].settings.cone == "elliptic"
+    _, searches = plan("dt", ["mujoco", "dart"], parse_assignments(["engine.cone=elliptic", "sweep.steps=0.001"]), sweep_id="t")
+    assert [s.configs[0].settings == SETTINGS[e]() for s, e in zip(searches, ("mujoco", "dart"))] == [False, True]
+    with pytest.raises(ValueError, match="engine.cone is a setting of mujoco, not of dart"):
+        plan("dt", ["dart"], parse_assignments(["engine.cone=elliptic"]), sweep_id="t")
