@@ -17,6 +17,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 from core_controller.controller import ControllerParams
 from experiments.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
 from scenarios.definitions import SWING_HEIGHT_KEY
+from scenarios.engine_settings import PREFIX, default_settings
 from scenarios.parameters import flatten
 from scenarios.style import engine_color_hex
 
@@ -48,9 +49,9 @@ def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
 
 
 def controller_variant(out: Path, sweep_id: str) -> str:
-    """The controller options a sweep ran with, as `--set` keys that differ from the defaults
-    (the paper's configuration): read from the sweep's rows in DIR/results.parquet. Keys this
-    version does not know (results of an older one) are listed too."""
+    """The controller options and engine settings a sweep ran with, as `--set` keys that differ from
+    the defaults (the paper's configuration, each engine's own): read from the sweep's rows in
+    DIR/results.parquet. Keys this version does not know (results of an older one) are listed too."""
     try:
         rows = pd.read_parquet(out / "results.parquet", columns=["sweep_id", "params_json"])
     except (OSError, ValueError, KeyError):
@@ -61,7 +62,11 @@ def controller_variant(out: Path, sweep_id: str) -> str:
     used = _leaves(json.loads(rows["params_json"].iloc[0]).get("controller") or {})
     defaults = _leaves(dataclasses.asdict(ControllerParams()))
     changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and f"controller.{k}" != SWING_HEIGHT_KEY]
-    return ", ".join(changed) or "reference (the paper's configuration)"
+    for params in map(json.loads, dict.fromkeys(rows["params_json"])):
+        engine, own = params.get("engine"), default_settings(params.get("engine"))
+        own = _leaves(dataclasses.asdict(own)) if own is not None else {}
+        changed += [f"{PREFIX}{k}={v} ({engine})" for k, v in _leaves(params.get("engine_settings") or {}).items() if own.get(k) != v]
+    return ", ".join(dict.fromkeys(changed)) or "reference (the paper's configuration)"
 
 
 def _leaves(tree: dict) -> dict[str, str]:

@@ -228,12 +228,12 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
         blocks += [
             Image(
                 plots._png(envelope.push_envelope(table), params),
-                f"{sweep_id} (controller: {variant}): the largest impulse recovered per push direction and moment of the swing, "
+                f"{sweep_id} (options: {variant}): the largest impulse recovered per push direction and moment of the swing, "
                 "engines overlaid; hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
             ),
             Table(
                 envelope.envelope_table(table).map(fmt),
-                f"{sweep_id} (controller: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
+                f"{sweep_id} (options: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
             ),
         ]
     if len(sweeps.get("push", [])) > 1:
