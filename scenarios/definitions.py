@@ -69,8 +69,8 @@ class Obstacle:
         if self.length <= 0 or self.width <= 0 or self.time < 0:
             raise ValueError("obstacle.length and obstacle.width must be > 0 m, obstacle.time >= 0 s")
 
-    def box(self, x: float, y: float) -> Box:
-        return Box(center=(x, y, self.height / 2), size=(self.length, self.width, self.height))
+    def box(self, x: float, y: float, friction: float = 1.0) -> Box:
+        return Box(center=(x, y, self.height / 2), size=(self.length, self.width, self.height), friction=friction)
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ class Scenario:
     description: str = param("", "", "what it is")
     duration: float = param(300.0, "s", "simulated time")
     swing_height: float = param(0.2, "m", "alpha of the swing trajectory z = alpha sin(omega_f t)")
-    ground_friction: float = param(1.0, "", "Coulomb friction of a foot on the ground or a box: the pair's, on every engine")
+    ground_friction: float = param(1.0, "", "Coulomb friction of a foot on the ground or the obstacle's box: the pair's, on every engine")
     initial_base_velocity: tuple[float, float, float] = param((0.0, 0.0, 0.0), "m/s", "world-frame base velocity at t = 0")
     settle_time: float = param(1.0, "s", "start of the window for the z_CoM band and CoM bounds")
     push: Push | None = nested(lambda: None, "an impulse on the torso (off unless set)")
@@ -106,9 +106,9 @@ class Scenario:
             raise ValueError("swing_height must be > 0 m, ground_friction >= 0, settle_time >= 0 s")
 
     def world(self) -> World:
-        boxes = (self.obstacle.box(*HIDDEN),) if self.obstacle and self.obstacle.at_next_landing else ()
+        boxes = (self.obstacle.box(*HIDDEN, self.ground_friction),) if self.obstacle and self.obstacle.at_next_landing else ()
         if self.obstacle and not self.obstacle.at_next_landing:
-            boxes = (self.obstacle.box(self.obstacle.x, self.obstacle.y),)
+            boxes = (self.obstacle.box(self.obstacle.x, self.obstacle.y, self.ground_friction),)
         return World(boxes=boxes, ground_friction=self.ground_friction)
 
 

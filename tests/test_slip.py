@@ -3,6 +3,8 @@ and the `slippery` scenario is the flat one on ground of friction 0.3."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pinocchio as pin
@@ -54,3 +56,5 @@ def test_slippery_is_flat_on_ground_of_friction_0_3():
     slippery, flat = SCENARIOS["slippery"], SCENARIOS["flat"]
     assert slippery.ground_friction == 0.3 and slippery.world().ground_friction == 0.3
     assert (slippery.push, slippery.obstacle, slippery.noise, slippery.swing_height) == (None, None, None, flat.swing_height)
+    with_box = dataclasses.replace(slippery, obstacle=SCENARIOS["obstacle"].obstacle)
+    assert [box.friction for box in with_box.world().boxes] == [0.3]  # the obstacle's box is as slippery as the ground
