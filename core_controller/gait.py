@@ -31,10 +31,18 @@ class SwingParams:
     # The paper's alpha*omega_f*cos(omega_f t) as a velocity reference asks for 6 m/s at lift-off
     # and makes the stance GRF pull on the ground; off by default, the PD tracks position only.
     velocity_feedforward: bool = False
+    # Stepping down, not in the paper: a swing that has not touched down `step_down_after` seconds
+    # after lift-off keeps reaching down at `step_down_speed`. The descent's clamp is relative to
+    # the lift-off height, so a foot leaving a 5 cm box held its reference just at the ground beyond
+    # it, hovered, and the robot tipped forward and ran away. 0 is off, the paper's swing.
+    step_down_speed: float = 0.0  # [m/s]
+    step_down_after: float = 0.25  # [s], after the flat ground's swing (0.22 s)
 
     def __post_init__(self) -> None:
         if self.height <= 0 or self.omega <= 0 or self.min_swing_time < 0 or self.touchdown_depth < 0:
             raise ValueError("swing: height and omega must be > 0, min_swing_time and touchdown_depth >= 0")
+        if self.step_down_speed < 0 or self.step_down_after < 0:
+            raise ValueError("swing: step_down_speed and step_down_after must be >= 0")
 
     @property
     def nominal_duration(self) -> float:
@@ -52,6 +60,8 @@ def swing_reference(t: float, liftoff: np.ndarray, target_xy: np.ndarray, p: Swi
     lift = p.height * math.sin(phase)
     clamped = lift < -p.touchdown_depth
     pos[2] = liftoff[2] + (-p.touchdown_depth if clamped else lift)
+    if p.step_down_speed and t > p.step_down_after:
+        pos[2] -= p.step_down_speed * (t - p.step_down_after)
     vel = np.zeros(3)
     vel[:2] = blend_rate * (target_xy - liftoff[:2])
     if p.velocity_feedforward and t < 1.5 * T and not clamped:

@@ -72,6 +72,8 @@ LIMITS: dict[str, Range] = {
     "controller.swing.omega": Range(0, 200, "rad/s", open_low=True),
     "controller.swing.min_swing_time": Range(0, 1, "s"),
     "controller.swing.touchdown_depth": Range(0, 0.5, "m"),
+    "controller.swing.step_down_speed": Range(0, 5, "m/s"),
+    "controller.swing.step_down_after": Range(0, 2, "s"),
     "controller.planner.step_width": Range(0, 0.5, "m"),
     "controller.planner.max_reach": Range(0, 2, "m", open_low=True),
     "controller.planner.gravity": Range(1, 20, "m/s^2"),

@@ -1,4 +1,4 @@
-"""Foot placement planner: capture point plus step width, clamped to the reachable set."""
+"""Foot placement planner: capture point plus step width, clamped to the reachable set; the swing's step-down."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from core_controller.gait import SwingParams, swing_reference
 from core_controller.planner import PlannerParams, StrideVelocity, capture_point, clamp_to_reach, foot_target
 
 G = 9.81
@@ -72,3 +73,15 @@ def test_hip_centred_reach_steps_further_than_the_paper_planner():
     assert clamp_to_reach(far_left, hip, 0.0, 0.88)[1] > clamp_to_reach(far_left, torso, 0.0, 0.88)[1] + 0.09
     with pytest.raises(ValueError, match="reach_origin"):
         PlannerParams(reach_origin="knee")
+
+
+def test_step_down_keeps_reaching_down_after_its_time_and_is_off_by_default():
+    liftoff, target = np.array([0.0, 0.1, 0.05]), np.array([0.02, 0.1])
+    paper, stepping = SwingParams(), SwingParams(step_down_speed=0.3, step_down_after=0.25)
+    for t in (0.05, 0.15, 0.25):  # before its time, the same swing
+        assert swing_reference(t, liftoff, target, stepping).pos[2] == swing_reference(t, liftoff, target, paper).pos[2]
+    held = swing_reference(0.35, liftoff, target, paper).pos[2]
+    assert held == pytest.approx(0.05 - paper.touchdown_depth)  # the paper's swing holds its clamp
+    assert swing_reference(0.35, liftoff, target, stepping).pos[2] == pytest.approx(held - 0.3 * 0.1)
+    with pytest.raises(ValueError, match="step_down"):
+        SwingParams(step_down_speed=-1.0)

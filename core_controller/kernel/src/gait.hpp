@@ -28,6 +28,7 @@ inline SwingReference swing_reference(double t, const Vector3& liftoff, const Ei
   const double lift = p.height * std::sin(phase);
   const bool clamped = lift < -p.touchdown_depth;
   ref.pos[2] = liftoff[2] + (clamped ? -p.touchdown_depth : lift);
+  if (p.step_down_speed != 0.0 && t > p.step_down_after) ref.pos[2] -= p.step_down_speed * (t - p.step_down_after);
   ref.vel.head<2>() = blend_rate * (target_xy - liftoff.head<2>());
   ref.vel[2] = p.velocity_feedforward && t < 1.5 * T && !clamped ? p.height * p.omega * std::cos(phase) : 0.0;
   return ref;
