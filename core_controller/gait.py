@@ -37,12 +37,16 @@ class SwingParams:
     # it, hovered, and the robot tipped forward and ran away. 0 is off, the paper's swing.
     step_down_speed: float = 0.0  # [m/s]
     step_down_after: float = 0.25  # [s], after the flat ground's swing (0.22 s)
+    # Not in the paper: x, y start towards the target this long after lift-off, so that the foot
+    # rises before it moves on. Moving at once, a foot lifting off just before a 5 cm box ran into
+    # its face (DART, Drake). 0 is the paper's swing.
+    step_delay: float = 0.0  # [s]
 
     def __post_init__(self) -> None:
         if self.height <= 0 or self.omega <= 0 or self.min_swing_time < 0 or self.touchdown_depth < 0:
             raise ValueError("swing: height and omega must be > 0, min_swing_time and touchdown_depth >= 0")
-        if self.step_down_speed < 0 or self.step_down_after < 0:
-            raise ValueError("swing: step_down_speed and step_down_after must be >= 0")
+        if self.step_down_speed < 0 or self.step_down_after < 0 or self.step_delay < 0:
+            raise ValueError("swing: step_down_speed, step_down_after and step_delay must be >= 0")
 
     @property
     def nominal_duration(self) -> float:
@@ -52,7 +56,7 @@ class SwingParams:
 def swing_reference(t: float, liftoff: np.ndarray, target_xy: np.ndarray, p: SwingParams) -> Reference:
     """Swing foot reference t seconds after lift-off from point `liftoff` (x, y, z)."""
     T = p.nominal_duration
-    s = min(t / T, 1.0)
+    s = min(max(t - p.step_delay, 0.0) / T, 1.0)
     blend, blend_rate = 0.5 * (1 - math.cos(math.pi * s)), (0.5 * math.pi / T * math.sin(math.pi * s) if s < 1 else 0.0)
     phase = p.omega * min(t, 1.5 * T)  # descend until -alpha, then hold: touchdown ends the swing
     pos = np.empty(3)

@@ -74,6 +74,7 @@ LIMITS: dict[str, Range] = {
     "controller.swing.touchdown_depth": Range(0, 0.5, "m"),
     "controller.swing.step_down_speed": Range(0, 5, "m/s"),
     "controller.swing.step_down_after": Range(0, 2, "s"),
+    "controller.swing.step_delay": Range(0, 0.5, "s"),
     "controller.planner.step_width": Range(0, 0.5, "m"),
     "controller.planner.max_reach": Range(0, 2, "m", open_low=True),
     "controller.planner.gravity": Range(1, 20, "m/s^2"),

@@ -85,3 +85,13 @@ def test_step_down_keeps_reaching_down_after_its_time_and_is_off_by_default():
     assert swing_reference(0.35, liftoff, target, stepping).pos[2] == pytest.approx(held - 0.3 * 0.1)
     with pytest.raises(ValueError, match="step_down"):
         SwingParams(step_down_speed=-1.0)
+
+
+def test_a_step_delay_lifts_the_foot_before_it_moves_towards_the_target():
+    liftoff, target = np.array([0.0, 0.1, 0.02]), np.array([0.1, 0.1])
+    delayed, paper = SwingParams(step_delay=0.03), SwingParams()
+    early = swing_reference(0.03, liftoff, target, delayed)
+    assert early.pos[0] == 0.0 and early.vel[0] == 0.0  # risen, not moved
+    assert early.pos[2] == swing_reference(0.03, liftoff, target, paper).pos[2]
+    assert swing_reference(0.03 + 0.5 * paper.nominal_duration, liftoff, target, delayed).pos[0] == pytest.approx(0.05)  # halfway, late
+    assert swing_reference(0.2, liftoff, target, delayed).pos[0] == pytest.approx(0.1)

@@ -19,7 +19,7 @@ struct SwingReference {
 
 inline SwingReference swing_reference(double t, const Vector3& liftoff, const Eigen::Vector2d& target_xy, const SwingParams& p) {
   const double T = p.nominal_duration();
-  const double s = std::min(t / T, 1.0);
+  const double s = std::min(std::max(t - p.step_delay, 0.0) / T, 1.0);
   const double blend = 0.5 * (1 - std::cos(M_PI * s));
   const double blend_rate = s < 1 ? 0.5 * M_PI / T * std::sin(M_PI * s) : 0.0;
   const double phase = p.omega * std::min(t, 1.5 * T);  // descend until -alpha, then hold

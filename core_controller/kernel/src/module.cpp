@@ -26,7 +26,8 @@ NB_MODULE(wbos_kernel, m) {
       .def_rw("touchdown_depth", &SwingParams::touchdown_depth)
       .def_rw("velocity_feedforward", &SwingParams::velocity_feedforward)
       .def_rw("step_down_speed", &SwingParams::step_down_speed)
-      .def_rw("step_down_after", &SwingParams::step_down_after);
+      .def_rw("step_down_after", &SwingParams::step_down_after)
+      .def_rw("step_delay", &SwingParams::step_delay);
   nb::class_<PlannerParams>(m, "PlannerParams")
       .def(nb::init<>())
       .def_rw("step_width", &PlannerParams::step_width)

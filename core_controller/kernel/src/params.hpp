@@ -14,7 +14,7 @@ struct Gains {
 struct SwingParams {
   double height = 0.0, omega = 0.0, min_swing_time = 0.0, touchdown_depth = 0.0;
   bool velocity_feedforward = false;
-  double step_down_speed = 0.0, step_down_after = 0.0;
+  double step_down_speed = 0.0, step_down_after = 0.0, step_delay = 0.0;
   double nominal_duration() const;
 };
 
