@@ -5,8 +5,15 @@ free joint reports the body (= URDF root) frame pose, quaternion wxyz, linear ve
 frame and angular velocity in the BODY frame. Static links are kept (fusestatic off) so the feet
 stay bodies of their own. Feet use condim 4: sliding plus torsional friction (the passive foot's
 yaw friction), no rolling friction (that would be an ankle torque). Feet do not collide with each
-other, as in the other engines. Integrator: implicitfast. Torques go through qfrc_applied;
-xfrc_applied persists, so it is zeroed after a step that had a force.
+other, as in the other engines. Integrator (default implicitfast), friction cone (default
+pyramidal) and the foot contact's time constant are the adapter's keyword arguments (the run's
+engine settings). Torques go through qfrc_applied; xfrc_applied persists, so it is zeroed after a
+step that had a force.
+
+Friction (docs/design.md §5): MuJoCo takes the larger of two geoms' coefficients, unless one geom
+has the higher `priority`, whose parameters the contact then takes alone. The ground and the boxes
+have priority 1: a foot's contact gets exactly the surface's sliding friction, the robot's
+torsional friction (carried by the surfaces for that reason) and the foot's time constant.
 """
 
 from __future__ import annotations
@@ -16,9 +23,14 @@ import numpy as np
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, SimulationDiverged, World, as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotation_from_xyzw
+from .base import Backend, FootContact, SimulationDiverged, World, as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotate_into_base, rotation_from_xyzw
 
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
+
+
+def _name(value: object) -> str:
+    """mjINT_RK4 -> rk4: the setting's own spelling."""
+    return value.name.partition("_")[2].lower()
 
 
 class MujocoBackend(Backend):
@@ -31,7 +43,8 @@ class MujocoBackend(Backend):
         world: World,
         dt: float,
         integrator: str = "implicitfast",
-        contact_timeconst: float = 0.004,
+        cone: str = "pyramidal",
+        contact_timeconst: float = 0.012,
     ):
         super().__init__(robot, world, dt)
         compiler = '<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>'
@@ -39,24 +52,25 @@ class MujocoBackend(Backend):
         spec.body("torso").add_freejoint(name="root")
         spec.option.timestep = dt
         spec.option.gravity = [0.0, 0.0, -world.gravity]
-        self.integrator = integrator
+        # MuJoCo's default soft contact (solref 0.02 s) acts as a trampoline under a point foot: the
+        # landing foot sinks 5 mm and is pushed back over ~50 ms, launching the robot. 0.012 s is
+        # what the feet had before the surfaces' priority: the mean of the foot's 0.004 s and the
+        # ground's default 0.02 s, MuJoCo's mixing of two geoms' solref. MuJoCo's floor is 2 dt.
         self.contact_timeconst = max(contact_timeconst, 2 * dt)
         spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+        spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{cone.upper()}")
         for side in SIDES:
             for geom in spec.body(foot_link(side)).geoms:
                 geom.condim = 4
-                geom.friction = [robot.foot_friction, robot.foot_torsional_friction, 0.0]
+                geom.friction = [0.0, 0.0, 0.0]  # the surfaces' (their priority)
                 geom.contype, geom.conaffinity = ROBOT_GEOM, 0
-                # MuJoCo's default soft contact (solref 0.02 s) acts as a trampoline under a point foot:
-                # the landing foot sinks 5 mm and is pushed back over ~50 ms, launching the robot.
-                geom.solref = [max(contact_timeconst, 2 * dt), 1.0]
         ground = spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], name="ground")
-        self._static(ground, world.ground_friction)
+        self._surface(ground, world.ground_friction)
         for i, box in enumerate(world.boxes):
             geom = spec.worldbody.add_geom(
                 type=mujoco.mjtGeom.mjGEOM_BOX, name=f"box{i}", pos=list(box.center), size=[s / 2 for s in box.size]
             )
-            self._static(geom, box.friction)
+            self._surface(geom, box.friction)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -76,11 +90,13 @@ class MujocoBackend(Backend):
         self._bad_acceleration = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live, read after each step
         mujoco.mj_forward(m, d)
 
-    @staticmethod
-    def _static(geom: object, friction: float) -> None:
+    def _surface(self, geom: object, friction: float) -> None:
+        """A world geom whose contact with a foot has exactly `friction`, the robot's torsional friction
+        and the contact time constant: its priority is the higher, so the contact takes its parameters."""
         geom.contype, geom.conaffinity = WORLD_GEOM, ROBOT_GEOM
-        geom.condim = 4
-        geom.friction = [friction, 0.0, 0.0]
+        geom.condim, geom.priority = 4, 1
+        geom.friction = [friction, self.robot.foot_torsional_friction, 0.0]
+        geom.solref = [self.contact_timeconst, 1.0]
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         d = self.data
@@ -93,7 +109,7 @@ class MujocoBackend(Backend):
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         q, v = self._qpos_view[self._q_from], self._qvel_view[self._v_from]
-        v[:3] = rotation_from_xyzw(q[3:7]).T @ v[:3]  # the free joint's world linear velocity, in the base frame
+        rotate_into_base(q[3:7], v[:3])  # the free joint's linear velocity is in the world frame
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
@@ -118,25 +134,31 @@ class MujocoBackend(Backend):
 
     def contacts(self) -> dict[str, FootContact]:
         m, d = self.model, self.data
-        out = {side: FootContact() for side in SIDES}
         wrench, geom_side = self._wrench, self._geom_side
         found = d.contact  # one wrapper for all contacts; its fields are arrays over them
         geoms, frames, points = found.geom, found.frame, found.pos
+        sums: dict[str, list[float]] = {}  # per foot: normal force, force x, y, z (floats: numpy on 3-vectors costs more)
+        point: dict[str, np.ndarray] = {}
         for i in range(d.ncon):
-            side2 = geom_side.get(geoms[i, 1])
-            side = geom_side.get(geoms[i, 0]) or side2
+            geom1, geom2 = geoms[i].tolist()
+            side2 = geom_side.get(geom2)
+            side = geom_side.get(geom1) or side2
             if side is None:
                 continue
             mujoco.mj_contactForce(m, d, i, wrench)
-            force = frames[i].reshape(3, 3).T @ wrench[:3]
-            if side2 != side:  # the contact force acts on geom2 along the normal from geom1 to geom2
-                force = -force
-            foot = out[side]
-            foot.in_contact = True
-            foot.normal_force += float(wrench[0])
-            foot.force = foot.force + force
-            foot.point = points[i].copy()
-        return out
+            normal, t1, t2 = wrench[:3].tolist()
+            f = frames[i].tolist()  # rows: the normal (from geom1 to geom2) and the two tangents, world frame
+            # The contact force acts on geom2: on the foot when the foot is geom2, else its opposite.
+            sign = 1.0 if side2 == side else -1.0
+            total = sums.setdefault(side, [0.0, 0.0, 0.0, 0.0])
+            total[0] += normal
+            for axis in range(3):
+                total[axis + 1] += sign * (normal * f[axis] + t1 * f[3 + axis] + t2 * f[6 + axis])
+            point[side] = points[i].copy()
+        return {
+            side: FootContact(True, sums[side][0], np.array(sums[side][1:]), point[side]) if side in sums else FootContact()
+            for side in SIDES
+        }
 
     def move_box(self, index: int, center: np.ndarray) -> None:
         # A world-body geom: its pose is geom_pos itself, read again at the next step.
@@ -147,7 +169,11 @@ class MujocoBackend(Backend):
         return mujoco.__version__
 
     def settings(self) -> dict[str, object]:
-        return {"dt": self.dt, "integrator": self.integrator, "solver": "Newton", "cone": "pyramidal", "foot_condim": 4, "foot_solref": [self.contact_timeconst, 1.0]}
+        return {
+            "dt": self.dt, "integrator": _name(mujoco.mjtIntegrator(self.model.opt.integrator)), "solver": "Newton",
+            "cone": _name(mujoco.mjtCone(self.model.opt.cone)), "foot_condim": 4,
+            "contact_solref": [self.contact_timeconst, 1.0], "friction": "the surface's (surfaces have the higher priority)",
+        }
 
     def _to_pinocchio_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """Engine dof indices in Pinocchio's order (base, then ACTUATED_JOINTS), and the base map T."""

@@ -18,14 +18,18 @@ cleared by PyBullet after every step, so `apply_force` stores them until the nex
 
 Contact: only the feet have collision shapes; self-collision is off (PyBullet's default), so the
 feet do not touch each other. Contact is rigid (constraint-based, no penetration model), so landing
-impacts show as short force peaks. Bullet combines the two bodies' coefficients: sliding friction
-is the PRODUCT of foot and ground friction (MuJoCo takes the maximum; they agree at 1.0), spinning
-friction is foot_spin * ground_friction + ground_spin * foot_friction with ground_spin = 0. The
-spinning friction is a torsional constraint about the contact normal bounded by coefficient [m] x
-normal force (checked: a sphere starts to spin at 0.05 x N): the passive foot's yaw friction.
-Rolling friction is 0 (it would be an ankle torque). `contacts()` reads the contact points of the
-last stepSimulation (none before the first step). Solver: PyBullet's defaults (sequential impulse,
-50 iterations, no restitution), unchanged: the closed loop walks with them.
+impacts show as short force peaks. Friction (docs/design.md §5): Bullet combines the two bodies'
+coefficients, sliding friction as their PRODUCT, spinning friction as foot_spin x surface_friction
++ surface_spin x foot_friction; so the feet get sliding friction 1 and spinning friction 0, and each
+surface its own sliding friction and the robot's spinning friction: the pair has exactly the
+surface's sliding friction and the robot's torsional friction. The spinning friction is a torsional
+constraint about the contact normal bounded by coefficient [m] x normal force (checked: a sphere
+starts to spin at 0.05 x N): the passive foot's yaw friction. Rolling friction is 0 (it would be an
+ankle torque). `contacts()` reads the contact points of the last stepSimulation (none before the
+first step). Solver: sequential impulse, no restitution; its iterations (PyBullet's default 50)
+and contact ERP (PyBullet's contactERP, default 0.08: found by setting it and comparing the time
+series bit for bit; the share of a contact's penetration corrected per step; the plain `erp` acts
+on joints only, not on contacts) are the adapter's keyword arguments (the run's engine settings).
 """
 
 from __future__ import annotations
@@ -100,10 +104,12 @@ class PybulletBackend(Backend):
     name = "pybullet"
     package = "pybullet"
 
-    def __init__(self, robot: BipedDescription, world: World, dt: float):
+    def __init__(self, robot: BipedDescription, world: World, dt: float, solver_iterations: int = 50, contact_erp: float = 0.08):
         super().__init__(robot, world, dt)
         self._client = c = p.connect(p.DIRECT)
+        self.contact_erp = contact_erp
         p.setTimeStep(dt, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=solver_iterations, contactERP=contact_erp, physicsClientId=c)
         p.setGravity(0.0, 0.0, -world.gravity, physicsClientId=c)
         urdf = write_urdf(robot)
         self._body = b = p.loadURDF(str(urdf), useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
@@ -121,6 +127,7 @@ class PybulletBackend(Backend):
         self._com_local_quat = [np.array(info[4]) for info in dynamics]
         self._com_local_R_T = [rotation_from_xyzw(quat).T for quat in self._com_local_quat]
         self._base_from_com_quat = tuple(_quat_conjugate(self._com_local_quat[0]).tolist())  # floats: scalar algebra
+        self._com_local_floats = tuple(self._com_local[0].tolist())
         for link in self._links:
             p.changeDynamics(b, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
         p.setJointMotorControlArray(b, self._joints, p.VELOCITY_CONTROL, forces=[0.0] * len(self._joints), physicsClientId=c)
@@ -129,8 +136,8 @@ class PybulletBackend(Backend):
             p.changeDynamics(
                 b,
                 foot,
-                lateralFriction=robot.foot_friction,
-                spinningFriction=robot.foot_torsional_friction,
+                lateralFriction=1.0,  # times the surface's: the surface's
+                spinningFriction=0.0,  # the surface carries the robot's
                 rollingFriction=0.0,
                 restitution=0.0,
                 physicsClientId=c,
@@ -146,7 +153,8 @@ class PybulletBackend(Backend):
 
     def _static(self, body: int, friction: float) -> None:
         p.changeDynamics(
-            body, BASE, lateralFriction=friction, spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=self._client
+            body, BASE, lateralFriction=friction, spinningFriction=self.robot.foot_torsional_friction, rollingFriction=0.0,
+            restitution=0.0, physicsClientId=self._client,
         )
 
     def _com_state(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -178,16 +186,23 @@ class PybulletBackend(Backend):
             p.resetJointState(b, joint, q[7 + i], v[6 + i], physicsClientId=c)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        b, c = self._body, self._client  # three calls: base pose, base velocity, joints
+        # Three engine calls (base pose, base velocity, joints) and the frame change on floats: on
+        # 3-vectors each numpy call costs about a microsecond, which made this half the loop's overhead.
+        b, c = self._body, self._client
         com, com_quat = p.getBasePositionAndOrientation(b, physicsClientId=c)
-        com_velocity, angular = p.getBaseVelocity(b, physicsClientId=c)
+        (vx, vy, vz), (wx, wy, wz) = p.getBaseVelocity(b, physicsClientId=c)
         joints = p.getJointStates(b, self._joints, physicsClientId=c)
-        position, R = self._link_frame(BASE, np.array(com), np.array(com_quat))
-        omega = R.T @ np.array(angular)
-        linear = R.T @ np.array(com_velocity) - _cross(omega, self._com_local[0])
+        quat = _quat_multiply(com_quat, self._base_from_com_quat)
+        r = p.getMatrixFromQuaternion(quat)  # the base's rotation R, row-major
+        cx, cy, cz = self._com_local_floats  # the base's CoM in its own frame
+        ox, oy, oz = r[0] * wx + r[3] * wy + r[6] * wz, r[1] * wx + r[4] * wy + r[7] * wz, r[2] * wx + r[5] * wy + r[8] * wz  # R^T omega
+        lx, ly, lz = r[0] * vx + r[3] * vy + r[6] * vz, r[1] * vx + r[4] * vy + r[7] * vz, r[2] * vx + r[5] * vy + r[8] * vz
         q, v = np.empty(7 + len(joints)), np.empty(6 + len(joints))
-        q[:3], q[3:7], q[7:] = position, _quat_multiply(com_quat, self._base_from_com_quat), [s[0] for s in joints]
-        v[:3], v[3:6], v[6:] = linear, omega, [s[1] for s in joints]
+        q[:3] = com[0] - (r[0] * cx + r[1] * cy + r[2] * cz), com[1] - (r[3] * cx + r[4] * cy + r[5] * cz), com[2] - (r[6] * cx + r[7] * cy + r[8] * cz)
+        q[3:7], q[7:] = quat, [s[0] for s in joints]
+        # The origin's velocity: the CoM's less omega x (CoM offset), in the base frame.
+        v[:6] = lx - (oy * cz - oz * cy), ly - (oz * cx - ox * cz), lz - (ox * cy - oy * cx), ox, oy, oz
+        v[6:] = [s[1] for s in joints]
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
@@ -223,13 +238,13 @@ class PybulletBackend(Backend):
         engine = p.getPhysicsEngineParameters(physicsClientId=self._client)
         return {
             "dt": self.dt,
-            "solver": "btMultiBodyConstraintSolver (sequential impulse), PyBullet defaults",
+            "solver": "btMultiBodyConstraintSolver (sequential impulse)",
             "num_solver_iterations": engine["numSolverIterations"],
+            "contact_erp": self.contact_erp,
             "num_sub_steps": engine["numSubSteps"],
-            "friction_combination": "product of the two bodies' coefficients",
-            "foot_lateral_friction": self.robot.foot_friction,
-            "foot_spinning_friction": self.robot.foot_torsional_friction,
-            "foot_rolling_friction": 0.0,
+            "friction": "the surface's (foot 1 x surface, Bullet's product)",
+            "spinning_friction": self.robot.foot_torsional_friction,
+            "rolling_friction": 0.0,
             "restitution": 0.0,
         }
 

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from core_controller.controller import LAWS
-from scenarios.definitions import SWING_HEIGHT_KEY
+from scenarios.definitions import SCENARIO_OWNED
 from scenarios.files import clean_stale
 from scenarios.limits import SEED_MAX
 from scenarios.results import check_writable, read_results, rebuild_results
@@ -70,8 +70,8 @@ def out_folder(text: str) -> Path:
 
 
 def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
-    """KEY=VALUE texts, grouped by what they set: the scenario, the controller or the robot."""
-    groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}}
+    """KEY=VALUE texts, grouped by what they set: the scenario, the controller, the robot or the engine."""
+    groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}, "engine": {}}
     for text in texts:
         key, sep, value = text.partition("=")
         if not sep or not key or not value:
@@ -79,9 +79,9 @@ def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
         head, _, rest = key.partition(".")
         if key in ("name", "description"):
             raise ValueError(f"{key!r} names a scenario; it is not a parameter")
-        if key == SWING_HEIGHT_KEY:
-            raise ValueError("the swing height is the scenario's: use --set swing_height=VALUE")
-        if head in ("controller", "robot") and rest:
+        if key in SCENARIO_OWNED:
+            raise ValueError(f"{key} is the scenario's: use --set {SCENARIO_OWNED[key]}=VALUE")
+        if head in ("controller", "robot", "engine") and rest:
             groups[head][rest] = value
         else:
             groups["scenario"][key] = value

@@ -25,7 +25,7 @@ LAWS = ("wbos", "qp")
 @dataclass(frozen=True)
 class ControllerParams:
     com_height: float = 0.9  # [m] desired z_CoM
-    com_gains: Gains = Gains(400.0, 40.0)
+    com_gains: Gains = Gains(1600.0, 80.0)  # 400/40 left a z band of 1.7-2.0 mm against the paper's 1.2 (docs/design.md §3)
     posture_gains: Gains = Gains(400.0, 40.0)
     swing_gains: Gains = Gains(400.0, 40.0)  # ~900 s^-2 breaks unilaterality (docs/design.md §3)
     swing: SwingParams = field(default_factory=SwingParams)
@@ -84,7 +84,7 @@ class WalkingController:
         dims = (self.com_task.dim, self.tilt_task.dim, FootPositionTask.dim)
         self._stack = TaskStack.zeros(sum(dims), model.nv)
         desc = model.description
-        self._qp = QpLaw(params.qp, model.nv, model.n_actuated, dims, desc.foot_friction, desc.max_torque) if params.law == "qp" else None
+        self._qp = QpLaw(params.qp, model.nv, model.n_actuated, dims, desc.max_torque) if params.law == "qp" else None
         self._com_zdd = 0.0
         self.stride_velocity = StrideVelocity()
         self._started = False
@@ -107,7 +107,7 @@ class WalkingController:
         feet_pos = {side: kin.feet[side].pos for side in SIDES}
         if not self._started:
             self.gait.start(t, feet_pos[self.gait.swing])
-            self._home_xy = kin.com.pos[:2].copy()
+            self._home_xy, self._start_time = kin.com.pos[:2].copy(), t
             self._started = True
         switched = self.gait.update(t, contact[self.gait.swing], feet_pos, p.swing)
         stance, swing = self.gait.stance, self.gait.swing
@@ -115,8 +115,9 @@ class WalkingController:
         com = kin.com
         if switched:
             self.stride_velocity.touchdown(t, com.pos[:2])
+        home = self._home_xy + (t - self._start_time) * np.asarray(p.planner.commanded_velocity)  # moves when walking
         target = foot_target(
-            com.pos[:2], com.vel[:2], self.stride_velocity.value, self._home_xy, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
+            com.pos[:2], com.vel[:2], self.stride_velocity.value, home, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
             heading(kin.torso_rotation), self._reach_origin(kin, swing), feet_pos[stance], p.planner,
         )
         swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)

@@ -38,12 +38,16 @@ class QpParams:
     posture_weight: float = 1.0
     swing_weight: float = 1.0
     min_normal_force: float = 0.0  # [N] least normal force of the ground on the stance foot
+    # The friction coefficient the cone assumes: the controller is not told the ground's (a scenario's).
+    friction: float = 1.0
     tolerance: float = 1e-9  # ProxQP's absolute accuracy (eps_abs)
     max_iterations: int = 1000  # ProxQP's iteration cap per tick
 
     def __post_init__(self) -> None:
         if min(self.com_weight, self.posture_weight, self.swing_weight) <= 0:
             raise ValueError("the QP task weights must be > 0")
+        if not self.friction > 0:
+            raise ValueError(f"the QP's friction coefficient must be > 0, got {self.friction}")
         if not (self.tolerance > 0 and self.max_iterations > 0):
             raise ValueError(f"the QP tolerance and iteration cap must be > 0, got {self.tolerance}, {self.max_iterations}")
 
@@ -55,7 +59,7 @@ class QpLaw:
     reaches the iteration cap is counted in `unsolved`; it sends ProxQP's last iterate's torques
     clipped to the limits, and reports the force those make (eq. 13), not the iterate's."""
 
-    def __init__(self, params: QpParams, nv: int, n_actuated: int, task_dims: tuple[int, int, int], friction: float, max_torque: float):
+    def __init__(self, params: QpParams, nv: int, n_actuated: int, task_dims: tuple[int, int, int], max_torque: float):
         self.params, self.nv, self.n_actuated = params, nv, n_actuated
         self.weights = np.repeat([params.com_weight, params.posture_weight, params.swing_weight], task_dims)
         n = nv + 3
@@ -69,7 +73,7 @@ class QpLaw:
         self._H, self._g = np.zeros((n, n)), np.zeros(n)
         self._A, self._b = np.zeros((self.n_eq, n)), np.zeros(self.n_eq)
         self._C, self._l, self._u = np.zeros((self.n_in, n)), np.zeros(self.n_in), np.zeros(self.n_in)
-        mu = friction / math.sqrt(2.0)  # the pyramid inscribed in the cone: every force it allows is in the cone
+        mu = params.friction / math.sqrt(2.0)  # the pyramid inscribed in the cone: every force it allows is in the cone
         f = slice(nv, n)
         self._C[0, f] = (0.0, 0.0, 1.0)
         self._C[1:5, f] = ((1.0, 0.0, -mu), (1.0, 0.0, mu), (0.0, 1.0, -mu), (0.0, 1.0, mu))

@@ -19,7 +19,7 @@ import pandas as pd
 
 from scenarios.files import write_text
 
-from . import controllers, envelope, paper, plots
+from . import controllers, envelope, paper, plots, settings
 from .seeds import seed_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
 from .folder import ResultsFolder, Run, load
@@ -69,6 +69,8 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("push recovered", lambda r: r.get("recovered"), "{}"),
     ("steps to recover", lambda r: r.get("steps_to_recover"), "{:.0f}"),
     ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),
+    ("slip per step [mm]", lambda r: None if paper.number(r, "slip_per_step_mean") is None else 1000 * paper.number(r, "slip_per_step_mean"), "{:.2f}"),
+    ("slip total [m]", lambda r: r.get("slip_distance"), "{:.3f}"),
 )
 SPEED_COLUMNS: tuple[Column, ...] = (
     ("control rate [Hz]", lambda r: r.get("control_rate"), "{:g}"),
@@ -105,21 +107,37 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
 
 
 def paper_table(folder: ResultsFolder) -> pd.DataFrame:
-    """The paper's figures beside each engine's WBOS run (the compiled kernel's where both ran), and ours - paper."""
+    """The paper's figures beside each engine's WBOS run (the compiled kernel's where both ran), ours -
+    paper, and the engines within the figure's tolerance."""
     wbos = [r for r in folder.table.to_dict("records") if controllers.law(r) == controllers.REFERENCE_LAW]
     by_key = {(str(r.get("engine")), str(r.get("scenario"))): r for r in sorted(wbos, key=lambda r: controllers.kernel(r) == "compiled")}
     engines = [e for e in folder.engines() if any(k[0] == e for k in by_key)]
     records = []
     for figure in paper.FIGURES:
         record = {"scenario": figure.scenario, "figure": figure.label, "unit": figure.unit, "paper": fmt(figure.paper)}
+        verdicts = {}
         for engine in engines:
             row = by_key.get((engine, figure.scenario))
             ours = figure.ours(row) if row is not None and row.get("status") == "ok" else None
             record[engine] = fmt(ours)
             difference = paper.difference(figure.paper, ours)
             record[f"{engine} - paper"] = fmt(difference, "{:+.4g}")
+            verdicts[engine] = figure.within(ours)
+        record["tolerance"] = figure.tolerance_label()
+        record["within tolerance"] = _within(verdicts) if figure.tolerance_label() else ""
         records.append(record)
     return pd.DataFrame(records)
+
+
+def _within(verdicts: dict[str, bool | None]) -> str:
+    """Which engines reproduce a figure: all, none, or those that do (n/a: no engine has the figure)."""
+    judged = {engine: ok for engine, ok in verdicts.items() if ok is not None}
+    if not judged:
+        return "n/a"
+    within = [engine for engine, ok in judged.items() if ok]
+    if len(within) == len(verdicts):
+        return "all"
+    return ", ".join(within) or "none"
 
 
 def _validation_table(frame: pd.DataFrame) -> pd.DataFrame:
@@ -206,6 +224,8 @@ def figure_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block
         runs = folder.runs_of(scenario)
         if scenario in covered or not runs:
             continue
+        if any(any((r.summary or {}).get("walk_velocity_commanded") or ()) for r in runs):
+            blocks.append(Image(plots.speed_tracking(runs, params), f"{scenario}: achieved against commanded velocity, per engine."))
         blocks.append(Image(plots.phase_portraits({scenario: runs}, params), f"{scenario}: CoM phase portraits x, y, z after settling."))
         title = f"{scenario}: swing time per step"
         blocks.append(Image(plots.swing_time_per_step(runs, params, title), f"{title}."))
@@ -235,22 +255,34 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
         blocks += [
             Image(
                 plots._png(envelope.push_envelope(table), params),
-                f"{sweep_id} (controller: {variant}): the largest impulse recovered per push direction and moment of the swing, "
+                f"{sweep_id} (options: {variant}): the largest impulse recovered per push direction and moment of the swing, "
                 "engines overlaid; hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
             ),
             Table(
                 envelope.envelope_table(table).map(fmt),
-                f"{sweep_id} (controller: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
+                f"{sweep_id} (options: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
             ),
         ]
     if len(sweeps.get("push", [])) > 1:
         blocks.append(Table(envelope.envelope_comparison(sweeps["push"]).map(fmt), "every push sweep side by side: largest recovered impulse [N*s]"))
-    for kind, level in (("obstacle", "obstacle_height"), ("noise", "noise_scale")):
+    for kind, level in (("obstacle", "obstacle_height"), ("walk-obstacle", "obstacle_height"), ("speed", "walk_speed"), ("noise", "noise_scale")):
         for sweep_id, table in sweeps.get(kind, []):
             blocks += [
                 Image(plots._png(envelope.survival_curve(table, level), params), f"{sweep_id}: survival per level, raised until the first fall."),
                 Table(envelope.survival_limits(table, level).map(fmt), f"{sweep_id}: the highest level survived and the first that was not"),
             ]
+    for sweep_id, table in sweeps.get("settings", []):
+        flat = ", ".join(f"{d:g}" for d in sorted(set(table["flat_duration"])))
+        blocks += [
+            Table(
+                settings.spread_table(table),
+                f"{sweep_id}: per figure, the engines' spread at their defaults beside each engine's spread over its own settings "
+                f"(one changed at a time; flat runs of {flat} s, push as the push sweep's, envelope at mid swing, 90 and 270 deg): "
+                "low (who) .. high (who): spread",
+            ),
+            Table(settings.largest_moves(table).map(fmt), f"{sweep_id}: the settings that move a figure most from their engine's default (the real-time factor left out: it moves with the machine's load)"),
+            Table(settings.rows_table(table).map(fmt), f"{sweep_id}: every engine and setting"),
+        ]
     for sweep_id, table in sweeps.get("dt", []):
         blocks.append(
             Image(
@@ -319,7 +351,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         Table(run_table(folder, RESULT_COLUMNS), "One row per run (results.parquet)"),
         *seed_blocks(folder),
         Heading("Against the paper"),
-        Table(paper_table(folder), "The paper's figures, ours per engine, and ours - paper (n/a: no such run, or a figure the run does not have)"),
+        Table(paper_table(folder), "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance (n/a: no such run, or a figure the run does not have)"),
         *figure_blocks(folder, params),
         *sweep_blocks(folder.out, params),
         Heading("Speed"),

@@ -11,9 +11,11 @@ from backends.base import Box, World
 
 from .parameters import nested, param
 
-# The controller's swing height is the scenario's `swing_height` (RunConfig.resolved_controller sets
-# it): never a parameter of its own, so no `--set`, no part of a run's name, no column of a table.
+# Controller parameters that are the scenario's (RunConfig.resolved_controller sets them from the
+# scenario key): never parameters of their own, so no `--set`, no part of a run's name, no column.
 SWING_HEIGHT_KEY = "controller.swing.height"
+WALK_VELOCITY_KEY = "controller.planner.commanded_velocity"
+SCENARIO_OWNED = {SWING_HEIGHT_KEY: "swing_height", WALK_VELOCITY_KEY: "walk_velocity"}
 HIDDEN = (50.0, 50.0)  # where a not-yet-placed obstacle waits, far from the robot
 
 
@@ -58,7 +60,7 @@ class Obstacle:
     height: float = param(0.03, "m", "box height")
     length: float = param(0.25, "m", "box size along x")
     width: float = param(0.15, "m", "box size along y")
-    time: float = param(5.0, "s", "the box is placed at the first swing lift-off after this time")
+    time: float = param(5.0, "s", "the box is placed after this time, once the swing foot is clear above its top")
     at_next_landing: bool = param(True, "", "place the box under the swing foot's planned landing point (else at x, y)")
     x: float = param(0.0, "m", "box centre x when at_next_landing is false")
     y: float = param(-0.12, "m", "box centre y when at_next_landing is false")
@@ -69,8 +71,8 @@ class Obstacle:
         if self.length <= 0 or self.width <= 0 or self.time < 0:
             raise ValueError("obstacle.length and obstacle.width must be > 0 m, obstacle.time >= 0 s")
 
-    def box(self, x: float, y: float) -> Box:
-        return Box(center=(x, y, self.height / 2), size=(self.length, self.width, self.height))
+    def box(self, x: float, y: float, friction: float = 1.0) -> Box:
+        return Box(center=(x, y, self.height / 2), size=(self.length, self.width, self.height), friction=friction)
 
 
 @dataclass(frozen=True)
@@ -92,7 +94,8 @@ class Scenario:
     description: str = param("", "", "what it is")
     duration: float = param(300.0, "s", "simulated time")
     swing_height: float = param(0.2, "m", "alpha of the swing trajectory z = alpha sin(omega_f t)")
-    ground_friction: float = param(1.0, "", "Coulomb friction of ground and boxes")
+    walk_velocity: tuple[float, float] = param((0.0, 0.0), "m/s", "commanded CoM velocity, world x and y; (0, 0) steps in place")
+    ground_friction: float = param(1.0, "", "Coulomb friction of a foot on the ground or the obstacle's box: the pair's, on every engine")
     initial_base_velocity: tuple[float, float, float] = param((0.0, 0.0, 0.0), "m/s", "world-frame base velocity at t = 0")
     settle_time: float = param(1.0, "s", "start of the window for the z_CoM band and CoM bounds")
     push: Push | None = nested(lambda: None, "an impulse on the torso (off unless set)")
@@ -106,9 +109,9 @@ class Scenario:
             raise ValueError("swing_height must be > 0 m, ground_friction >= 0, settle_time >= 0 s")
 
     def world(self) -> World:
-        boxes = (self.obstacle.box(*HIDDEN),) if self.obstacle and self.obstacle.at_next_landing else ()
+        boxes = (self.obstacle.box(*HIDDEN, self.ground_friction),) if self.obstacle and self.obstacle.at_next_landing else ()
         if self.obstacle and not self.obstacle.at_next_landing:
-            boxes = (self.obstacle.box(self.obstacle.x, self.obstacle.y),)
+            boxes = (self.obstacle.box(self.obstacle.x, self.obstacle.y, self.ground_friction),)
         return World(boxes=boxes, ground_friction=self.ground_friction)
 
 
@@ -120,6 +123,12 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("push", "4.2 N*s on the right side of the torso at t = 20 s (paper: recovers in a few steps)", duration=40.0, push=Push()),
         Scenario("obstacle", "a 3 cm box, unknown to the controller, under a planned landing (paper: steps on it, keeps stepping)", duration=30.0, obstacle=Obstacle()),
         Scenario("noise", "white noise on joint positions (7%) and velocities (10%) (paper: phase space stays bounded)", duration=60.0, noise=SensorNoise()),
+        Scenario("slippery", "stepping in place on ground of friction 0.3, the same pair coefficient on every engine (not in the paper)", duration=30.0, ground_friction=0.3),
+        Scenario("walk", "walking forward at a commanded 0.3 m/s on flat ground (not in the paper, which steps in place)", duration=60.0, walk_velocity=(0.3, 0.0), settle_time=5.0),
+        Scenario(
+            "walk_obstacle", "walking at 0.3 m/s over a fixed 3 cm box 1.5 m ahead, unknown to the controller (paper fig. 9: steps on it, then flat ground)",
+            duration=20.0, walk_velocity=(0.3, 0.0), settle_time=5.0, obstacle=Obstacle(at_next_landing=False, x=1.5, y=0.0, width=0.6),
+        ),
     )
 }
 

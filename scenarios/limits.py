@@ -11,7 +11,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from .naming import NOT_PARAMETERS
+from .naming import NOT_PARAMETERS, parameter_key
 from .parameters import flatten
 from .config import RunConfig
 
@@ -51,6 +51,7 @@ LIMITS: dict[str, Range] = {
     "swing_height": Range(0, 0.5, "m", open_low=True),
     "ground_friction": Range(0, 5),
     "initial_base_velocity": Range(-5, 5, "m/s"),
+    "walk_velocity": Range(-2, 2, "m/s"),
     "settle_time": TIME,
     "push.time": TIME,
     "push.force": Range(0, 1e5, "N"),
@@ -71,6 +72,9 @@ LIMITS: dict[str, Range] = {
     "controller.swing.omega": Range(0, 200, "rad/s", open_low=True),
     "controller.swing.min_swing_time": Range(0, 1, "s"),
     "controller.swing.touchdown_depth": Range(0, 0.5, "m"),
+    "controller.swing.step_down_speed": Range(0, 5, "m/s"),
+    "controller.swing.step_down_after": Range(0, 2, "s"),
+    "controller.swing.step_delay": Range(0, 0.5, "s"),
     "controller.planner.step_width": Range(0, 0.5, "m"),
     "controller.planner.max_reach": Range(0, 2, "m", open_low=True),
     "controller.planner.gravity": Range(1, 20, "m/s^2"),
@@ -83,6 +87,7 @@ LIMITS: dict[str, Range] = {
     "controller.rate": Range(10, 1e5, "Hz"),
     **_every((f"controller.qp.{t}_weight" for t in ("com", "posture", "swing")), Range(0, 1e6, open_low=True)),
     "controller.qp.min_normal_force": Range(0, 1000, "N"),
+    "controller.qp.friction": Range(0, 5, open_low=True),
     "controller.qp.tolerance": Range(1e-12, 1e-3),
     "controller.qp.max_iterations": Range(1, 1e5),
     "robot.torso_mass": Range(1, 200, "kg"),
@@ -97,8 +102,10 @@ LIMITS: dict[str, Range] = {
     **_every(("robot.hip_roll_range", "robot.hip_pitch_range", "robot.knee_range"), Range(-PI, PI, "rad")),
     "robot.max_torque": Range(0, 1e4, "N*m", open_low=True),
     "robot.max_joint_velocity": Range(0, 1000, "rad/s", open_low=True),
-    "robot.foot_friction": Range(0, 5),
     "robot.foot_torsional_friction": Range(0, 0.2, "m"),
+    "engine.contact_timeconst": Range(0, 1, "s", open_low=True),
+    "engine.solver_iterations": Range(1, 10000),
+    "engine.contact_erp": Range(0, 1),
     "sweep.directions": Range(-360, 360, "deg"),
     "sweep.phases": Range(0, 1),
     "sweep.tolerance": Range(0.05, 64, "N*s"),
@@ -106,14 +113,17 @@ LIMITS: dict[str, Range] = {
     "sweep.swing_allowance": Range(0, 10, "s", open_low=True),
     "sweep.heights": Range(0, 0.25, "m"),  # 0: no box
     "sweep.scales": Range(0, 10),
+    "sweep.speeds": Range(0, 2, "m/s"),
+    "sweep.speed_tolerance": Range(0, 1, open_low=True),
     "sweep.steps": Range(1e-5, 0.01, "s"),
+    "sweep.flat_duration": Range(0, 3600, "s", open_low=True),
 }
 
 
 def run_parameters(config: RunConfig) -> dict[str, Any]:
-    """Every parameter of a run by the key that sets it (not SWING_HEIGHT_KEY: it follows swing_height)."""
+    """Every parameter of a run by the key that sets it (not SCENARIO_OWNED's: they follow their scenario keys)."""
     return {
-        key.removeprefix("scenario."): value
+        parameter_key(key): value
         for key, value in flatten(config.params()).items()
         if key not in NOT_PARAMETERS
     }

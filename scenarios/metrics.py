@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import pinocchio as pin
 
-from core_controller.robot import SIDES
+from core_controller.dynamics import BipedModel
+from core_controller.robot import ACTUATED_JOINTS, SIDES
 
 from .timeseries import TIMING_COLUMNS
 
@@ -61,10 +63,78 @@ def timing_figures(ts: pd.DataFrame) -> dict[str, float]:
     return figures
 
 
+Q_COLUMNS = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw", *(f"q_{j}" for j in ACTUATED_JOINTS))
+
+
+def slip_figures(ts: pd.DataFrame, model: BipedModel, foot_radius: float) -> dict[str, object]:
+    """How far the stance foot slides while in contact (docs/design.md §7): from one tick to the
+    next that both have it in stance and in contact, the horizontal travel of its sphere's lowest
+    point as a point of the foot, i.e. the centre's travel less R (dtheta x z), what rolling
+    without sliding gives; summed over the run and per stance phase. From the true state."""
+    q, stance = ts[list(Q_COLUMNS)].to_numpy(), ts["stance"].astype(str).to_numpy()
+    zero_v, up = np.zeros(model.nv), np.array([0.0, 0.0, 1.0])
+    phase = np.concatenate([[0], np.cumsum(stance[1:] != stance[:-1])])
+    per_phase: dict[int, float] = {}
+    for side in SIDES:
+        held = (stance == side) & ts[f"contact_{side}"].to_numpy(dtype=bool)
+        rows = np.nonzero(held[:-1] & held[1:])[0]
+        frame, placements = model.foot_frame[side], {}
+        for row in sorted({*rows, *(rows + 1)}):
+            pin.framesForwardKinematics(model.model, model.data, model.to_pinocchio(q[row], zero_v)[0])
+            placements[row] = model.data.oMf[frame].copy()
+        for row in rows:
+            before, after = placements[row], placements[row + 1]
+            rolled = foot_radius * np.cross(pin.log3(after.rotation @ before.rotation.T), up)
+            per_phase[phase[row]] = per_phase.get(phase[row], 0.0) + float(np.hypot(*(after.translation - before.translation - rolled)[:2]))
+    slips = list(per_phase.values())
+    return {
+        "slip_distance": float(sum(slips)),
+        "slip_per_step_mean": float(np.mean(slips)) if slips else float("nan"),
+        "slip_per_step_max": float(max(slips, default=float("nan"))),
+    }
+
+
 def stance_changes(ts: pd.DataFrame) -> np.ndarray:
     """Row indices at which the stance switched (a touchdown)."""
     codes = ts["stance"].cat.codes.to_numpy()
     return np.nonzero(np.diff(codes) != 0)[0] + 1
+
+
+def stride_velocities(ts: pd.DataFrame, since: float) -> tuple[np.ndarray, np.ndarray]:
+    """The CoM's mean (x, y) velocity over each stride that starts at or after `since`: a touchdown
+    to the second touchdown after it. Returns the strides' end times and their velocities (n x 2)."""
+    rows = [i for i in stance_changes(ts) if ts["t"].iat[i] >= since]
+    t, xy = ts["t"].to_numpy(), ts[["com_x", "com_y"]].to_numpy()
+    ends = np.array([t[b] for b in rows[2:]])
+    velocities = np.array([(xy[b] - xy[a]) / (t[b] - t[a]) for a, b in zip(rows[:-2], rows[2:])]).reshape(-1, 2)
+    return ends, velocities
+
+
+def walk_figures(ts: pd.DataFrame, commanded: tuple[float, float], settle_time: float) -> dict[str, object]:
+    """Achieved against commanded CoM velocity, per stride (touchdown to the second touchdown after,
+    so that the lateral sway cancels) from `settle_time` on: mean and std of the velocity along the
+    command (for a zero command, of the speed: the drift), mean across it, and the heading's drift,
+    which no task controls (docs/design.md §4)."""
+    command = np.asarray(commanded, float)
+    speed = float(np.hypot(*command))
+    along = command / speed if speed > 0 else None
+    _, velocities = stride_velocities(ts, settle_time)
+    if along is not None:
+        forward, across = velocities @ along, velocities @ np.array([-along[1], along[0]])
+    else:
+        forward, across = np.hypot(velocities[:, 0], velocities[:, 1]), np.zeros(len(velocities))
+    yaw = np.unwrap(np.arctan2(
+        2 * (ts["base_qw"] * ts["base_qz"] + ts["base_qx"] * ts["base_qy"]), 1 - 2 * (ts["base_qy"] ** 2 + ts["base_qz"] ** 2)
+    ).to_numpy())
+    figures: dict[str, object] = {
+        "walk_velocity_commanded": command.tolist(),
+        "walk_speed_mean": float(forward.mean()) if forward.size else float("nan"),
+        "walk_speed_std": float(forward.std()) if forward.size else float("nan"),
+        "walk_lateral_speed_mean": float(across.mean()) if across.size else float("nan"),
+        "walk_speed_error": float(forward.mean() / speed - 1) if speed > 0 and forward.size else None,
+        "yaw_drift": float(yaw[-1] - yaw[0]) if yaw.size else float("nan"),
+    }
+    return figures
 
 
 PHASE = ("com_x", "com_vx", "com_y", "com_vy")

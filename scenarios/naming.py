@@ -13,14 +13,21 @@ from typing import Any
 
 from core_controller.controller import ControllerParams
 
-from .definitions import SWING_HEIGHT_KEY
+from .definitions import SCENARIO_OWNED
 from .files import strict
 from .parameters import flatten
 
-NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", SWING_HEIGHT_KEY)
+NOT_PARAMETERS = ("engine", "tag", "sweep_id", "scenario.name", "scenario.description", *SCENARIO_OWNED)
 DEFAULT_LAW = ControllerParams.law
 MAX_DIFFERENCE = 64  # characters of the readable part; longer ones are cut and hashed
 UNSAFE = re.compile(r"[^A-Za-z0-9._,=+-]")
+
+
+def parameter_key(key: str) -> str:
+    """A flattened `params()` key as `--set` takes it: scenario keys bare, engine settings engine.KEY."""
+    if key.startswith("engine_settings."):
+        return "engine." + key.removeprefix("engine_settings.")
+    return key.removeprefix("scenario.")
 
 
 def differences(params: Mapping[str, Any], defaults: Mapping[str, Any]) -> dict[str, Any]:
@@ -28,7 +35,7 @@ def differences(params: Mapping[str, Any], defaults: Mapping[str, Any]) -> dict[
     not the default's; a key the defaults lack counts as different."""
     actual, default = flatten(strict(params)), flatten(strict(defaults))
     return {
-        key.removeprefix("scenario."): value
+        parameter_key(key): value
         for key, value in sorted(actual.items())
         if key not in NOT_PARAMETERS and (key not in default or default[key] != value)
     }
@@ -56,4 +63,4 @@ def run_name(engine: str, scenario: str, sweep_id: str | None, tag: str, changes
     return "__".join(part for part in parts if part)
 
 
-__all__ = ["NOT_PARAMETERS", "difference_text", "differences", "run_name"]
+__all__ = ["NOT_PARAMETERS", "difference_text", "differences", "parameter_key", "run_name"]

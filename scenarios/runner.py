@@ -25,7 +25,8 @@ from core_controller.robot import SIDES
 
 from .config import RunConfig
 from .disturbances import Disturbance, JointNoise, ObstaclePlacer, PushSchedule, Tick
-from .metrics import summarize
+from .engine_settings import adapter_arguments
+from .metrics import slip_figures, summarize, walk_figures
 from .timeseries import TimeSeries
 
 PACKAGES = ("pin", "wbos-kernel", "mujoco", "pybullet", "dartpy", "drake", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
@@ -94,7 +95,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     backend_type = backend_class(config.engine)
     scenario, model = config.scenario, BipedModel(config.robot)
     hooks = disturbances(config, model)
-    backend = backend_type(config.robot, scenario.world(), config.dt)
+    backend = backend_type(config.robot, scenario.world(), config.dt, **adapter_arguments(config.settings))
     try:
         backend.set_state(*initial_state(config, model))
         controller = make_controller(model, config.resolved_controller())
@@ -104,10 +105,11 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     finally:
         backend.close()
     ts = loop.series.frame()
-    friction = min(config.robot.foot_friction, scenario.ground_friction)
     swings = controller.gait.swing_durations
-    figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, friction)
+    figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, scenario.ground_friction)
     figures["law_unsolved_ticks"] = controller.unsolved_ticks
+    figures |= slip_figures(ts, model, config.robot.foot_radius)
+    figures |= walk_figures(ts, scenario.walk_velocity, scenario.settle_time)
     for hook in hooks:
         figures |= hook.figures(ts, loop.fall_time, swings)
     return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
@@ -178,9 +180,10 @@ def closed_loop(
             truth = truth or BipedModel(config.robot)  # the controller's own model sees what it is told
             com = judged_on_truth(out, q, v, truth, fall)
         series.record(t, out, contacts, q, v, com)
-        tick = Tick(step, t, substeps, out, controller.gait, com[1])
-        for hook in hooks:
-            hook.after_control(tick, backend, series)
+        if hooks:  # a Tick costs a microsecond, a fifteenth of the loop's own time on MuJoCo
+            tick = Tick(step, t, substeps, out, controller.gait, com[1])
+            for hook in hooks:
+                hook.after_control(tick, backend, series)
         engine_s = 0.0 if out.fell else engine_steps(backend, out.tau, range(step, step + substeps), hooks, clock)
         if k % report_every == report_every - 1:
             progress(report_every * substeps * dt)

@@ -7,10 +7,11 @@ import dataclasses
 
 import pytest
 
+from backends import ENGINES
 from commands.cli import main
 from experiments.sweep import KINDS
 from scenarios.config import RunConfig
-from scenarios.definitions import Obstacle, Push, SensorNoise, get_scenario
+from scenarios.definitions import SCENARIOS, Obstacle, Push, SensorNoise, get_scenario
 from scenarios.limits import LIMITS, run_parameters
 
 BAD_RUNS = [
@@ -32,7 +33,7 @@ BAD_RUNS = [
     (["--set", "robot.torso_mass=0"], "robot.torso_mass = 0 is outside [1, 200] kg"),
     (["--set", "robot.foot_radius=0"], "robot.foot_radius = 0 is outside"),
     (["--set", "ground_friction=nan"], "ground_friction must be a finite number"),
-    (["--set", "robot.foot_friction=-1"], "robot.foot_friction = -1 is outside [0, 5]"),
+    (["--set", "robot.foot_torsional_friction=-1"], "robot.foot_torsional_friction = -1 is outside [0, 0.2] m"),
     (["--set", "robot.knee_range=1,0.5"], "LOW < HIGH"),
     (["--set", "controller.rate=nan"], "rate must be a finite number"),
     (["--scenario", "push", "--set", "push.time=20.1"], "recovery window need a run of 40.1 s, not 40 s"),
@@ -77,7 +78,7 @@ def test_a_bad_sweep_value_is_refused_with_exit_2_and_nothing_written(tmp_path, 
 def test_every_numeric_parameter_has_a_range_and_every_range_a_parameter():
     scenario = dataclasses.replace(get_scenario("flat"), push=Push(swing_phase=0.5), obstacle=Obstacle(), noise=SensorNoise())
     numeric = {
-        key for key, value in run_parameters(RunConfig("mujoco", scenario)).items()
+        key for engine in ENGINES for key, value in run_parameters(RunConfig(engine, scenario)).items()
         if isinstance(value, (int, float, tuple)) and not isinstance(value, bool)
     }
     swept = {f"sweep.{f.name}" for kind in KINDS.values() for f in dataclasses.fields(kind.params)}
@@ -90,7 +91,7 @@ def test_the_defaults_and_the_sweeps_defaults_pass(tmp_path):
         from experiments.sweep import plan
 
         plan(kind, ["mujoco"], parse_assignments([]))
-    for name in ("flat", "swing_high", "push", "obstacle", "noise"):
+    for name in SCENARIOS:
         from scenarios.limits import check_run
 
         check_run(RunConfig("mujoco", get_scenario(name)))

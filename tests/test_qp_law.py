@@ -26,7 +26,7 @@ TASK_DIMS = (1, 2, 3)
 
 def qp_law(model, **params) -> QpLaw:
     desc = model.description
-    return QpLaw(QpParams(**params), model.nv, N_ACTUATED, TASK_DIMS, desc.foot_friction, desc.max_torque)
+    return QpLaw(QpParams(**params), model.nv, N_ACTUATED, TASK_DIMS, desc.max_torque)
 
 
 def stack(kin, swing: str, u: np.ndarray) -> TaskStack:
@@ -41,7 +41,7 @@ def inside_pyramid(f: np.ndarray, mu: float, margin: float) -> bool:
 @pytest.mark.parametrize("stance", ["left", "right"])
 def test_with_no_constraint_binding_the_tasks_accelerate_as_wbos_makes_them(model, stance):
     swing = "right" if stance == "left" else "left"
-    mu, limit = model.description.foot_friction, model.description.max_torque
+    mu, limit = QpParams().friction, model.description.max_torque
     compared = 0
     for q, v, kin, M, rng in states(model, 80, seed=11 if stance == "left" else 12):
         tasks = stack(kin, swing, rng.normal(scale=2.0, size=6))
@@ -64,7 +64,7 @@ def test_with_no_constraint_binding_the_tasks_accelerate_as_wbos_makes_them(mode
 
 def test_when_the_wbos_force_pulls_the_qp_force_pushes_and_stays_in_the_cone(model):
     """A z_CoM command of -1.5 g: no ground can give it, and eq. (13) of WBOS's torques pulls the foot down."""
-    mu, limit = model.description.foot_friction, model.description.max_torque
+    mu, limit = QpParams().friction, model.description.max_torque
     mass = model.mass
     for q, v, kin, M, rng in states(model, 10, seed=13):
         u = rng.normal(scale=0.5, size=6)
@@ -102,7 +102,7 @@ def test_a_tick_without_solution_is_counted_and_sends_torques_inside_the_limits(
     """A 1000 N push on the ground through a leg of 1 N*m joints: no QP solution; the torques are
     clipped and the force is theirs."""
     desc = model.description
-    law = QpLaw(QpParams(min_normal_force=1000.0), model.nv, N_ACTUATED, TASK_DIMS, desc.foot_friction, max_torque=1.0)
+    law = QpLaw(QpParams(min_normal_force=1000.0), model.nv, N_ACTUATED, TASK_DIMS, max_torque=1.0)
     q, v, kin, M, rng = next(states(model, 1, seed=15))
     foot = kin.feet["right"]
     tau, force = law.solve(kin, foot, stack(kin, "left", np.zeros(6)))

@@ -81,12 +81,27 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
         (config,) = obstacle.proposals()
         assert obstacle.proposals() == []  # one at a time
         seen.append(config)
-        obstacle.record({"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None})
+        placed = 5.0 if config.scenario.obstacle else None
+        obstacle.record({"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None, "obstacle_placed_at": placed})
     assert obstacle.proposals() == [] and obstacle.runs_left() == 0
     assert seen[0].scenario.obstacle is None and seen[2].scenario.obstacle.height == 0.04
     assert [c.tag for c in seen] == ["obstacle_h0cm", "obstacle_h2cm", "obstacle_h4cm"]
     assert all(c.sweep_id == "obstacle-height-x" for c in seen)
     assert [r["survived"] for r in obstacle.rows(Path())] == [True, True, False]
+    _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0.02,0.2"]), sweep_id="y")
+    for placed in (5.0, None):  # a box too high for the swing foot to clear is never placed: not survived
+        (config,) = obstacle.proposals()
+        obstacle.record({"run": config.name, "status": "ok", "fell": False, "obstacle_placed_at": placed})
+    assert [r["survived"] for r in obstacle.rows(Path())] == [True, False]
+    _, (speed,) = plan("speed", ["pybullet"], parse_assignments(["sweep.speeds=0,0.3,0.6,0.9"]), sweep_id="x")
+    for error in (None, -0.02, -0.15):  # 0.6 m/s walked, but 15 % slow: not sustained
+        (config,) = speed.proposals()
+        speed.record({"run": config.name, "status": "ok", "fell": False, "walk_speed_error": error})
+    assert speed.proposals() == [] and [r["survived"] for r in speed.rows(Path())] == [True, True, False]
+    assert config.scenario.walk_velocity == (0.6, 0.0) and config.scenario.duration == 30.0 and config.tag == "speed_0.6mps"
+    _, (walk_obstacle,) = plan("walk-obstacle", ["dart"], parse_assignments(["sweep.heights=0.05"]), sweep_id="x")
+    (config,) = walk_obstacle.proposals()
+    assert config.scenario.walk_velocity == (0.3, 0.0) and config.scenario.obstacle.height == 0.05 and not config.scenario.obstacle.at_next_landing
     _, (noise,) = plan("noise", ["dart"], parse_assignments(["sweep.scales=0,2"]), sweep_id="x")
     quiet, = noise.proposals()
     noise.record({"run": quiet.name, "status": "ok", "fell": False})
@@ -219,7 +234,7 @@ def test_envelope_figures_and_table_from_sweep_tables():
     assert both.loc[90.0, "paper"] == PAPER_IMPULSE
 
 
-def test_a_sweep_is_named_by_the_controller_options_it_ran_with(tmp_path):
+def test_a_sweep_is_named_by_the_controller_options_and_engine_settings_it_ran_with(tmp_path):
     import dataclasses
     import json
 
@@ -230,11 +245,13 @@ def test_a_sweep_is_named_by_the_controller_options_it_ran_with(tmp_path):
     hip["planner"]["reach_origin"] = "hip"
     old = json.loads(json.dumps(params))
     old["planner"]["retired_option"] = 2.0  # results written by an older version
+    elliptic = {"engine": "mujoco", "engine_settings": {"integrator": "implicitfast", "cone": "elliptic", "contact_timeconst": 0.012}}
     pd.DataFrame({
-        "sweep_id": ["push-envelope-a", "push-envelope-b", "push-envelope-c"],
-        "params_json": [json.dumps({"controller": p}) for p in (params, hip, old)],
+        "sweep_id": ["push-envelope-a", "push-envelope-b", "push-envelope-c", "push-envelope-d"],
+        "params_json": [json.dumps({"controller": p, **e}) for p, e in ((params, {}), (hip, {}), (old, {}), (params, elliptic))],
     }).to_parquet(tmp_path / "results.parquet")
     assert envelope.controller_variant(tmp_path, "push-envelope-a") == "reference (the paper's configuration)"
     assert envelope.controller_variant(tmp_path, "push-envelope-b") == "controller.planner.reach_origin=hip"
     assert envelope.controller_variant(tmp_path, "push-envelope-c") == "controller.planner.retired_option=2.0"
+    assert envelope.controller_variant(tmp_path, "push-envelope-d") == "engine.cone=elliptic (mujoco)"
     assert envelope.controller_variant(tmp_path, "push-envelope-missing") == "unknown"

@@ -19,7 +19,7 @@ struct SwingReference {
 
 inline SwingReference swing_reference(double t, const Vector3& liftoff, const Eigen::Vector2d& target_xy, const SwingParams& p) {
   const double T = p.nominal_duration();
-  const double s = std::min(t / T, 1.0);
+  const double s = std::min(std::max(t - p.step_delay, 0.0) / T, 1.0);
   const double blend = 0.5 * (1 - std::cos(M_PI * s));
   const double blend_rate = s < 1 ? 0.5 * M_PI / T * std::sin(M_PI * s) : 0.0;
   const double phase = p.omega * std::min(t, 1.5 * T);  // descend until -alpha, then hold
@@ -28,6 +28,7 @@ inline SwingReference swing_reference(double t, const Vector3& liftoff, const Ei
   const double lift = p.height * std::sin(phase);
   const bool clamped = lift < -p.touchdown_depth;
   ref.pos[2] = liftoff[2] + (clamped ? -p.touchdown_depth : lift);
+  if (p.step_down_speed != 0.0 && t > p.step_down_after) ref.pos[2] -= p.step_down_speed * (t - p.step_down_after);
   ref.vel.head<2>() = blend_rate * (target_xy - liftoff.head<2>());
   ref.vel[2] = p.velocity_feedforward && t < 1.5 * T && !clamped ? p.height * p.omega * std::cos(phase) : 0.0;
   return ref;

@@ -24,7 +24,10 @@ NB_MODULE(wbos_kernel, m) {
       .def_rw("omega", &SwingParams::omega)
       .def_rw("min_swing_time", &SwingParams::min_swing_time)
       .def_rw("touchdown_depth", &SwingParams::touchdown_depth)
-      .def_rw("velocity_feedforward", &SwingParams::velocity_feedforward);
+      .def_rw("velocity_feedforward", &SwingParams::velocity_feedforward)
+      .def_rw("step_down_speed", &SwingParams::step_down_speed)
+      .def_rw("step_down_after", &SwingParams::step_down_after)
+      .def_rw("step_delay", &SwingParams::step_delay);
   nb::class_<PlannerParams>(m, "PlannerParams")
       .def(nb::init<>())
       .def_rw("step_width", &PlannerParams::step_width)
@@ -34,6 +37,7 @@ NB_MODULE(wbos_kernel, m) {
       .def_rw("velocity_gain", &PlannerParams::velocity_gain)
       .def_rw("desired_velocity", &PlannerParams::desired_velocity)
       .def_rw("position_gain", &PlannerParams::position_gain)
+      .def_rw("commanded_velocity", &PlannerParams::commanded_velocity)
       .def_rw("reach_origin", &PlannerParams::reach_origin);
   nb::class_<FallCriterion>(m, "FallCriterion")
       .def(nb::init<>())

@@ -14,6 +14,7 @@ struct Gains {
 struct SwingParams {
   double height = 0.0, omega = 0.0, min_swing_time = 0.0, touchdown_depth = 0.0;
   bool velocity_feedforward = false;
+  double step_down_speed = 0.0, step_down_after = 0.0, step_delay = 0.0;
   double nominal_duration() const;
 };
 
@@ -22,6 +23,7 @@ struct PlannerParams {
   double velocity_gain = 0.0;
   std::array<double, 2> desired_velocity{0.0, 0.0};
   double position_gain = 0.0;
+  std::array<double, 2> commanded_velocity{0.0, 0.0};
   std::string reach_origin = "torso";
 };
 
