@@ -167,7 +167,9 @@ class LocalExecutor(Executor):
         if abort:  # the pool has no public way to stop a running task; its processes are its own
             for process in list((self._pool._processes or {}).values()):
                 process.kill()
-        self._pool.shutdown(wait=abort, cancel_futures=True)
+        # Waited for either way: a pool left to shut down at interpreter exit may find its wake-up
+        # pipe closed and print a "Bad file descriptor" traceback after the results (seen once).
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 WATCH_PERIOD = 0.5  # [s] how often a pool worker checks that the process that started it is there
