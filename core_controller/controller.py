@@ -87,6 +87,7 @@ class WalkingController:
         self._qp = QpLaw(params.qp, model.nv, model.n_actuated, dims, desc.max_torque) if params.law == "qp" else None
         self._com_zdd = 0.0
         self.stride_velocity = StrideVelocity()
+        self._walk_velocity = np.asarray(params.planner.commanded_velocity, float)
         self._started = False
 
     @property
@@ -115,7 +116,7 @@ class WalkingController:
         com = kin.com
         if switched:
             self.stride_velocity.touchdown(t, com.pos[:2])
-        home = self._home_xy + (t - self._start_time) * np.asarray(p.planner.commanded_velocity)  # moves when walking
+        home = self._home_xy + (t - self._start_time) * self._walk_velocity  # moves when walking
         target = foot_target(
             com.pos[:2], com.vel[:2], self.stride_velocity.value, home, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
             heading(kin.torso_rotation), self._reach_origin(kin, swing), feet_pos[stance], p.planner,

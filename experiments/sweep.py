@@ -542,12 +542,16 @@ class SweepKind:
     searches: Callable[[RunConfig, Any], list[Search]]  # of one engine
 
 
+# The push as the push and settings sweeps make it: at 6 s, a 5 s recovery window; they set these keys.
+PUSH_PROBE = dataclasses.replace(SCENARIOS["push"], push=Push(time=6.0, recovery_window=5.0))
+PUSH_SWEPT = ("duration", "push", "push.force", "push.direction", "push.point", "push.swing_phase")
+
 KINDS: dict[str, SweepKind] = {
     "push": SweepKind(
         "push-envelope",
-        dataclasses.replace(SCENARIOS["push"], push=Push(time=6.0, recovery_window=5.0)),
+        PUSH_PROBE,
         PushSweep(),
-        ("duration", "push", "push.force", "push.direction", "push.point", "push.swing_phase"),
+        PUSH_SWEPT,
         push_searches,
     ),
     "obstacle": SweepKind("obstacle-height", dataclasses.replace(SCENARIOS["obstacle"], duration=10.0), ObstacleSweep(), ("obstacle", "obstacle.height"), obstacle_searches),
@@ -559,9 +563,9 @@ KINDS: dict[str, SweepKind] = {
     "dt": SweepKind("dt-accuracy", dataclasses.replace(SCENARIOS["flat"], duration=10.0), DtSweep(), (), dt_searches),
     "settings": SweepKind(
         "engine-settings",
-        dataclasses.replace(SCENARIOS["push"], push=Push(time=6.0, recovery_window=5.0)),
+        PUSH_PROBE,
         SettingsSweep(),
-        ("duration", "push", "push.force", "push.direction", "push.point", "push.swing_phase"),
+        PUSH_SWEPT,
         settings_searches,
     ),
 }

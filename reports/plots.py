@@ -13,7 +13,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from scenarios.metrics import stride_velocities
+from scenarios.metrics import along_command, stride_velocities
 from scenarios.steps import swing_times
 from scenarios.style import engine_color_hex
 
@@ -235,12 +235,10 @@ def speed_tracking(runs: Sequence[Run], params: PlotParams) -> bytes:
     speed_ax, path_ax = fig.subplots(1, 2, width_ratios=(2, 1))
     for run in runs:
         color = engine_color_hex(run.engine)
-        command = np.asarray((run.summary or {}).get("walk_velocity_commanded") or (0.0, 0.0), float)
-        norm = float(np.hypot(*command))
+        command = tuple((run.summary or {}).get("walk_velocity_commanded") or (0.0, 0.0))
         ends, velocities = stride_velocities(run.timeseries, 0.0)
-        along = velocities @ (command / norm) if norm > 0 else np.hypot(velocities[:, 0], velocities[:, 1])
-        speed_ax.plot(ends, along, ".-", ms=2, lw=0.6, color=color, label=_label(run))
-        speed_ax.axhline(norm, color=color, ls="--", lw=0.8)
+        speed_ax.plot(ends, along_command(velocities, command)[0], ".-", ms=2, lw=0.6, color=color, label=_label(run))
+        speed_ax.axhline(float(np.hypot(*command)), color=color, ls="--", lw=0.8)
         ts = _thin(run.timeseries, params)
         path_ax.plot(ts["com_x"], ts["com_y"], lw=0.8, color=color, label=run.engine)
     speed_ax.set(title="speed per stride along the command (dashed: commanded)", xlabel="t [s]", ylabel="[m/s]")

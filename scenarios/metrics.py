@@ -110,6 +110,16 @@ def stride_velocities(ts: pd.DataFrame, since: float) -> tuple[np.ndarray, np.nd
     return ends, velocities
 
 
+def along_command(velocities: np.ndarray, commanded: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Velocities (n x 2) along and across the command; for a zero command the speed, and no across."""
+    command = np.asarray(commanded, float)
+    speed = float(np.hypot(*command))
+    if speed == 0:
+        return np.hypot(velocities[:, 0], velocities[:, 1]), np.zeros(len(velocities))
+    along = command / speed
+    return velocities @ along, velocities @ np.array([-along[1], along[0]])
+
+
 def walk_figures(ts: pd.DataFrame, commanded: tuple[float, float], settle_time: float) -> dict[str, object]:
     """Achieved against commanded CoM velocity, per stride (touchdown to the second touchdown after,
     so that the lateral sway cancels) from `settle_time` on: mean and std of the velocity along the
@@ -117,12 +127,7 @@ def walk_figures(ts: pd.DataFrame, commanded: tuple[float, float], settle_time: 
     which no task controls (docs/design.md §4)."""
     command = np.asarray(commanded, float)
     speed = float(np.hypot(*command))
-    along = command / speed if speed > 0 else None
-    _, velocities = stride_velocities(ts, settle_time)
-    if along is not None:
-        forward, across = velocities @ along, velocities @ np.array([-along[1], along[0]])
-    else:
-        forward, across = np.hypot(velocities[:, 0], velocities[:, 1]), np.zeros(len(velocities))
+    forward, across = along_command(stride_velocities(ts, settle_time)[1], commanded)
     yaw = np.unwrap(np.arctan2(
         2 * (ts["base_qw"] * ts["base_qz"] + ts["base_qx"] * ts["base_qy"]), 1 - 2 * (ts["base_qy"] ** 2 + ts["base_qz"] ** 2)
     ).to_numpy())
