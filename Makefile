@@ -8,12 +8,20 @@ OUT ?= out
 .PHONY: venv test bench speed sweep view clean
 
 KERNEL := core_controller/kernel
+WHEELS := $(VENV)/wheels
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt
 
+# libtsid's wheel is retagged, not rebuilt (requirements/libtsid.txt says why).
 # The compiled controller kernel is built against the environment's own Pinocchio (no build
 # isolation), with a C++17 compiler and CMake; its build folder is kept, so a rebuild is incremental.
-$(STAMP): pyproject.toml constraints.txt $(KERNEL)/pyproject.toml $(KERNEL)/CMakeLists.txt $(wildcard $(KERNEL)/src/*)
+$(STAMP): pyproject.toml constraints.txt requirements/libtsid.txt $(KERNEL)/pyproject.toml $(KERNEL)/CMakeLists.txt $(wildcard $(KERNEL)/src/*)
 	$(PYTHON) -m venv $(VENV)
+	$(PIP) wheel
+	rm -rf $(WHEELS) && $(BIN)/python -m pip download --quiet --disable-pip-version-check --no-deps --only-binary=:all: \
+		--python-version 3.14 --implementation cp --abi cp314 --platform manylinux_2_28_$(shell uname -m) \
+		--require-hashes -r requirements/libtsid.txt -d $(WHEELS)
+	$(BIN)/wheel tags --remove --python-tag py3 --abi-tag none $(WHEELS)/libtsid-*.whl
+	$(PIP) $(WHEELS)/libtsid-*.whl
 	$(PIP) -e '.[test,build]'
 	$(PIP) --no-build-isolation --no-deps ./$(KERNEL)
 	touch $(STAMP)
@@ -30,7 +38,7 @@ bench: $(STAMP)
 	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded
-# torque sequence replayed), the closed loop with the compiled kernel, the Python one and the QP law.
+# torque sequence replayed), the closed loop with the compiled kernel, the Python one and the TSID law.
 speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine all --duration 10
 

@@ -55,7 +55,7 @@ def seeds(text: str) -> list[int]:
 
 
 def laws(text: str) -> list[str]:
-    """Control laws: one (qp), a list (wbos,qp) or all."""
+    """Control laws: one (tsid), a list (wbos,tsid) or all."""
     names = list(LAWS) if text.strip() == "all" else [part.strip() for part in text.split(",")]
     unknown = [name for name in names if name not in LAWS]
     if unknown or not names:

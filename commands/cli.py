@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
     run.add_argument("--scenario", required=True, choices=[*SCENARIOS, "all"], help="a scenario, or all of them")
     run.add_argument("--controller", type=arguments.laws, metavar="LAWS",
-                     help="control laws, one run per law: wbos, qp, a list (wbos,qp) or all (none: controller.law, wbos unless set)")
+                     help="control laws, one run per law: wbos, tsid, a list (wbos,tsid) or all (none: controller.law, wbos unless set)")
     run.add_argument("--duration", type=arguments.positive_float, help="simulated seconds (none: the scenario's)")
     run.add_argument("--seed", type=arguments.seeds, default=[0], metavar="SEEDS",
                      help="random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed")
@@ -72,9 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("folder", type=arguments.out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)")
     sweep_cli.register(commands, _Help)
     speed = commands.add_parser(
-        "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel and the QP law",
+        "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel and the TSID law",
         description="The flat scenario per engine, one engine after the other: the engine stepping alone (a closed-loop run's "
-        "torques replayed, no controller), the closed loop with the compiled kernel, with the Python kernel and with the QP law: "
+        "torques replayed, no controller), the closed loop with the compiled kernel, with the Python kernel and with the TSID law: "
         "microseconds per control tick, real-time factor, where the time goes, and the ratios. Timings are this machine's.",
     )
     speed.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")

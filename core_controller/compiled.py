@@ -23,7 +23,7 @@ except ImportError as error:
 
 # Choices the Python side owns: which kernel, how often it runs, and the law (the compiled tick is
 # WBOS only: kernels.as_run sends any other law to the Python controller).
-LOOP_FIELDS = ("kernel", "rate", "law", "qp")
+LOOP_FIELDS = ("kernel", "rate", "law", "tsid")
 
 
 def to_kernel_params(params: object, target: object) -> object:

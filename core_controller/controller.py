@@ -11,15 +11,15 @@ from .dynamics import BipedModel, Kinematics
 from .fall import FallCriterion
 from .gait import GaitState, SwingParams, swing_reference
 from .planner import PlannerParams, StrideVelocity, foot_target
-from .qp_law import QpLaw, QpParams
 from .robot import SIDES
 from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TaskStack, TorsoTiltTask, heading
+from .tsid_law import TsidLaw, TsidParams
 from .wbos import contact_force, project_contact, wbos_torques
 
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
 KERNELS = ("compiled", "python")
-# "wbos": the paper's law (wbos.py); "qp": the QP inverse-dynamics baseline (qp_law.py), Python only.
-LAWS = ("wbos", "qp")
+# "wbos": the paper's law (wbos.py); "tsid": the QP inverse-dynamics baseline (tsid_law.py), Python only.
+LAWS = ("wbos", "tsid")
 
 
 @dataclass(frozen=True)
@@ -35,10 +35,10 @@ class ControllerParams:
     # "compiled": the C++ tick (core_controller/kernel); "python": this module, its specification.
     kernel: str = "compiled"
     rate: float = 1000.0  # [Hz] control rate; the engine step must divide its period
-    # The torque law: "qp" runs in the Python controller whatever `kernel` says (the compiled tick
+    # The torque law: "tsid" runs in the Python controller whatever `kernel` says (the compiled tick
     # is WBOS only); the run's params then record kernel=python (docs/design.md §3.1).
     law: str = "wbos"
-    qp: QpParams = field(default_factory=QpParams)
+    tsid: TsidParams = field(default_factory=TsidParams)
 
     def __post_init__(self) -> None:
         if self.com_height <= 0:
@@ -83,8 +83,8 @@ class WalkingController:
         self._tilt_ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
         dims = (self.com_task.dim, self.tilt_task.dim, FootPositionTask.dim)
         self._stack = TaskStack.zeros(sum(dims), model.nv)
-        desc = model.description
-        self._qp = QpLaw(params.qp, model.nv, model.n_actuated, dims, desc.max_torque) if params.law == "qp" else None
+        self._tsid = (TsidLaw(model, params.tsid, params.com_gains, params.posture_gains, params.swing_gains,
+                              params.com_height, model.description.max_torque) if params.law == "tsid" else None)
         self._com_zdd = 0.0
         self.stride_velocity = StrideVelocity()
         self._walk_velocity = np.asarray(params.planner.commanded_velocity, float)
@@ -92,8 +92,8 @@ class WalkingController:
 
     @property
     def unsolved_ticks(self) -> int:
-        """Ticks whose law found no solution (the QP's; WBOS always has one)."""
-        return 0 if self._qp is None else self._qp.unsolved
+        """Ticks whose law found no solution (TSID's QP; WBOS always has one)."""
+        return 0 if self._tsid is None else self._tsid.unsolved
 
     def _reach_origin(self, kin: Kinematics, swing: str) -> np.ndarray:
         if self.params.planner.reach_origin == "torso":
@@ -104,7 +104,8 @@ class WalkingController:
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput:
         """One tick. q, v in Pinocchio's conventions, joints in ACTUATED_JOINTS order."""
         p = self.params
-        kin = self.model.kinematics(*self.model.to_pinocchio(q, v))
+        q_pin, v_pin = self.model.to_pinocchio(q, v)
+        kin = self.model.kinematics(q_pin, v_pin)
         feet_pos = {side: kin.feet[side].pos for side in SIDES}
         if not self._started:
             self.gait.start(t, feet_pos[self.gait.swing])
@@ -127,14 +128,14 @@ class WalkingController:
         self._com_zdd = float(tasks.u[0])
 
         stance_foot = kin.feet[stance]
-        if self._qp is None:
+        if self._tsid is None:
             limit = self.model.description.max_torque
             c = project_contact(kin.A_inv, stance_foot.J)
             tau = wbos_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated)
             np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
             grf = contact_force(c, kin.nle, stance_foot.dJv, tau)
-        else:  # torques inside the limits by a constraint (clipped on a tick without solution), force eq. (13) of them
-            tau, grf = self._qp.solve(kin, stance_foot, tasks)
+        else:  # torques inside the limits by a constraint, the force TSID's (eq. 13 of the torques)
+            tau, grf = self._tsid.solve(t, q_pin, v_pin, kin, stance, swing, swing_ref)
         return ControlOutput(
             tau=self.model.torques_to_joint_order(tau),
             stance=stance,

@@ -2,7 +2,7 @@
 
 Four ways of running each engine on the flat scenario: the engine stepping alone (the torques
 of a closed-loop run replayed from the same start, no controller in the loop), the closed loop
-with the compiled kernel, with the Python kernel, and with the QP law (docs/design.md §3.1; Python
+with the compiled kernel, with the Python kernel, and with the TSID law (docs/design.md §3.1; Python
 only). Each engine is measured in
 a process of its own, one engine after the other, so that engines neither share the cores nor
 inherit each other's state. The figures are this machine's: noisy when it is shared.
@@ -94,7 +94,7 @@ def time_engine_alone(run: RunConfig, ts: pd.DataFrame) -> Loop:
 def measure(engine: str, duration: float, dt: float) -> list[Loop]:
     """The four loops of one engine, in this process: the Python kernel's closed loop first (the
     replay takes its torques), then the replay, then the compiled kernel's closed loop, or why not,
-    then the QP law's."""
+    then the TSID law's."""
     python, ts = time_closed_loop(config(engine, duration, dt))
     alone = time_engine_alone(config(engine, duration, dt), ts)
     try:
@@ -103,8 +103,8 @@ def measure(engine: str, duration: float, dt: float) -> list[Loop]:
         compiled = Loop("closed loop, compiled kernel", note=f"compiled kernel: NOT MEASURED, not importable: {error}")
     else:
         compiled, _ = time_closed_loop(config(engine, duration, dt, kernel="compiled"))
-    qp, _ = time_closed_loop(config(engine, duration, dt, law="qp"))
-    return [alone, compiled, python, qp]
+    baseline, _ = time_closed_loop(config(engine, duration, dt, law="tsid"))
+    return [alone, compiled, python, baseline]
 
 
 def measure_apart(engine: str, duration: float, dt: float) -> list[Loop]:

@@ -41,7 +41,7 @@ def _without_controller(params_json: object) -> str | None:
         controller = params["controller"]
     except (TypeError, ValueError, KeyError):
         return None
-    for key in ("law", "kernel", "qp"):
+    for key in ("law", "kernel", "tsid"):
         controller.pop(key, None)
     return json.dumps(params, sort_keys=True)
 
@@ -107,7 +107,7 @@ def answer(table: pd.DataFrame) -> str:
     parts = [CLAIM, f"Measured here ({len(others)} run(s) of the {', '.join(sorted(others['law'].unique()))} law):"]
     if not against_python.empty:
         verdict = ("WBOS is the cheaper law, as claimed, by that factor" if against_python.min() > 1 else
-                   "the QP is the cheaper law, against the claim" if against_python.max() < 1 else "neither law is cheaper everywhere")
+                   "TSID's QP is the cheaper law, against the claim" if against_python.max() < 1 else "neither law is cheaper everywhere")
         parts.append(f"its median controller tick is {_span(against_python, '{:.2f}')} x the Python WBOS tick (the same code but for "
                      f"the law, so this ratio is the laws' own): {verdict};")
     else:
@@ -119,12 +119,12 @@ def answer(table: pd.DataFrame) -> str:
         parts.append(
             f"What the QP buys: WBOS's eq. (13) stance force pulled in {_span(wbos['stance force pulling'].astype(float), '{:.2%}')} "
             f"of ticks and left the friction cone in {_span(wbos['stance force outside cone'].astype(float), '{:.2%}')}; "
-            f"the QP's in {_span(others['stance force pulling'].astype(float), '{:.2%}')} and "
+            f"TSID's in {_span(others['stance force pulling'].astype(float), '{:.2%}')} and "
             f"{_span(others['stance force outside cone'].astype(float), '{:.2%}')}."
         )
     unsolved = others[others["ticks without solution"].fillna(0).astype(float) > 0]
     if not unsolved.empty:
         fell = int(unsolved["fell"].fillna(False).astype(bool).sum())
-        parts.append(f"The QP had no solution on {int(unsolved['ticks without solution'].sum())} tick(s) of {len(unsolved)} run(s), "
-                     f"{fell} of which fell: there its torques are clipped, and their force may pull.")
+        parts.append(f"TSID's QP had no solution on {int(unsolved['ticks without solution'].sum())} tick(s) of {len(unsolved)} run(s), "
+                     f"{fell} of which fell: there it sends its last solved torques again, and their force may pull.")
     return " ".join(parts)

@@ -308,15 +308,14 @@ def controller_blocks(folder: ResultsFolder) -> list[Block]:
     for column in ("fell", "push recovered"):
         shown[column] = table[column].map(fmt)
     return [
-        Heading("Controllers: WBOS against the QP inverse-dynamics law"),
+        Heading("Controllers: WBOS against TSID's QP inverse-dynamics law"),
         Paragraph(
-            "The QP law (docs/design.md §3.1) has WBOS's tasks, gains, references, planner and gait, and adds what WBOS "
-            "assumes: the stance force pushes and stays in the friction cone (an inscribed pyramid), the torques stay in "
-            "their limits. It is TSID's formulation solved with proxsuite (libtsid has no wheel on this registry, and its "
-            "sdist builds too slowly for a fresh set-up: docs/design.md §3.1) and runs in the Python controller. The stance force of a QP run is its "
-            "own, which is eq. (13) of its torques; on a tick whose QP has no solution (infeasible, as before a fall) the "
-            "torques are the solver's last iterate clipped to the limits and the force is eq. (13) of them, so it may pull. "
-            "The tick is the controller's whole tick (kinematics, tasks, law)."
+            "The TSID law (docs/design.md §3.1) is TSID's inverse dynamics (a QP solved by eiquadprog) given WBOS's tasks, "
+            "gains and references, with the same planner and gait, and it adds what WBOS assumes: the stance force pushes "
+            "and stays in the friction cone (an inscribed pyramid), the torques stay in their limits. It runs in the Python "
+            "controller. The stance force of a TSID run is its QP's, which is eq. (13) of its torques; on a tick whose QP "
+            "has no solution (infeasible, as before a fall) the last solved torques are sent again and the force is "
+            "eq. (13) of them, so it may pull. The tick is the controller's whole tick (kinematics, tasks, law)."
         ),
         Paragraph(controllers.answer(table)),
         Table(shown, "Runs that differ only in the controller, per engine and scenario; the ratios are of median ticks, "

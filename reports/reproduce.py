@@ -29,7 +29,7 @@ def run_options(engine: str, scenario: str, params: Mapping[str, object]) -> lis
         return None
     controller = params.get("controller")
     law = controller.get("law", ControllerParams.law) if isinstance(controller, Mapping) else ControllerParams.law
-    # a law's defaults are those it runs with (the QP's kernel is the Python one): only --controller says it
+    # a law's defaults are those it runs with (TSID's kernel is the Python one): only --controller says it
     options: list[str] = [] if law == ControllerParams.law else [f"--controller {law}"]
     defaults = RunConfig(engine, SCENARIOS[scenario], controller=ControllerParams(law=law)).params()
     for key, value in differences(params, defaults).items():

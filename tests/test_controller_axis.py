@@ -34,26 +34,26 @@ def out(tmp_path_factory) -> Path:
 
 def test_each_law_has_its_run_named_after_it(out):
     runs = sorted(p.name for p in (out / "runs").iterdir())
-    assert runs == ["mujoco__flat__controller.kernel=python,duration=0.5", "mujoco__flat__duration=0.5", "mujoco__flat__qp__duration=0.5"]
+    assert runs == ["mujoco__flat__controller.kernel=python,duration=0.5", "mujoco__flat__duration=0.5", "mujoco__flat__tsid__duration=0.5"]
     table = pd.read_parquet(out / "results.parquet").set_index("run")
-    assert table.loc["mujoco__flat__qp__duration=0.5", ["controller_law", "controller_kernel"]].tolist() == ["qp", "python"]
+    assert table.loc["mujoco__flat__tsid__duration=0.5", ["controller_law", "controller_kernel"]].tolist() == ["tsid", "python"]
     assert table.loc["mujoco__flat__duration=0.5", ["controller_law", "controller_kernel"]].tolist() == ["wbos", "compiled"]
-    params = json.loads((out / "runs" / "mujoco__flat__qp__duration=0.5" / "summary.json").read_text())["params"]["controller"]
-    assert params["law"] == "qp" and params["kernel"] == "python"  # the kernel that ran it, said in its params
+    params = json.loads((out / "runs" / "mujoco__flat__tsid__duration=0.5" / "summary.json").read_text())["params"]["controller"]
+    assert params["law"] == "tsid" and params["kernel"] == "python"  # the kernel that ran it, said in its params
 
 
 def test_the_default_run_keeps_its_name_and_the_compiled_kernel():
     config = RunConfig("mujoco", get_scenario("flat"))
     assert config.name == "mujoco__flat"
     assert config.resolved_controller().kernel == "compiled"
-    assert RunConfig("mujoco", get_scenario("flat"), controller=ControllerParams(law="qp")).name == "mujoco__flat__qp"
+    assert RunConfig("mujoco", get_scenario("flat"), controller=ControllerParams(law="tsid")).name == "mujoco__flat__tsid"
 
 
 @pytest.mark.parametrize(
     "args, message",
     [
         (["--controller", "lqr"], "unknown control law lqr"),
-        (["--controller", "qp", "--set", "controller.law=wbos"], "both choose the control law"),
+        (["--controller", "tsid", "--set", "controller.law=wbos"], "both choose the control law"),
         (["--set", "controller.law=mpc"], "law must be one of"),
     ],
 )
@@ -69,23 +69,23 @@ def test_a_bad_law_is_refused_before_anything_runs(tmp_path, capsys, args, messa
 
 def test_the_report_compares_the_laws_run_by_run(out):
     markdown = build_report(out)["markdown"].read_text()
-    assert "## Controllers: WBOS against the QP inverse-dynamics law" in markdown
+    assert "## Controllers: WBOS against TSID's QP inverse-dynamics law" in markdown
     caption = next(line.strip("*") for line in markdown.splitlines() if line.startswith("**Runs that differ only in the controller"))
     rows = {(row[2], row[3]): row for row in table_rows(markdown, caption)}
-    assert set(rows) == {("wbos", "compiled"), ("wbos", "python"), ("qp", "python")}
+    assert set(rows) == {("wbos", "compiled"), ("wbos", "python"), ("tsid", "python")}
     ticks = pd.read_parquet(out / "results.parquet").set_index("run")["controller_us_median"]
-    ratio = ticks["mujoco__flat__qp__duration=0.5"] / ticks["mujoco__flat__duration=0.5"]
-    assert rows[("qp", "python")][-2] == f"{ratio:.2f}" and rows[("wbos", "compiled")][-2] == "1.00"
+    ratio = ticks["mujoco__flat__tsid__duration=0.5"] / ticks["mujoco__flat__duration=0.5"]
+    assert rows[("tsid", "python")][-2] == f"{ratio:.2f}" and rows[("wbos", "compiled")][-2] == "1.00"
     assert controllers.CLAIM in markdown and "x the Python WBOS tick" in markdown
-    assert sorted(row[2] for row in table_rows(markdown, RUNS)) == ["qp (python)", "wbos (compiled)", "wbos (python)"]  # runs told apart
-    assert "wbos-bench run --engine mujoco --scenario flat --controller qp --duration 0.5 --out DIR" in markdown  # reproduced as run
+    assert sorted(row[2] for row in table_rows(markdown, RUNS)) == ["tsid (python)", "wbos (compiled)", "wbos (python)"]  # runs told apart
+    assert "wbos-bench run --engine mujoco --scenario flat --controller tsid --duration 0.5 --out DIR" in markdown  # reproduced as run
 
 
 def test_runs_of_other_parameters_are_not_compared():
     base = {"status": "ok", "engine": "mujoco", "scenario": "flat", "controller_us_median": 10.0}
     wbos = RunConfig("mujoco", FLAT).params()
-    qp = RunConfig("mujoco", dataclasses.replace(FLAT, duration=0.7), controller=ControllerParams(law="qp")).params()
-    rows = [{**base, "controller_law": "wbos", "params_json": json.dumps(wbos)}, {**base, "controller_law": "qp", "params_json": json.dumps(qp)}]
+    baseline = RunConfig("mujoco", dataclasses.replace(FLAT, duration=0.7), controller=ControllerParams(law="tsid")).params()
+    rows = [{**base, "controller_law": "wbos", "params_json": json.dumps(wbos)}, {**base, "controller_law": "tsid", "params_json": json.dumps(baseline)}]
     assert controllers.groups(rows) == [[rows[1]]]
     assert controllers.comparison(rows)["tick / compiled WBOS"].isna().all()
 
@@ -98,8 +98,8 @@ def test_the_answer_says_what_the_qp_bought_and_where_it_had_no_solution():
                 "grf_model_outside_cone_fraction": 0.0, "fell": True, **more}
 
     table = controllers.comparison([row("wbos", "compiled", 10.0, 0.11), row("wbos", "python", 100.0, 0.11),
-                                    row("qp", "python", 150.0, 0.01, law_unsolved_ticks=30)])
+                                    row("tsid", "python", 150.0, 0.01, law_unsolved_ticks=30)])
     text = controllers.answer(table)
     assert "1.50 x the Python WBOS tick" in text and "WBOS is the cheaper law" in text and "15.0 x the compiled WBOS tick" in text
-    assert "pulled in 11.00% of ticks" in text and "the QP's in 1.00%" in text
+    assert "pulled in 11.00% of ticks" in text and "TSID's in 1.00%" in text
     assert "no solution on 30 tick(s) of 1 run(s), 1 of which fell" in text

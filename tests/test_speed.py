@@ -12,7 +12,7 @@ def test_speed_prints_the_four_loops_of_an_engine(capsys):
     assert main(["speed", "--engine", "mujoco", "--duration", "0.3"]) == 0
     printed = capsys.readouterr().out
     assert printed.startswith("mujoco: flat, 0.3 s simulated, dt = 1 ms, controller at 1000 Hz")
-    for row in (speed.ENGINE_ALONE, "closed loop, compiled kernel", "closed loop, python kernel", "closed loop, python kernel, qp law"):
+    for row in (speed.ENGINE_ALONE, "closed loop, compiled kernel", "closed loop, python kernel", "closed loop, python kernel, tsid law"):
         assert row in printed
     assert "replay retraces the closed loop exactly" in printed  # the engine alone did the closed loop's work
 
