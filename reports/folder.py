@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 from backends import ENGINES
 from scenarios.results import RESULTS_PARQUET, ResultsUnreadable, read_results, read_summary, result_row
 
-from . import controllers
+from . import controllers, paper
 
 VALIDATION_TABLES = ("model_agreement", "open_loop_divergence", "closed_loop")
 
@@ -75,11 +75,12 @@ class ResultsFolder:
 
     def runs_of(self, scenario: str) -> list[Run]:
         """The WBOS runs of a scenario that have a time series, in engine order (the other laws are
-        compared in tables, reports.controllers)."""
+        compared in tables, reports.controllers; the previous default's gains in the paper's, paper)."""
         order = {e: i for i, e in enumerate(self.engines())}
         runs = [
             r for r in self.runs.values()
-            if r.scenario == scenario and controllers.law(r.row) == controllers.REFERENCE_LAW and r.timeseries is not None and len(r.timeseries)
+            if r.scenario == scenario and controllers.law(r.row) == controllers.REFERENCE_LAW and not paper.is_previous_default(r.row)
+            and r.timeseries is not None and len(r.timeseries)
         ]
         return sorted(runs, key=lambda r: order.get(r.engine, len(order)))
 

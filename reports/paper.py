@@ -8,6 +8,7 @@ switch stance); the table shows both and compares the paper's figure with our st
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -153,6 +154,22 @@ SWING_TIME_MEAN = {"flat": 0.158, "swing_high": 0.177}
 COM_Z_BAND = (0.9072, 0.9084)  # [m] fig. 5 / section V-A
 
 
+# The z_CoM gains were 400/40 until 1600/80 brought the band to the paper's (docs/design.md §3): runs
+# with them (`make bench` makes the flat one per engine) show the figures before beside the paper.
+PREVIOUS_DEFAULT = {"com_gains": {"kp": 400.0, "kd": 40.0}}
+PREVIOUS_LABEL = "z_CoM gains 400/40, the default before 1600/80"
+
+
+def is_previous_default(row: Row) -> bool:
+    """Whether a run's controller has the previous default's gains (the rest of its parameters are
+    the run's own: the tables name it)."""
+    try:
+        controller = json.loads(str(row.get("params_json")))["controller"]
+    except (TypeError, ValueError, KeyError):
+        return False
+    return all(controller.get(key) == value for key, value in PREVIOUS_DEFAULT.items())
+
+
 def difference(paper: float | bool | str, ours: float | bool | None) -> str | float | None:
     """ours - paper for numbers, 'same'/'differs' for yes/no, nothing for text or a missing value."""
     if ours is None or isinstance(paper, str):
@@ -162,4 +179,4 @@ def difference(paper: float | bool | str, ours: float | bool | None) -> str | fl
     return float(ours) - paper
 
 
-__all__ = ["FIGURES", "PaperFigure", "Tolerance", "difference", "number", "flag", "swings", "strides", "SWING_TIME_MEAN", "COM_Z_BAND"]
+__all__ = ["FIGURES", "PREVIOUS_DEFAULT", "PREVIOUS_LABEL", "PaperFigure", "Tolerance", "difference", "is_previous_default", "number", "flag", "swings", "strides", "SWING_TIME_MEAN", "COM_Z_BAND"]

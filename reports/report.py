@@ -106,14 +106,17 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
     return pd.DataFrame(records, columns=["engine", "scenario", *(["controller"] if mixed else []), *(name for name, _, _ in columns)])
 
 
-def paper_table(folder: ResultsFolder) -> pd.DataFrame:
+def paper_table(folder: ResultsFolder, previous: bool = False) -> pd.DataFrame:
     """The paper's figures beside each engine's WBOS run (the compiled kernel's where both ran), ours -
-    paper, and the engines within the figure's tolerance."""
-    wbos = [r for r in folder.table.to_dict("records") if controllers.law(r) == controllers.REFERENCE_LAW]
+    paper, and the engines within the figure's tolerance. `previous`: the runs with the previous
+    default's gains instead, and only the figures of their scenarios."""
+    wbos = [r for r in folder.table.to_dict("records")
+            if controllers.law(r) == controllers.REFERENCE_LAW and paper.is_previous_default(r) == previous]
     by_key = {(str(r.get("engine")), str(r.get("scenario"))): r for r in sorted(wbos, key=lambda r: controllers.kernel(r) == "compiled")}
     engines = [e for e in folder.engines() if any(k[0] == e for k in by_key)]
+    scenarios = {k[1] for k in by_key}
     records = []
-    for figure in paper.FIGURES:
+    for figure in (f for f in paper.FIGURES if not previous or f.scenario in scenarios):
         record = {"scenario": figure.scenario, "figure": figure.label, "unit": figure.unit, "paper": fmt(figure.paper)}
         verdicts = {}
         for engine in engines:
@@ -127,6 +130,13 @@ def paper_table(folder: ResultsFolder) -> pd.DataFrame:
         record["within tolerance"] = _within(verdicts) if figure.tolerance_label() else ""
         records.append(record)
     return pd.DataFrame(records)
+
+
+def previous_default_blocks(folder: ResultsFolder) -> list[Block]:
+    table = paper_table(folder, previous=True)
+    if table.empty:
+        return []
+    return [Table(table, f"The same figures before: runs with {paper.PREVIOUS_LABEL} (docs/design.md §3)")]
 
 
 def _within(verdicts: dict[str, bool | None]) -> str:
@@ -351,6 +361,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         *seed_blocks(folder),
         Heading("Against the paper"),
         Table(paper_table(folder), "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance (n/a: no such run, or a figure the run does not have)"),
+        *previous_default_blocks(folder),
         *figure_blocks(folder, params),
         *sweep_blocks(folder.out, params),
         Heading("Speed"),

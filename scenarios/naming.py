@@ -58,7 +58,7 @@ def difference_text(changes: Mapping[str, Any]) -> str:
 
 def run_name(engine: str, scenario: str, sweep_id: str | None, tag: str, changes: Mapping[str, Any], law: str = DEFAULT_LAW) -> str:
     """A sweep point by its sweep and tag; any other run by its tag and its differences from the
-    defaults; either after the control law when it is not WBOS (`mujoco__flat__qp`)."""
+    defaults; either after the control law when it is not WBOS (`mujoco__flat__tsid`)."""
     parts = [engine, scenario, law if law != DEFAULT_LAW else "", *([sweep_id, tag] if sweep_id else [tag, difference_text(changes)])]
     return "__".join(part for part in parts if part)
 

@@ -8,6 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from core_controller.controller import ControllerParams
+from core_controller.tasks import Gains
+from reports.paper import FIGURES, PREVIOUS_LABEL
 from reports.report import build_report
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
@@ -89,6 +92,18 @@ def test_the_paper_table_says_which_engines_are_within_each_tolerance(run: RunRe
     assert rows["flat: z_CoM band (0.9 m desired)"][-2] == "at most the paper's"
     assert rows["push: steps to recover"][-2:] == ["", ""]  # text: shown, not judged
     assert rows["push: recovered"][-1] == "n/a"  # no push run in this folder
+
+
+def test_runs_with_the_previous_default_gains_are_shown_apart_beside_the_paper(run: RunResult, out: Path) -> None:
+    previous = RunConfig("mujoco", FLAT, controller=dataclasses.replace(ControllerParams(), com_gains=Gains(400.0, 40.0)))
+    assert previous.name != run.summary["run"]
+    append_results(out, [{**run.summary, "run": previous.name, "params": previous.params(), "com_z_band": 0.0017}])
+    markdown = build_report(out)["markdown"].read_text()
+    before = {r[1]: r for r in table_rows(markdown, f"The same figures before: runs with {PREVIOUS_LABEL} (docs/design.md §3)")}
+    assert set(before) == {f.label for f in FIGURES if f.scenario == "flat"}  # only the scenarios it ran
+    assert before["z_CoM band (0.9 m desired)"][3:5] == ["1.2", "1.7"] and before["z_CoM band (0.9 m desired)"][-1] == "none"
+    now = paper_rows(markdown)["flat: z_CoM band (0.9 m desired)"]
+    assert now[4] == f"{1000 * run.summary['com_z_band']:.4g}"  # the current default's run, not the previous one
 
 
 def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
