@@ -31,13 +31,17 @@ venv: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
-# Every engine x scenario at the paper's durations, flat again with the previous default z_CoM gains
-# (the report's paper table shows both), the cross-engine validation, the report. A run that failed
-# makes the exit status non-zero, after the report has said so.
+# Every engine x scenario at the paper's durations; flat again with the previous default z_CoM gains
+# (the report's paper table shows both); the controller comparison (TSID against the compiled and the
+# Python WBOS tick: 30 s flat, and the push); the cross-engine validation; the report. A run that
+# failed makes the exit status non-zero, after the report has said so.
 bench: $(STAMP)
 	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench run --engine all --scenario flat --seed 0 --out $(OUT) \
 		--set controller.com_gains.kp=400 --set controller.com_gains.kd=40 || status=$$?; \
+	$(BIN)/wbos-bench run --engine all --scenario flat --duration 30 --controller all --seed 0 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench run --engine all --scenario flat --duration 30 --set controller.kernel=python --seed 0 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench run --engine all --scenario push --controller tsid --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded

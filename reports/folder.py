@@ -4,6 +4,7 @@ becomes a note, and the report says what is missing instead of failing."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -74,15 +75,26 @@ class ResultsFolder:
         return [*ENGINES, *sorted(found - set(ENGINES))]
 
     def runs_of(self, scenario: str) -> list[Run]:
-        """The WBOS runs of a scenario that have a time series, in engine order (the other laws are
-        compared in tables, reports.controllers; the previous default's gains in the paper's, paper)."""
+        """One WBOS run per engine of a scenario that has a time series (by `preference`), in engine
+        order (the other laws are compared in tables, reports.controllers; the previous default's
+        gains in the paper's, paper)."""
         order = {e: i for i, e in enumerate(self.engines())}
         runs = [
             r for r in self.runs.values()
             if r.scenario == scenario and controllers.law(r.row) == controllers.REFERENCE_LAW and not paper.is_previous_default(r.row)
             and r.timeseries is not None and len(r.timeseries)
         ]
-        return sorted(runs, key=lambda r: order.get(r.engine, len(order)))
+        chosen: dict[str, Run] = {}
+        for run in sorted(runs, key=lambda r: preference(r.row)):
+            chosen.setdefault(run.engine, run)
+        return sorted(chosen.values(), key=lambda r: order.get(r.engine, len(order)))
+
+
+def preference(row: Mapping[str, object]) -> tuple[bool, bool, float]:
+    """Which of an engine's runs of a scenario stands for it, first first: the run of the scenario's
+    defaults (named <engine>__<scenario>), then the compiled kernel's, then the longest."""
+    default_name = f"{row.get('engine')}__{row.get('scenario')}"
+    return (str(row.get("run")) != default_name, controllers.kernel(row) != "compiled", -(paper.number(row, "sim_time") or 0.0))
 
 
 def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:

@@ -22,7 +22,7 @@ from scenarios.files import write_text
 from . import controllers, envelope, paper, plots, settings
 from .seeds import seed_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
-from .folder import ResultsFolder, Run, load
+from .folder import ResultsFolder, Run, load, preference
 from .reproduce import DIR, commands
 
 TITLE = "wbos-bench: one WBOS controller, four physics engines, and the paper"
@@ -107,12 +107,14 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
 
 
 def paper_table(folder: ResultsFolder, previous: bool = False) -> pd.DataFrame:
-    """The paper's figures beside each engine's WBOS run (the compiled kernel's where both ran), ours -
+    """The paper's figures beside each engine's WBOS run (by `preference`), ours -
     paper, and the engines within the figure's tolerance. `previous`: the runs with the previous
     default's gains instead, and only the figures of their scenarios."""
     wbos = [r for r in folder.table.to_dict("records")
             if controllers.law(r) == controllers.REFERENCE_LAW and paper.is_previous_default(r) == previous]
-    by_key = {(str(r.get("engine")), str(r.get("scenario"))): r for r in sorted(wbos, key=lambda r: controllers.kernel(r) == "compiled")}
+    by_key: dict[tuple[str, str], Row] = {}
+    for r in sorted(wbos, key=preference):
+        by_key.setdefault((str(r.get("engine")), str(r.get("scenario"))), r)
     engines = [e for e in folder.engines() if any(k[0] == e for k in by_key)]
     scenarios = {k[1] for k in by_key}
     records = []

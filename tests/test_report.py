@@ -106,6 +106,18 @@ def test_runs_with_the_previous_default_gains_are_shown_apart_beside_the_paper(r
     assert now[4] == f"{1000 * run.summary['com_z_band']:.4g}"  # the current default's run, not the previous one
 
 
+def test_one_run_per_engine_stands_for_a_scenario_the_defaults_then_the_compiled_kernel(run: RunResult, out: Path) -> None:
+    python = RunConfig("mujoco", FLAT, controller=dataclasses.replace(ControllerParams(), kernel="python"))
+    append_results(out, [{**run.summary, "run": python.name, "params": python.params(), "controller_kernel": "python", "com_z_band": 0.0017}])
+    band = paper_rows(build_report(out)["markdown"].read_text())["flat: z_CoM band (0.9 m desired)"]
+    assert band[4] == f"{1000 * run.summary['com_z_band']:.4g}"  # the compiled kernel's run
+    default = RunConfig("mujoco", get_scenario("flat"))
+    assert default.name == "mujoco__flat"
+    append_results(out, [{**run.summary, "run": default.name, "params": default.params(), "com_z_band": 0.0011}])
+    band = paper_rows(build_report(out)["markdown"].read_text())["flat: z_CoM band (0.9 m desired)"]
+    assert band[4] == "1.1"  # the run of the scenario's defaults, whatever else ran
+
+
 def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
     name = "mujoco__flat__duration=2"
     shutil.rmtree(out / "runs" / name)
