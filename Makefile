@@ -50,12 +50,14 @@ speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine all --duration 10
 
 # Where the controller stops coping (about an hour on 2 cores with four engines): the push envelope
-# for the paper's controller and for the option that widens it, obstacle height (stepping in place
-# and walking), walking speed, noise level, time step; each engine's own settings one at a time
-# (382 runs, 16 minutes of it); then the report, which shows every sweep in OUT/sweeps.
+# for the paper's controller, for the option that widens it and, sideways at mid swing, for the TSID
+# law; obstacle height (stepping in place and walking), walking speed, noise level, time step; each
+# engine's own settings one at a time (382 runs, 16 minutes of it); then the report, which shows
+# every sweep in OUT/sweeps.
 sweep: $(STAMP)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id reference --out $(OUT)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)
+	$(BIN)/wbos-bench sweep push --engine all --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT)
 	$(BIN)/wbos-bench sweep obstacle --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep walk-obstacle --engine all --sweep-id reference --out $(OUT)
 	$(BIN)/wbos-bench sweep walk-obstacle --engine all --sweep-id terrain --set controller.swing.step_down_speed=0.3 --set controller.swing.step_delay=0.03 --out $(OUT)
