@@ -14,7 +14,7 @@ from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, resolve_engines
 from core_controller.controller import ControllerParams
-from core_controller.kernels import KernelUnavailable, as_run, require_kernel
+from core_controller.kernels import ControllerUnavailable, require_controller
 from core_controller.robot import BipedDescription
 from experiments.matrix import run_matrix
 from scenarios.config import RunConfig
@@ -136,7 +136,7 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     controller = override(ControllerParams(), groups["controller"])
     controllers = [dataclasses.replace(controller, law=law) for law in args.controller or [controller.law]]
     for each in controllers:
-        require_kernel(as_run(each).kernel)
+        require_controller(each)
     robot = override(BipedDescription(), groups["robot"])
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
     engines = resolve_engines(args.engine, skip_missing=False)  # a run of a missing engine is a failed row
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None  # the same orderly stop as Ctrl-C
     try:
         return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed}[args.command](args)
-    except (ValueError, EngineUnavailable, KernelUnavailable, OutputNotWritable) as error:
+    except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as interrupt:

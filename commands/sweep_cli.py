@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from backends import ENGINES, EngineUnavailable, resolve_engines
-from core_controller.kernels import KernelUnavailable
+from core_controller.kernels import ControllerUnavailable
 
 from experiments.executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
 from experiments.sweep import KINDS, latest_sweep, plan, run_sweep, sweep_table_stem
@@ -49,7 +49,7 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
 def command_sweep(args: argparse.Namespace) -> int:
     try:
         return _sweep(args)
-    except (ValueError, EngineUnavailable, KernelUnavailable, OutputNotWritable, ExecutorUnavailable) as error:
+    except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable, ExecutorUnavailable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
 

@@ -9,19 +9,24 @@ import importlib
 
 from .controller import ControllerParams, WalkingController
 from .dynamics import BipedModel
+from .tsid_law import load_tsid
 
 
-class KernelUnavailable(RuntimeError):
-    """The compiled kernel was asked for and is not built."""
+class ControllerUnavailable(RuntimeError):
+    """The compiled kernel or the TSID law was asked for and cannot be loaded."""
 
 
-def require_kernel(kernel: str) -> None:
-    """Fail before anything runs when `kernel` cannot be loaded; never fall back to the other one."""
-    if kernel == "compiled":
-        try:
+def require_controller(params: ControllerParams) -> None:
+    """Fail before anything runs when what `params` ask for (after `as_run`) cannot be loaded: the
+    compiled kernel, TSID; never fall back to another kernel or law."""
+    run = as_run(params)
+    try:
+        if run.kernel == "compiled":
             importlib.import_module(f"{__package__}.compiled")
-        except ImportError as error:
-            raise KernelUnavailable(str(error)) from error
+        if run.law == "tsid":
+            load_tsid()
+    except ImportError as error:
+        raise ControllerUnavailable(str(error)) from error
 
 
 def as_run(params: ControllerParams) -> ControllerParams:

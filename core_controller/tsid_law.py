@@ -16,9 +16,11 @@ TSID gives up task accuracy (by the weights) instead.
 
 from __future__ import annotations
 
+import importlib
 import math
 import warnings
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
@@ -27,11 +29,6 @@ from .dynamics import BipedModel, Kinematics
 from .robot import SIDES
 from .tasks import Gains, Reference
 from .wbos import contact_force, project_contact
-
-with warnings.catch_warnings():
-    # tsid re-registers a converter eigenpy already has: harmless, printed at every import
-    warnings.filterwarnings("ignore", message="to-Python converter", category=RuntimeWarning)
-    import tsid
 
 OPTIMAL = 0  # tsid.HQP_STATUS_OPTIMAL
 UP = np.array([0.0, 0.0, 1.0])
@@ -59,6 +56,20 @@ class TsidParams:
             raise ValueError(f"the TSID least normal force must be >= 0, got {self.min_normal_force}")
 
 
+def load_tsid() -> ModuleType:
+    """The tsid module, imported on first use: a WBOS run needs neither it nor its import time."""
+    try:
+        with warnings.catch_warnings():
+            # tsid registers again a converter eigenpy already has: harmless, printed at every import
+            warnings.filterwarnings("ignore", message="to-Python converter", category=RuntimeWarning)
+            return importlib.import_module("tsid")
+    except ImportError as error:
+        raise ImportError(
+            f"the TSID law needs the tsid package, which is not importable: {error}. `make venv` installs it "
+            "(its libtsid as requirements/libtsid.txt says), or run the WBOS law."
+        ) from error
+
+
 def level_rotation(R: np.ndarray) -> np.ndarray:
     """`R` turned by the smallest rotation that brings its z axis to world z: the torso's reference,
     so that TSID's orientation error log3(R_ref R^T) is the tilt error of TorsoTiltTask, yaw free."""
@@ -70,7 +81,7 @@ def level_rotation(R: np.ndarray) -> np.ndarray:
     return pin.AngleAxis(math.atan2(s, float(z @ UP)), axis / s).matrix() @ R
 
 
-def _se3_sample(position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> tsid.TrajectorySample:
+def _se3_sample(tsid: ModuleType, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray):
     sample = tsid.TrajectorySample(12, 6)
     sample.value(pin.SE3(rotation, position))
     sample.derivative(np.concatenate((velocity, np.zeros(3))))
@@ -87,6 +98,7 @@ class TsidLaw:
     def __init__(self, model: BipedModel, params: TsidParams, com: Gains, posture: Gains, swing: Gains,
                  com_height: float, max_torque: float):
         self.params, self.unsolved = params, 0
+        self.tsid = tsid = load_tsid()
         self.robot = tsid.RobotWrapper(model.model, tsid.FLOATING_BASE_SYSTEM, False)
         self.formulation = tsid.InverseDynamicsFormulationAccForce("wbos-bench", self.robot, False)
         self.solver = tsid.SolverHQuadProgFast("eiquadprog")
@@ -149,8 +161,8 @@ class TsidLaw:
         Pinocchio's order; `kin` at the same state (the torso's levelled reference comes from it)."""
         if swing != self.swing_side:
             self._stand_on(stance, swing)
-        self.torso.setReference(_se3_sample(kin.torso_position, level_rotation(kin.torso_rotation), np.zeros(3), np.zeros(3)))
-        self.swing_tasks[swing].setReference(_se3_sample(swing_ref.pos, np.eye(3), swing_ref.vel, swing_ref.acc))
+        self.torso.setReference(_se3_sample(self.tsid, kin.torso_position, level_rotation(kin.torso_rotation), np.zeros(3), np.zeros(3)))
+        self.swing_tasks[swing].setReference(_se3_sample(self.tsid, swing_ref.pos, np.eye(3), swing_ref.vel, swing_ref.acc))
         solution = self.solver.solve(self.formulation.computeProblemData(t, q, v))
         if solution.status == OPTIMAL:
             tau = self.formulation.getActuatorForces(solution)

@@ -22,7 +22,7 @@ import pandas as pd
 from backends import backend_class
 from core_controller.controller import ControllerParams
 from core_controller.dynamics import BipedModel
-from core_controller.kernels import KernelUnavailable, require_kernel
+from core_controller.kernels import ControllerUnavailable, require_controller
 
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
@@ -52,13 +52,17 @@ def config(engine: str, duration: float, dt: float, kernel: str = "python", law:
     return RunConfig(engine, scenario, dt=dt, controller=ControllerParams(kernel=kernel, law=law), recording=False)
 
 
+def loop_name(run: RunConfig) -> str:
+    controller = run.resolved_controller()
+    return f"closed loop, {controller.kernel} kernel" + (f", {controller.law} law" if controller.law != "wbos" else "")
+
+
 def time_closed_loop(run: RunConfig) -> tuple[Loop, pd.DataFrame]:
     result = simulate(run, progress=False)
     s, ts = result.summary, result.timeseries
     spent = ts[list(TIMING_COLUMNS)].to_numpy()
-    controller = run.resolved_controller()
     loop = Loop(
-        f"closed loop, {controller.kernel} kernel" + (f", {controller.law} law" if controller.law != "wbos" else ""),
+        loop_name(run),
         us_per_tick=1e6 * float(s["wall_time"]) / len(ts),
         real_time_factor=float(s["real_time_factor"]),
         engine_step_us=float(s["engine_step_us_median"]),
@@ -97,14 +101,18 @@ def measure(engine: str, duration: float, dt: float) -> list[Loop]:
     then the TSID law's."""
     python, ts = time_closed_loop(config(engine, duration, dt))
     alone = time_engine_alone(config(engine, duration, dt), ts)
-    try:
-        require_kernel("compiled")
-    except KernelUnavailable as error:
-        compiled = Loop("closed loop, compiled kernel", note=f"compiled kernel: NOT MEASURED, not importable: {error}")
-    else:
-        compiled, _ = time_closed_loop(config(engine, duration, dt, kernel="compiled"))
-    baseline, _ = time_closed_loop(config(engine, duration, dt, law="tsid"))
+    compiled = loop_if_available(config(engine, duration, dt, kernel="compiled"))
+    baseline = loop_if_available(config(engine, duration, dt, law="tsid"))
     return [alone, compiled, python, baseline]
+
+
+def loop_if_available(run: RunConfig) -> Loop:
+    """The closed loop of `run` timed, or why not: its kernel or law cannot be loaded here."""
+    try:
+        require_controller(run.controller)
+    except ControllerUnavailable as error:
+        return Loop(loop_name(run), note=f"{loop_name(run)}: NOT MEASURED, not importable: {error}")
+    return time_closed_loop(run)[0]
 
 
 def measure_apart(engine: str, duration: float, dt: float) -> list[Loop]:

@@ -44,7 +44,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from core_controller.controller import ControllerParams
-from core_controller.kernels import as_run, require_kernel
+from core_controller.kernels import require_controller
 from core_controller.robot import BipedDescription
 
 from scenarios import control_rate
@@ -594,7 +594,7 @@ def plan(
     params = override(sweep.params, {k.removeprefix("sweep."): v for k, v in groups["scenario"].items() if k.startswith("sweep.")})
     scenario = override(sweep.scenario, scenario_keys)
     controller = override(ControllerParams(), groups["controller"])
-    require_kernel(as_run(controller).kernel)
+    require_controller(controller)
     robot = override(BipedDescription(), groups["robot"])
     setting_keys = groups.get("engine", {})
     if kind == "settings" and setting_keys:

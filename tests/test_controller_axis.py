@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -65,6 +66,15 @@ def test_a_bad_law_is_refused_before_anything_runs(tmp_path, capsys, args, messa
         code = exit_info.code
     assert code == 2 and message in capsys.readouterr().err
     assert not target.exists()
+
+
+def test_without_tsid_its_law_is_refused_before_anything_runs_and_wbos_still_runs(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "tsid", None)  # `import tsid` now raises ImportError
+    target = tmp_path / "out"
+    code = main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--controller", "all", "--out", str(target)])
+    assert code == 2 and "the TSID law needs the tsid package" in capsys.readouterr().err
+    assert not target.exists()
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.2", "--out", str(target)]) == 0
 
 
 def test_the_report_compares_the_laws_run_by_run(out):

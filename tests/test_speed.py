@@ -29,10 +29,11 @@ def test_the_figures_of_one_engine_are_consistent():
 
 
 def test_a_missing_compiled_kernel_is_said_for_its_figure_and_the_rest_is_measured(monkeypatch):
-    def missing(kernel: str) -> None:
-        raise speed.KernelUnavailable("the compiled controller kernel (module wbos_kernel) is not built")
+    def missing(params) -> None:
+        if params.kernel == "compiled":
+            raise speed.ControllerUnavailable("the compiled controller kernel (module wbos_kernel) is not built")
 
-    monkeypatch.setattr(speed, "require_kernel", missing)
+    monkeypatch.setattr(speed, "require_controller", missing)
     loops = {loop.name: loop for loop in speed.measure("mujoco", 0.2, 0.001)}
     compiled = loops["closed loop, compiled kernel"]
     assert compiled.us_per_tick is None and "NOT MEASURED" in compiled.note and "not built" in compiled.note
