@@ -2,8 +2,9 @@
 
 Stance switches on the touchdown the backend reports (after a minimum swing time against lift-off
 chatter), never on a clock, so swing time varies with the terrain. Double support is instantaneous.
-Swing height follows the paper, z = alpha sin(omega_f t) above the lift-off height; x, y move
-from the lift-off point to the (moving) planner target along a smooth step over half a period.
+Swing height follows the paper, z = alpha sin(omega_f t) above the lift-off height, or (an option)
+a smooth curve tracked with its velocity and acceleration; x, y move from the lift-off point to the
+(moving) planner target along a smooth step over half a period.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from .tasks import Reference
 
 OTHER = {"left": "right", "right": "left"}
+PROFILES = ("paper", "smooth")
 
 
 @dataclass(frozen=True)
@@ -41,16 +43,52 @@ class SwingParams:
     # rises before it moves on. Moving at once, a foot lifting off just before a 5 cm box ran into
     # its face (DART, Drake). 0 is the paper's swing.
     step_delay: float = 0.0  # [s]
+    # The height curve. "paper": the sine above, position tracked; clamped, it lands at 0.7 m/s but
+    # takes 0.22 s where the paper's swing takes 0.158 s. "smooth" (not in the paper, docs/design.md
+    # §4): tracked with its velocity and acceleration, from rest (z' = z'' = 0; a step in z'' at
+    # lift-off made DART's robot hop) up to `apex_fraction` alpha and back to the lift-off height at
+    # `touchdown_speed`, in the shortest time whose |z''| stays within `max_acceleration` (so the
+    # swing lasts as sqrt(alpha)), then on down at that speed to the clamp. The stance foot's friction
+    # need grows with z'' (the bent leg rising pushes the robot fore and aft): 0.5 alpha at 100 m/s^2,
+    # the same duration, felled all four engines on slippery ground (0.25 alpha at 50 m/s^2: none).
+    profile: str = "paper"
+    apex_fraction: float = 0.25  # of alpha
+    max_acceleration: float = 50.0  # [m/s^2]
+    touchdown_speed: float = 0.3  # [m/s]
 
     def __post_init__(self) -> None:
         if self.height <= 0 or self.omega <= 0 or self.min_swing_time < 0 or self.touchdown_depth < 0:
             raise ValueError("swing: height and omega must be > 0, min_swing_time and touchdown_depth >= 0")
         if self.step_down_speed < 0 or self.step_down_after < 0 or self.step_delay < 0:
             raise ValueError("swing: step_down_speed, step_down_after and step_delay must be >= 0")
+        if self.profile not in PROFILES:
+            raise ValueError(f"swing: profile must be one of {PROFILES}, got {self.profile!r}")
+        if self.apex_fraction <= 0 or self.max_acceleration <= 0 or self.touchdown_speed < 0:
+            raise ValueError("swing: apex_fraction and max_acceleration must be > 0, touchdown_speed >= 0")
 
     @property
     def nominal_duration(self) -> float:
         return math.pi / self.omega
+
+    @property
+    def smooth_duration(self) -> float:
+        """[s] lift-off to the smooth curve's return: its largest |z''| is 24 apex / duration^2, at the apex."""
+        return math.sqrt(24.0 * self.apex_fraction * self.height / self.max_acceleration)
+
+
+def smooth_height(t: float, p: SwingParams) -> tuple[float, float, float]:
+    """z, z', z'' of the smooth curve above the lift-off height, t seconds after lift-off: a bump
+    64 apex (s (1 - s))^3 plus vtd D (s^3 - s^4), s = t / D, both flat (z' = z'' = 0) at lift-off; the
+    second gives z' = -vtd at s = 1 and no z'' at the apex, where the bump's is -24 apex / D^2."""
+    D, v = p.smooth_duration, p.touchdown_speed
+    if t >= D:
+        return -v * (t - D), -v, 0.0
+    apex, s = p.apex_fraction * p.height, t / D
+    w = s * (1 - s)
+    z = apex * 64 * w**3 + v * D * (s**3 - s**4)
+    dz = apex * 192 * w**2 * (1 - 2 * s) / D + v * (3 * s**2 - 4 * s**3)
+    ddz = apex * 384 * w * ((1 - 2 * s) ** 2 - w) / D**2 + v * (6 * s - 12 * s**2) / D
+    return z, dz, ddz
 
 
 def swing_reference(t: float, liftoff: np.ndarray, target_xy: np.ndarray, p: SwingParams) -> Reference:
@@ -58,19 +96,22 @@ def swing_reference(t: float, liftoff: np.ndarray, target_xy: np.ndarray, p: Swi
     T = p.nominal_duration
     s = min(max(t - p.step_delay, 0.0) / T, 1.0)
     blend, blend_rate = 0.5 * (1 - math.cos(math.pi * s)), (0.5 * math.pi / T * math.sin(math.pi * s) if s < 1 else 0.0)
-    phase = p.omega * min(t, 1.5 * T)  # descend until -alpha, then hold: touchdown ends the swing
-    pos = np.empty(3)
+    pos, vel, acc = np.empty(3), np.zeros(3), np.zeros(3)
     pos[:2] = liftoff[:2] + blend * (target_xy - liftoff[:2])
-    lift = p.height * math.sin(phase)
-    clamped = lift < -p.touchdown_depth
-    pos[2] = liftoff[2] + (-p.touchdown_depth if clamped else lift)
+    vel[:2] = blend_rate * (target_xy - liftoff[:2])
+    if p.profile == "smooth":
+        lift, vel[2], acc[2] = smooth_height(t, p)
+    else:
+        phase = p.omega * min(t, 1.5 * T)  # descend until -alpha, then hold: touchdown ends the swing
+        lift = p.height * math.sin(phase)
+        if p.velocity_feedforward and t < 1.5 * T:
+            vel[2] = p.height * p.omega * math.cos(phase)
+    if lift < -p.touchdown_depth:
+        lift, vel[2], acc[2] = -p.touchdown_depth, 0.0, 0.0
+    pos[2] = liftoff[2] + lift
     if p.step_down_speed and t > p.step_down_after:
         pos[2] -= p.step_down_speed * (t - p.step_down_after)
-    vel = np.zeros(3)
-    vel[:2] = blend_rate * (target_xy - liftoff[:2])
-    if p.velocity_feedforward and t < 1.5 * T and not clamped:
-        vel[2] = p.height * p.omega * math.cos(phase)
-    return Reference(pos, vel, np.zeros(3))
+    return Reference(pos, vel, acc)
 
 
 @dataclass

@@ -46,12 +46,15 @@ def assert_same_tick(python, compiled) -> None:
     assert compiled.com_acc_cmd == pytest.approx(python.com_acc_cmd, rel=1e-9, abs=1e-9)
 
 
-def test_both_kernels_agree_on_random_states_with_every_option(model):
-    """Options off by default (velocity bias, walking, hip-centred reach, swing feed-forward) take other branches."""
+@pytest.mark.parametrize("profile", ["paper", "smooth"])
+def test_both_kernels_agree_on_random_states_with_every_option(model, profile):
+    """Options off by default (velocity bias, walking, hip-centred reach, swing feed-forward, the smooth swing) take other branches."""
     planner = dataclasses.replace(
         ControllerParams().planner, velocity_gain=0.2, desired_velocity=(0.3, -0.1), commanded_velocity=(0.25, -0.05), reach_origin="hip"
     )
-    swing = dataclasses.replace(ControllerParams().swing, velocity_feedforward=True, touchdown_depth=0.2, step_down_speed=0.3, step_down_after=0.06, step_delay=0.02)
+    swing = dataclasses.replace(
+        ControllerParams().swing, velocity_feedforward=True, touchdown_depth=0.2, step_down_speed=0.3, step_down_after=0.06, step_delay=0.02, profile=profile
+    )
     params = ControllerParams(planner=planner, swing=swing, first_stance="left")
     python, compiled = WalkingController(model, params), CompiledController(model, params)
     rng = np.random.default_rng(12)

@@ -28,8 +28,9 @@ Eigen::Vector2d tilt_error(const Eigen::Matrix3d& R) {
 }
 
 template <int N>
-Eigen::Matrix<double, N, 1> command(const Gains& g, const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N, 1>& edot) {
-  return g.kp * e + g.kd * edot;  // u = acc_ref + kp e + kd edot, acc_ref = 0 for every task here
+Eigen::Matrix<double, N, 1> command(const Gains& g, const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N, 1>& edot,
+                                    const Eigen::Matrix<double, N, 1>& acc_ref = Eigen::Matrix<double, N, 1>::Zero()) {
+  return acc_ref + g.kp * e + g.kd * edot;  // u = acc_ref + kp e + kd edot; acc_ref is the swing's, 0 elsewhere
 }
 
 void put(double* buffer, int at, const Eigen::Ref<const Eigen::VectorXd>& values) {
@@ -43,6 +44,7 @@ WalkingController::WalkingController(BipedModel model, const ControllerParams& p
   if (params.first_stance != "left" && params.first_stance != "right") throw std::invalid_argument("first_stance must be left or right");
   if (params.planner.reach_origin != "torso" && params.planner.reach_origin != "hip")
     throw std::invalid_argument("planner.reach_origin must be torso or hip");
+  if (params.swing.profile != "paper" && params.swing.profile != "smooth") throw std::invalid_argument("swing.profile must be paper or smooth");
   gait_.stance = params.first_stance == "left" ? LEFT : RIGHT;
 }
 
@@ -81,7 +83,7 @@ TickFlags WalkingController::step(double t, const double* q, const double* v, bo
   const PointKinematics& foot = k.feet[swing];
   J.bottomRows<3>() = foot.J;
   dJ_v.tail<3>() = foot.dJv;
-  u.tail<3>() = command<3>(p_.swing_gains, swing_ref.pos - foot.pos, swing_ref.vel - foot.vel);
+  u.tail<3>() = command<3>(p_.swing_gains, swing_ref.pos - foot.pos, swing_ref.vel - foot.vel, swing_ref.acc);
   com_zdd_ = u[0];
 
   const PointKinematics& stance_foot = k.feet[stance];

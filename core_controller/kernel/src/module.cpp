@@ -27,7 +27,11 @@ NB_MODULE(wbos_kernel, m) {
       .def_rw("velocity_feedforward", &SwingParams::velocity_feedforward)
       .def_rw("step_down_speed", &SwingParams::step_down_speed)
       .def_rw("step_down_after", &SwingParams::step_down_after)
-      .def_rw("step_delay", &SwingParams::step_delay);
+      .def_rw("step_delay", &SwingParams::step_delay)
+      .def_rw("profile", &SwingParams::profile)
+      .def_rw("apex_fraction", &SwingParams::apex_fraction)
+      .def_rw("max_acceleration", &SwingParams::max_acceleration)
+      .def_rw("touchdown_speed", &SwingParams::touchdown_speed);
   nb::class_<PlannerParams>(m, "PlannerParams")
       .def(nb::init<>())
       .def_rw("step_width", &PlannerParams::step_width)

@@ -15,7 +15,10 @@ struct SwingParams {
   double height = 0.0, omega = 0.0, min_swing_time = 0.0, touchdown_depth = 0.0;
   bool velocity_feedforward = false;
   double step_down_speed = 0.0, step_down_after = 0.0, step_delay = 0.0;
+  std::string profile = "paper";
+  double apex_fraction = 0.0, max_acceleration = 0.0, touchdown_speed = 0.0;
   double nominal_duration() const;
+  double smooth_duration() const;
 };
 
 struct PlannerParams {
