@@ -55,11 +55,13 @@ def test_bad_smooth_parameters_are_refused(bad):
         SwingParams(**bad)
 
 
-@pytest.mark.parametrize(("scenario", "paper_swing"), [("flat", 0.158), ("swing_high", 0.177)])
-def test_the_smooth_swing_gives_the_papers_swing_times_without_a_pulling_stance_force(scenario, paper_swing):
+@pytest.mark.parametrize(("engine", "scenario", "paper_swing"), [("mujoco", "flat", 0.158), ("mujoco", "swing_high", 0.177), ("dart", "flat", 0.158)])
+def test_the_smooth_swing_gives_the_papers_swing_times_and_band_without_a_pulling_stance_force(engine, scenario, paper_swing):
+    """DART's rigid contact is where a step in z'' at lift-off made the robot hop and the force pull."""
     swing = dataclasses.replace(ControllerParams().swing, profile="smooth")
-    config = RunConfig("mujoco", dataclasses.replace(get_scenario(scenario), duration=6.0), controller=ControllerParams(swing=swing), recording=False)
+    config = RunConfig(engine, dataclasses.replace(get_scenario(scenario), duration=6.0), controller=ControllerParams(swing=swing), recording=False)
     s = simulate(config, progress=False).summary
     assert s["fell"] is False
     assert s["swing_time_mean"] == pytest.approx(paper_swing, rel=0.1)
+    assert s["com_z_band"] <= 1.2e-3  # the paper's 300 s band
     assert s["grf_model_pulling_fraction"] == 0.0
