@@ -9,6 +9,8 @@ OUT ?= out
 
 KERNEL := core_controller/kernel
 WHEELS := $(VENV)/wheels
+# The controller's defaults before the paper's swing times and band were reached (reports/paper.py).
+PREVIOUS := --set controller.com_gains.kp=400 --set controller.com_gains.kd=40 --set controller.swing.profile=paper --set controller.swing.step_delay=0
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt
 
 # libtsid's wheel is retagged, not rebuilt (requirements/libtsid.txt says why).
@@ -31,14 +33,13 @@ venv: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
-# Every engine x scenario at the paper's durations; flat again with the previous default z_CoM gains
-# (the report's paper table shows both); the controller comparison (TSID against the compiled and the
+# Every engine x scenario at the paper's durations; flat and swing_high again with the previous
+# defaults (the report's paper section shows both); the controller comparison (TSID against the compiled and the
 # Python WBOS tick: 30 s flat, and the push); the cross-engine validation; the report. A run that
 # failed makes the exit status non-zero, after the report has said so.
 bench: $(STAMP)
 	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench run --engine all --scenario flat --seed 0 --out $(OUT) \
-		--set controller.com_gains.kp=400 --set controller.com_gains.kd=40 || status=$$?; \
+	for scenario in flat swing_high; do $(BIN)/wbos-bench run --engine all --scenario $$scenario --seed 0 --out $(OUT) $(PREVIOUS) || status=$$?; done; \
 	$(BIN)/wbos-bench run --engine all --scenario flat --duration 30 --controller all --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench run --engine all --scenario flat --duration 30 --set controller.kernel=python --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench run --engine all --scenario push --controller tsid --seed 0 --out $(OUT) || status=$$?; \
@@ -60,7 +61,7 @@ sweep: $(STAMP)
 	$(BIN)/wbos-bench sweep push --engine all --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT)
 	$(BIN)/wbos-bench sweep obstacle --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep walk-obstacle --engine all --sweep-id reference --out $(OUT)
-	$(BIN)/wbos-bench sweep walk-obstacle --engine all --sweep-id terrain --set controller.swing.step_down_speed=0.3 --set controller.swing.step_delay=0.03 --out $(OUT)
+	$(BIN)/wbos-bench sweep walk-obstacle --engine all --sweep-id terrain --set controller.swing.step_down_speed=0.3 --out $(OUT)
 	$(BIN)/wbos-bench sweep speed --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep noise --engine all --out $(OUT)
 	$(BIN)/wbos-bench sweep dt --engine all --out $(OUT)

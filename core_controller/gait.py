@@ -41,17 +41,17 @@ class SwingParams:
     step_down_after: float = 0.25  # [s], after the flat ground's swing (0.22 s)
     # Not in the paper: x, y start towards the target this long after lift-off, so that the foot
     # rises before it moves on. Moving at once, a foot lifting off just before a 5 cm box ran into
-    # its face (DART, Drake). 0 is the paper's swing.
-    step_delay: float = 0.0  # [s]
+    # its face (DART, Drake; MuJoCo with the smooth curve). 0 is the paper's swing.
+    step_delay: float = 0.03  # [s]
     # The height curve. "paper": the sine above, position tracked; clamped, it lands at 0.7 m/s but
-    # takes 0.22 s where the paper's swing takes 0.158 s. "smooth" (not in the paper, docs/design.md
-    # §4): tracked with its velocity and acceleration, from rest (z' = z'' = 0; a step in z'' at
+    # takes 0.22 s where the paper's swing takes 0.158 s. "smooth" (the default, not in the paper,
+    # docs/design.md §4): tracked with its velocity and acceleration, from rest (z' = z'' = 0; a step in z'' at
     # lift-off made DART's robot hop) up to `apex_fraction` alpha and back to the lift-off height at
     # `touchdown_speed`, in the shortest time whose |z''| stays within `max_acceleration` (so the
     # swing lasts as sqrt(alpha)), then on down at that speed to the clamp. The stance foot's friction
     # need grows with z'' (the bent leg rising pushes the robot fore and aft): 0.5 alpha at 100 m/s^2,
     # the same duration, felled all four engines on slippery ground (0.25 alpha at 50 m/s^2: none).
-    profile: str = "paper"
+    profile: str = "smooth"
     apex_fraction: float = 0.25  # of alpha
     max_acceleration: float = 50.0  # [m/s^2]
     touchdown_speed: float = 0.3  # [m/s]

@@ -154,20 +154,27 @@ SWING_TIME_MEAN = {"flat": 0.158, "swing_high": 0.177}
 COM_Z_BAND = (0.9072, 0.9084)  # [m] fig. 5 / section V-A
 
 
-# The z_CoM gains were 400/40 until 1600/80 brought the band to the paper's (docs/design.md §3): runs
-# with them (`make bench` makes the flat one per engine) show the figures before beside the paper.
-PREVIOUS_DEFAULT = {"com_gains": {"kp": 400.0, "kd": 40.0}}
-PREVIOUS_LABEL = "z_CoM gains 400/40, the default before 1600/80"
+# The controller's defaults before the swing and the band reached the paper's (docs/design.md §3, §4):
+# the paper's swing curve clamped, no step delay, z_CoM gains 400/40. Runs with them (`make bench`
+# makes flat and swing_high per engine) show the figures before beside the paper.
+PREVIOUS_DEFAULT = {"com_gains": {"kp": 400.0, "kd": 40.0}, "swing": {"profile": "paper", "step_delay": 0.0}}
+PREVIOUS_LABEL = "the previous defaults: the paper's swing curve clamped, no step delay, z_CoM gains 400/40"
+
+
+def _includes(values: object, wanted: Mapping[str, object]) -> bool:
+    return isinstance(values, Mapping) and all(
+        _includes(values.get(key), value) if isinstance(value, Mapping) else values.get(key) == value for key, value in wanted.items()
+    )
 
 
 def is_previous_default(row: Row) -> bool:
-    """Whether a run's controller has the previous default's gains (the rest of its parameters are
-    the run's own: the tables name it)."""
+    """Whether a run's controller has the previous defaults (the rest of its parameters are the
+    run's own: the tables name it)."""
     try:
         controller = json.loads(str(row.get("params_json")))["controller"]
     except (TypeError, ValueError, KeyError):
         return False
-    return all(controller.get(key) == value for key, value in PREVIOUS_DEFAULT.items())
+    return _includes(controller, PREVIOUS_DEFAULT)
 
 
 def difference(paper: float | bool | str, ours: float | bool | None) -> str | float | None:

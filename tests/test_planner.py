@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -77,7 +78,8 @@ def test_hip_centred_reach_steps_further_than_the_paper_planner():
 
 def test_step_down_keeps_reaching_down_after_its_time_and_is_off_by_default():
     liftoff, target = np.array([0.0, 0.1, 0.05]), np.array([0.02, 0.1])
-    paper, stepping = SwingParams(), SwingParams(step_down_speed=0.3, step_down_after=0.25)
+    paper = SwingParams(profile="paper", step_delay=0.0)
+    stepping = dataclasses.replace(paper, step_down_speed=0.3, step_down_after=0.25)
     for t in (0.05, 0.15, 0.25):  # before its time, the same swing
         assert swing_reference(t, liftoff, target, stepping).pos[2] == swing_reference(t, liftoff, target, paper).pos[2]
     held = swing_reference(0.35, liftoff, target, paper).pos[2]
@@ -89,7 +91,8 @@ def test_step_down_keeps_reaching_down_after_its_time_and_is_off_by_default():
 
 def test_a_step_delay_lifts_the_foot_before_it_moves_towards_the_target():
     liftoff, target = np.array([0.0, 0.1, 0.02]), np.array([0.1, 0.1])
-    delayed, paper = SwingParams(step_delay=0.03), SwingParams()
+    paper = SwingParams(profile="paper", step_delay=0.0)
+    delayed = dataclasses.replace(paper, step_delay=0.03)
     early = swing_reference(0.03, liftoff, target, delayed)
     assert early.pos[0] == 0.0 and early.vel[0] == 0.0  # risen, not moved
     assert early.pos[2] == swing_reference(0.03, liftoff, target, paper).pos[2]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 from pathlib import Path
 
@@ -10,7 +11,7 @@ import pytest
 
 from core_controller.controller import ControllerParams
 from core_controller.tasks import Gains
-from reports.paper import FIGURES, PREVIOUS_LABEL
+from reports.paper import FIGURES, PREVIOUS_LABEL, is_previous_default
 from reports.report import build_report
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
@@ -95,7 +96,10 @@ def test_the_paper_table_says_which_engines_are_within_each_tolerance(run: RunRe
 
 
 def test_runs_with_the_previous_default_gains_are_shown_apart_beside_the_paper(run: RunResult, out: Path) -> None:
-    previous = RunConfig("mujoco", FLAT, controller=dataclasses.replace(ControllerParams(), com_gains=Gains(400.0, 40.0)))
+    swing = dataclasses.replace(ControllerParams().swing, profile="paper", step_delay=0.0)
+    previous = RunConfig("mujoco", FLAT, controller=dataclasses.replace(ControllerParams(), com_gains=Gains(400.0, 40.0), swing=swing))
+    half = RunConfig("mujoco", FLAT, controller=dataclasses.replace(ControllerParams(), com_gains=Gains(400.0, 40.0)))
+    assert not is_previous_default({"params_json": json.dumps(half.params())})  # all of the previous defaults, not some
     assert previous.name != run.summary["run"]
     append_results(out, [{**run.summary, "run": previous.name, "params": previous.params(), "com_z_band": 0.0017}])
     markdown = build_report(out)["markdown"].read_text()
