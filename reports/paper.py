@@ -3,7 +3,9 @@
 The paper's "717 steps in 300 s" equals its nominal 2.38 Hz x 300 s. Its own mean swing time of
 0.158 s with instantaneous double support means about 6 swings a second, so its "step" is a
 gait cycle of two swings: our strides (= swings / 2). Our `steps` count swings (touchdowns that
-switch stance); the table shows both and compares the paper's figure with our strides.
+switch stance); the table shows both and compares the paper's figure with our strides. The two
+figures are not consistent with each other (0.158 s swings make 949 strides in 300 s), so no run
+can be within tolerance of both.
 """
 
 from __future__ import annotations

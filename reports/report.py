@@ -357,7 +357,9 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
             "Our `steps` count swings: touchdowns that switch stance. A stride is two swings (left and right). "
             "The paper's 717 steps in 300 s equal its nominal 2.38 Hz x 300 s, while its 0.158 s swings with "
             "instantaneous double support mean about 6 swings a second: its 'step' is our stride, and it is compared "
-            "with our strides below (scaled to 300 s when a run is shorter)."
+            "with our strides below (scaled to 300 s when a run is shorter). The two figures do not agree with each "
+            "other: 0.158 s swings make 949 strides in 300 s, 717 strides make 0.209 s swings. A run that meets the "
+            "paper's swing time therefore misses its step count by about a third, and one that meets the count misses the swing time."
         ),
         Table(run_table(folder, RESULT_COLUMNS), "One row per run (results.parquet)"),
         *seed_blocks(folder),
