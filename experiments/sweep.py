@@ -367,7 +367,7 @@ class ObstacleSweep:
 
 @dataclass(frozen=True)
 class SpeedSweep:
-    speeds: tuple[float, ...] = param(tuple(v / 10 for v in range(11)), "m/s", "commanded forward speeds, ascending")
+    speeds: tuple[float, ...] = param(tuple(v / 10 for v in range(21)), "m/s", "commanded forward speeds, ascending")
     speed_tolerance: float = param(0.1, "", "a speed is sustained when the run does not fall and its mean is within this fraction of the command")
 
 
