@@ -34,9 +34,9 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 # Every engine x scenario at the paper's durations; flat and swing_high again with the previous
-# defaults (the report's paper section shows both); the controller comparison (TSID against the compiled and the
-# Python WBOS tick: 30 s flat, and the push); the cross-engine validation; the report. A run that
-# failed makes the exit status non-zero, after the report has said so.
+# defaults (the report's paper section shows both); the controller comparison (TSID against the
+# compiled and the Python WBOS tick: 30 s flat, and the push); the cross-engine validation; the
+# report. A run that failed makes the exit status non-zero, after the report has said so.
 bench: $(STAMP)
 	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
 	for scenario in flat swing_high; do $(BIN)/wbos-bench run --engine all --scenario $$scenario --seed 0 --out $(OUT) $(PREVIOUS) || status=$$?; done; \
