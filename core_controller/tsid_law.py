@@ -35,6 +35,7 @@ UP = np.array([0.0, 0.0, 1.0])
 COM_Z = np.array([0.0, 0.0, 1.0])
 LINEAR = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 PITCH_ROLL = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 0.0])  # world angular x, y; yaw free
+ZERO3, IDENTITY = np.zeros(3), np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -81,12 +82,20 @@ def level_rotation(R: np.ndarray) -> np.ndarray:
     return pin.AngleAxis(math.atan2(s, float(z @ UP)), axis / s).matrix() @ R
 
 
-def _se3_sample(tsid: ModuleType, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray):
-    sample = tsid.TrajectorySample(12, 6)
-    sample.value(pin.SE3(rotation, position))
-    sample.derivative(np.concatenate((velocity, np.zeros(3))))
-    sample.second_derivative(np.concatenate((acceleration, np.zeros(3))))
-    return sample
+class Se3Reference:
+    """One TSID SE3 trajectory sample, filled in place each tick (setReference copies it): no
+    allocation of samples on the tick's path."""
+
+    def __init__(self, tsid: ModuleType):
+        self.sample = tsid.TrajectorySample(12, 6)
+        self._velocity, self._acceleration = np.zeros(6), np.zeros(6)
+
+    def set(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray):
+        self.sample.value(pin.SE3(rotation, position))
+        self._velocity[:3], self._acceleration[:3] = velocity, acceleration
+        self.sample.derivative(self._velocity)
+        self.sample.second_derivative(self._acceleration)
+        return self.sample
 
 
 class TsidLaw:
@@ -98,7 +107,8 @@ class TsidLaw:
     def __init__(self, model: BipedModel, params: TsidParams, com: Gains, posture: Gains, swing: Gains,
                  com_height: float, max_torque: float):
         self.params, self.unsolved = params, 0
-        self.tsid = tsid = load_tsid()
+        tsid = load_tsid()
+        self._torso_ref, self._swing_ref = Se3Reference(tsid), Se3Reference(tsid)
         self.robot = tsid.RobotWrapper(model.model, tsid.FLOATING_BASE_SYSTEM, False)
         self.formulation = tsid.InverseDynamicsFormulationAccForce("wbos-bench", self.robot, False)
         self.solver = tsid.SolverHQuadProgFast("eiquadprog")
@@ -161,8 +171,8 @@ class TsidLaw:
         Pinocchio's order; `kin` at the same state (the torso's levelled reference comes from it)."""
         if swing != self.swing_side:
             self._stand_on(stance, swing)
-        self.torso.setReference(_se3_sample(self.tsid, kin.torso_position, level_rotation(kin.torso_rotation), np.zeros(3), np.zeros(3)))
-        self.swing_tasks[swing].setReference(_se3_sample(self.tsid, swing_ref.pos, np.eye(3), swing_ref.vel, swing_ref.acc))
+        self.torso.setReference(self._torso_ref.set(kin.torso_position, level_rotation(kin.torso_rotation), ZERO3, ZERO3))
+        self.swing_tasks[swing].setReference(self._swing_ref.set(swing_ref.pos, IDENTITY, swing_ref.vel, swing_ref.acc))
         solution = self.solver.solve(self.formulation.computeProblemData(t, q, v))
         if solution.status == OPTIMAL:
             tau = self.formulation.getActuatorForces(solution)
