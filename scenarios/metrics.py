@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pinocchio as pin
+from scipy.spatial.transform import Rotation
 
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, SIDES
@@ -72,26 +73,39 @@ def slip_figures(ts: pd.DataFrame, model: BipedModel, foot_radius: float) -> dic
     point as a point of the foot, i.e. the centre's travel less R (dtheta x z), what rolling
     without sliding gives; summed over the run and per stance phase. From the true state."""
     q, stance = ts[list(Q_COLUMNS)].to_numpy(), ts["stance"].astype(str).to_numpy()
-    zero_v, up = np.zeros(model.nv), np.array([0.0, 0.0, 1.0])
+    q_pin = np.empty((len(q), model.model.nq))
+    q_pin[:, :7], q_pin[:, model.q_index] = q[:, :7], q[:, 7:]
     phase = np.concatenate([[0], np.cumsum(stance[1:] != stance[:-1])])
-    per_phase: dict[int, float] = {}
+    slid_per_phase, counted = np.zeros(phase[-1] + 1), np.zeros(phase[-1] + 1, dtype=bool)  # counted: a held pair in it
     for side in SIDES:
         held = (stance == side) & ts[f"contact_{side}"].to_numpy(dtype=bool)
         rows = np.nonzero(held[:-1] & held[1:])[0]
-        frame, placements = model.foot_frame[side], {}
-        for row in sorted({*rows, *(rows + 1)}):
-            pin.framesForwardKinematics(model.model, model.data, model.to_pinocchio(q[row], zero_v)[0])
-            placements[row] = model.data.oMf[frame].copy()
-        for row in rows:
-            before, after = placements[row], placements[row + 1]
-            rolled = foot_radius * np.cross(pin.log3(after.rotation @ before.rotation.T), up)
-            per_phase[phase[row]] = per_phase.get(phase[row], 0.0) + float(np.hypot(*(after.translation - before.translation - rolled)[:2]))
-    slips = list(per_phase.values())
+        if not rows.size:
+            continue
+        placed = np.union1d(rows, rows + 1)
+        rotation, translation = foot_placements(model, model.foot_frame[side], q_pin[placed])
+        before, after = np.searchsorted(placed, rows), np.searchsorted(placed, rows + 1)
+        dtheta = Rotation.from_matrix(np.einsum("nij,nkj->nik", rotation[after], rotation[before])).as_rotvec()  # log3(R1 R0^T)
+        rolled_xy = foot_radius * np.stack([dtheta[:, 1], -dtheta[:, 0]], axis=1)  # R (dtheta x z), horizontal part
+        travel = translation[after, :2] - translation[before, :2] - rolled_xy
+        np.add.at(slid_per_phase, phase[rows], np.hypot(travel[:, 0], travel[:, 1]))
+        counted[phase[rows]] = True
+    slips = slid_per_phase[counted]
     return {
-        "slip_distance": float(sum(slips)),
-        "slip_per_step_mean": float(np.mean(slips)) if slips else float("nan"),
-        "slip_per_step_max": float(max(slips, default=float("nan"))),
+        "slip_distance": float(slips.sum()),
+        "slip_per_step_mean": float(slips.mean()) if slips.size else float("nan"),
+        "slip_per_step_max": float(slips.max()) if slips.size else float("nan"),
     }
+
+
+def foot_placements(model: BipedModel, frame: int, q_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World rotation (n x 3 x 3) and position (n x 3) of a frame at each configuration (Pinocchio's order)."""
+    rotation, translation = np.empty((len(q_pin), 3, 3)), np.empty((len(q_pin), 3))
+    for i, configuration in enumerate(q_pin):
+        pin.forwardKinematics(model.model, model.data, configuration)
+        placement = pin.updateFramePlacement(model.model, model.data, frame)
+        rotation[i], translation[i] = placement.rotation, placement.translation
+    return rotation, translation
 
 
 def stance_changes(ts: pd.DataFrame) -> np.ndarray:
