@@ -14,7 +14,8 @@ from them land in DIR/sweeps/<sweep_id>.{parquet,csv}.
   5 s instead of the paper scenario's 20 s: a shorter run per probe, and a push that is not
   absorbed within 5 s is not a recovery in a few steps either.
 - obstacle, walk-obstacle, noise: box height (under a landing stepping in place; in the path of
-  the robot walking at 0.3 m/s) / noise scale raised until the first fall, per engine.
+  the robot walking at 0.3 m/s, at each of five places a centimetre apart) / noise scale raised
+  until the first fall, per engine.
 - speed: the commanded walking speed raised in 0.1 m/s steps until the first that a 30 s walk does
   not sustain (a fall, or a mean more than 10 % off the command).
 - dt: the flat scenario at several engine time steps under the same 1 kHz controller (a step
@@ -258,6 +259,7 @@ class Ladder(Search):
     levels: list[tuple[float, RunConfig]]
     extras: tuple[str, ...]  # summary figures copied into the rows
     took_place: Callable[[float, Summary], bool] = lambda level, summary: True  # else the level is not survived
+    labels: dict[str, object] = field(default_factory=dict)  # columns the same in every row (what else the search holds fixed)
     results: list[dict[str, object]] = field(default_factory=list)
     waiting: bool = False
 
@@ -275,6 +277,7 @@ class Ladder(Search):
         level, config = self.levels[len(self.results)]
         self.results.append({
             "engine": config.engine,
+            **self.labels,
             self.level_name: level,
             "survived": survived(summary) and self.took_place(level, summary),
             "status": summary["status"],
@@ -363,6 +366,15 @@ def com_divergence(run: pd.DataFrame, reference: pd.DataFrame) -> tuple[float, f
 @dataclass(frozen=True)
 class ObstacleSweep:
     heights: tuple[float, ...] = param(tuple(h / 100 for h in range(9)), "m", "box heights, ascending; 0 = no box")
+    offsets: tuple[float, ...] = param(
+        (0.0,), "m", "box positions along x from the scenario's, one ladder of heights each (walk-obstacle; a box under the next landing has none)"
+    )
+
+
+# Walking at 0.3 m/s the feet land about 4.5 cm apart along x, and a landing within a few millimetres
+# of a box edge falls on every engine, so that one box position decides survival by where the steps
+# happen to fall (docs/design.md §7): the walk-obstacle sweep tries the box at five places a step apart.
+WALK_OBSTACLE_OFFSETS = (0.0, 0.01, 0.02, 0.03, 0.04)
 
 
 @dataclass(frozen=True)
@@ -492,15 +504,26 @@ def push_searches(base: RunConfig, params: PushSweep) -> list[Search]:
 
 
 def obstacle_searches(base: RunConfig, params: ObstacleSweep) -> list[Search]:
-    def at(height: float) -> RunConfig:
-        obstacle = dataclasses.replace(base.scenario.obstacle, height=height) if height > 0 else None
-        return dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, obstacle=obstacle), tag=f"obstacle_h{100 * height:g}cm")
+    obstacle = base.scenario.obstacle
+    if obstacle.at_next_landing and any(params.offsets):
+        raise ValueError("sweep.offsets move a box that stands at a fixed place (walk-obstacle); this sweep's box is placed under the next landing")
+    if len(set(params.offsets)) != len(params.offsets):
+        raise ValueError(f"sweep.offsets must differ from each other, got {params.offsets}")
+
+    def at(height: float, offset: float) -> RunConfig:
+        moved = dataclasses.replace(obstacle, height=height, x=round(obstacle.x + offset, 12)) if height > 0 else None
+        place = f"_x{100 * offset:+g}cm" if offset and height > 0 else ""
+        return dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, obstacle=moved), tag=f"obstacle_h{100 * height:g}cm{place}")
 
     def placed(height: float, summary: Summary) -> bool:  # a box higher than the swing foot rises is never placed
         return height <= 0 or summary.get("obstacle_placed_at") is not None
 
-    levels = [(h, at(h)) for h in sorted(params.heights)]
-    return [Ladder("obstacle_height", levels, ("obstacle_touchdowns", "obstacle_placed_at"), placed)]
+    searches: list[Search] = []
+    for i, offset in enumerate(params.offsets):
+        heights = sorted(h for h in params.heights if h > 0 or i == 0)  # no box is one run, whatever the box's place
+        levels = [(h, at(h, offset)) for h in heights]
+        searches.append(Ladder("obstacle_height", levels, ("obstacle_touchdowns", "obstacle_placed_at"), placed, labels={"obstacle_offset": offset}))
+    return searches
 
 
 def speed_searches(base: RunConfig, params: SpeedSweep) -> list[Search]:
@@ -556,7 +579,7 @@ KINDS: dict[str, SweepKind] = {
     ),
     "obstacle": SweepKind("obstacle-height", dataclasses.replace(SCENARIOS["obstacle"], duration=10.0), ObstacleSweep(), ("obstacle", "obstacle.height"), obstacle_searches),
     "walk-obstacle": SweepKind(
-        "walk-obstacle-height", SCENARIOS["walk_obstacle"], ObstacleSweep(), ("obstacle", "obstacle.height"), obstacle_searches
+        "walk-obstacle-height", SCENARIOS["walk_obstacle"], ObstacleSweep(offsets=WALK_OBSTACLE_OFFSETS), ("obstacle", "obstacle.height"), obstacle_searches
     ),
     "speed": SweepKind("walk-speed", dataclasses.replace(SCENARIOS["walk"], duration=30.0), SpeedSweep(), ("walk_velocity",), speed_searches),
     "noise": SweepKind("noise-level", dataclasses.replace(SCENARIOS["noise"], duration=10.0), NoiseSweep(), ("noise",), noise_searches),

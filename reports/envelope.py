@@ -143,11 +143,11 @@ def survival_curve(table: pd.DataFrame, level: str) -> Figure:
     row per engine: a filled dot survived, a cross fell (at the time written beside it), grey a
     run that failed; levels above an engine's first fall were not run."""
     label, scale = LEVELS[level]
-    engines = sorted(table["engine"].unique())
-    fig = Figure(layout="constrained", figsize=(7.5, 1.0 + 0.7 * len(engines)))
+    ladders = _ladders(table)
+    fig = Figure(layout="constrained", figsize=(7.5, 1.0 + 0.7 * len(ladders)))
     ax = fig.subplots()
-    for row, engine in enumerate(engines):
-        runs = table[table["engine"] == engine].sort_values(level)
+    for row, ((engine, _), runs) in enumerate(ladders):
+        runs = runs.sort_values(level)
         x = runs[level].to_numpy(float) * scale
         color = engine_color_hex(engine)
         ok = runs["survived"].astype(bool).to_numpy()
@@ -160,20 +160,36 @@ def survival_curve(table: pd.DataFrame, level: str) -> Figure:
         ax.scatter(x[crashed], np.full(crashed.sum(), row), color="0.6", marker="s", s=40, zorder=3)
         for xi, t in zip(x[fell], runs["fall_time"].to_numpy()[fell]):
             ax.annotate(f"fell at {float(t):.1f} s", (xi, row), textcoords="offset points", xytext=(6, 6), fontsize="small")
-    ax.set(yticks=range(len(engines)), yticklabels=engines, xlabel=label, ylim=(-0.6, len(engines) - 0.4))
+    names = [engine if offset is None else f"{engine}, box {100 * offset:+g} cm" for engine, offset in (name for name, _ in ladders)]
+    ax.set(yticks=range(len(ladders)), yticklabels=names, xlabel=label, ylim=(-0.6, len(ladders) - 0.4))
     ax.set_title(f"survival until the first fall: {label}", fontsize="medium")
     ax.grid(alpha=0.3, axis="x")
     return fig
 
 
+def _ladders(table: pd.DataFrame) -> list[tuple[tuple[str, float | None], pd.DataFrame]]:
+    """The table's ladders, by engine and, when it tried several, box position (offset None: one place)."""
+    if "obstacle_offset" not in table or table["obstacle_offset"].nunique() < 2:
+        return [((str(engine), None), runs) for engine, runs in table.groupby("engine", sort=True)]
+    return [((str(engine), float(offset)), runs) for (engine, offset), runs in table.groupby(["engine", "obstacle_offset"], sort=True)]
+
+
 def survival_limits(table: pd.DataFrame, level: str) -> pd.DataFrame:
-    """Per engine: the highest level survived and the first level not survived (None: none failed)."""
+    """Per engine: the highest level survived and the first level not survived (None: none failed).
+    With several box positions, a level counts as survived where it was at every position, and the
+    highest survived at any one of them and the positions tried are given beside it."""
     rows = []
     for engine, runs in table.groupby("engine", sort=True):
-        ok = runs[runs["survived"].astype(bool)][level]
-        bad = runs[~runs["survived"].astype(bool)][level]
-        rows.append({"engine": engine, f"highest_{level}_survived": ok.max() if len(ok) else None,
-                     f"first_{level}_failed": bad.min() if len(bad) else None})
+        survived = runs["survived"].astype(bool)
+        positions = runs["obstacle_offset"].nunique() if "obstacle_offset" in runs else 1
+        # a level survived at every position; level 0 (no box) is one run, whatever the box's place
+        everywhere = [h for h, at in runs.groupby(level) if at["survived"].astype(bool).all() and (len(at) == positions or h == 0)]
+        row = {"engine": engine, f"highest_{level}_survived": max(everywhere) if everywhere else None,
+               f"first_{level}_failed": runs[~survived][level].min() if (~survived).any() else None}
+        if positions > 1:
+            row[f"highest_{level}_survived_somewhere"] = runs[survived][level].max() if survived.any() else None
+            row["box_positions"] = positions
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

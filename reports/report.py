@@ -279,9 +279,13 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
         blocks.append(Table(envelope.envelope_comparison(sweeps["push"]).map(fmt), "every push sweep side by side: largest recovered impulse [N*s]"))
     for kind, level in (("obstacle", "obstacle_height"), ("walk-obstacle", "obstacle_height"), ("speed", "walk_speed"), ("noise", "noise_scale")):
         for sweep_id, table in sweeps.get(kind, []):
+            places = "obstacle_offset" in table and table["obstacle_offset"].nunique() > 1
+            where = (" at every box place (where the steps land against the box's edges decides a fall: "
+                     "the box is moved a centimetre at a time over about a step)") if places else ""
             blocks += [
-                Image(plots._png(envelope.survival_curve(table, level), params), f"{sweep_id}: survival per level, raised until the first fall."),
-                Table(envelope.survival_limits(table, level).map(fmt), f"{sweep_id}: the highest level survived and the first that was not"),
+                Image(plots._png(envelope.survival_curve(table, level), params),
+                      f"{sweep_id}: survival per level, raised until the first fall{', a row per box place' if places else ''}."),
+                Table(envelope.survival_limits(table, level).map(fmt), f"{sweep_id}: the highest level survived{where}, and the first that was not"),
             ]
     for sweep_id, table in sweeps.get("settings", []):
         flat = ", ".join(f"{d:g}" for d in sorted(set(table["flat_duration"])))

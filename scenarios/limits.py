@@ -113,6 +113,7 @@ LIMITS: dict[str, Range] = {
     **_every(("sweep.verify", "sweep.first_high", "sweep.cap"), Range(0, 200, "N*s", open_low=True)),
     "sweep.swing_allowance": Range(0, 10, "s", open_low=True),
     "sweep.heights": Range(0, 0.25, "m"),  # 0: no box
+    "sweep.offsets": Range(-1, 1, "m"),
     "sweep.scales": Range(0, 10),
     "sweep.speeds": Range(0, 2, "m/s"),
     "sweep.speed_tolerance": Range(0, 1, open_low=True),

@@ -74,6 +74,26 @@ def test_push_point_is_where_the_line_through_the_com_enters_the_torso(robot):
         assert np.isclose(p[0] * d[1] - p[1] * d[0], 0.0) and p[:2] @ d < 0  # behind the CoM, on the push line
 
 
+def test_walk_obstacle_sweep_tries_the_box_at_several_places():
+    _, ladders = plan("walk-obstacle", ["mujoco"], parse_assignments(["sweep.heights=0,0.03"]), sweep_id="x")
+    first = [ladder.proposals() for ladder in ladders]
+    assert [len(p) for p in first] == [1] * 5  # one ladder per place, each proposing its lowest level
+    assert first[0][0].scenario.obstacle is None and first[0][0].tag == "obstacle_h0cm"  # no box: one run for every place
+    boxes = [p[0].scenario.obstacle for p in first[1:]]
+    assert [b.x for b in boxes] == [1.51, 1.52, 1.53, 1.54] and all(b.height == 0.03 for b in boxes)
+    assert [p[0].tag for p in first[1:]] == [f"obstacle_h3cm_x+{cm}cm" for cm in (1, 2, 3, 4)]
+    assert len({p[0].name for p in first}) == 5
+    for ladder, (config,) in zip(ladders, first):
+        ladder.record({"run": config.name, "status": "ok", "fell": False, "obstacle_placed_at": 0.0})
+    assert [row["obstacle_offset"] for row in ladders[1].rows(Path())] == [0.01]
+    with pytest.raises(ValueError, match="next landing"):  # that box has no place of its own to move
+        plan("obstacle", ["mujoco"], parse_assignments(["sweep.offsets=0,0.01"]), sweep_id="x")
+    with pytest.raises(ValueError, match="differ"):
+        plan("walk-obstacle", ["mujoco"], parse_assignments(["sweep.offsets=0.01,0.01"]), sweep_id="x")
+    with pytest.raises(ValueError, match="sweep.offsets"):
+        plan("walk-obstacle", ["mujoco"], parse_assignments(["sweep.offsets=2"]), sweep_id="x")
+
+
 def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
     _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0,0.02,0.04,0.06"]), sweep_id="x")
     seen = []
@@ -99,7 +119,7 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
         speed.record({"run": config.name, "status": "ok", "fell": False, "walk_speed_error": error})
     assert speed.proposals() == [] and [r["survived"] for r in speed.rows(Path())] == [True, True, False]
     assert config.scenario.walk_velocity == (0.6, 0.0) and config.scenario.duration == 30.0 and config.tag == "speed_0.6mps"
-    _, (walk_obstacle,) = plan("walk-obstacle", ["dart"], parse_assignments(["sweep.heights=0.05"]), sweep_id="x")
+    _, (walk_obstacle,) = plan("walk-obstacle", ["dart"], parse_assignments(["sweep.heights=0.05", "sweep.offsets=0"]), sweep_id="x")
     (config,) = walk_obstacle.proposals()
     assert config.scenario.walk_velocity == (0.3, 0.0) and config.scenario.obstacle.height == 0.05 and not config.scenario.obstacle.at_next_landing
     _, (noise,) = plan("noise", ["dart"], parse_assignments(["sweep.scales=0,2"]), sweep_id="x")
@@ -221,6 +241,14 @@ def test_envelope_figures_and_table_from_sweep_tables():
     ladder = pd.DataFrame({"engine": ["mujoco"] * 3, "obstacle_height": [0.0, 0.01, 0.02], "survived": [True, True, False],
                            "status": ["ok"] * 3, "fall_time": [None, None, 7.5]})
     assert envelope.survival_limits(ladder, "obstacle_height").iloc[0].tolist() == ["mujoco", 0.01, 0.02]
+    # two box places: 2 cm survived at one of them only, so 1 cm is the highest survived everywhere
+    places = pd.DataFrame({"engine": ["dart"] * 5, "obstacle_offset": [0.0, 0.0, 0.0, 0.01, 0.01], "obstacle_height": [0.0, 0.01, 0.02, 0.01, 0.02],
+                           "survived": [True, True, True, True, False], "status": ["ok"] * 5})
+    limits = envelope.survival_limits(places, "obstacle_height").iloc[0].to_dict()
+    assert limits == {"engine": "dart", "highest_obstacle_height_survived": 0.01, "first_obstacle_height_failed": 0.02,
+                      "highest_obstacle_height_survived_somewhere": 0.02, "box_positions": 2}
+    places["fall_time"] = [None, None, None, None, 6.0]
+    assert len(envelope.survival_curve(places, "obstacle_height").axes[0].get_yticklabels()) == 2  # a row per place
     dt = pd.DataFrame({"engine": ["mujoco"] * 3, "dt": [0.00025, 0.001, 0.004], "dt_ms": [0.25, 1.0, 4.0], "status": ["ok"] * 3,
                        "fell": [False, False, True], "real_time_factor": [0.5, 2.0, 6.0], "com_rms_divergence": [0.0, 1e-3, 2e-2],
                        "reference_dt": [0.00025] * 3, "controller_at_step_rate": [False, False, True]})
