@@ -4,6 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
+# The engines of bench, speed and sweep: all, or a list (make bench ENGINES=mujoco,pybullet).
+ENGINES ?= all
 
 .PHONY: venv test bench speed sweep view clean
 
@@ -38,17 +40,17 @@ test: $(STAMP)
 # compiled and the Python WBOS tick: 30 s flat, and the push); the cross-engine validation; the
 # report. A run that failed makes the exit status non-zero, after the report has said so.
 bench: $(STAMP)
-	status=0; $(BIN)/wbos-bench run --engine all --scenario all --seed 0 --out $(OUT) || status=$$?; \
-	for scenario in flat swing_high; do $(BIN)/wbos-bench run --engine all --scenario $$scenario --seed 0 --out $(OUT) $(PREVIOUS) || status=$$?; done; \
-	$(BIN)/wbos-bench run --engine all --scenario flat --duration 30 --controller all --seed 0 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench run --engine all --scenario flat --duration 30 --set controller.kernel=python --seed 0 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench run --engine all --scenario push --controller tsid --seed 0 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench validate --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
+	status=0; $(BIN)/wbos-bench run --engine $(ENGINES) --scenario all --seed 0 --out $(OUT) || status=$$?; \
+	for scenario in flat swing_high; do $(BIN)/wbos-bench run --engine $(ENGINES) --scenario $$scenario --seed 0 --out $(OUT) $(PREVIOUS) || status=$$?; done; \
+	$(BIN)/wbos-bench run --engine $(ENGINES) --scenario flat --duration 30 --controller all --seed 0 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench run --engine $(ENGINES) --scenario flat --duration 30 --set controller.kernel=python --seed 0 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench run --engine $(ENGINES) --scenario push --controller tsid --seed 0 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench validate --engine $(ENGINES) --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded
 # torque sequence replayed), the closed loop with the compiled kernel, the Python one and the TSID law.
 speed: $(STAMP)
-	$(BIN)/wbos-bench speed --engine all --duration 10
+	$(BIN)/wbos-bench speed --engine $(ENGINES) --duration 10
 
 # Where the controller stops coping (about an hour on 2 cores with four engines): the push envelope
 # for the paper's controller, for the option that widens it and, sideways at mid swing, for the TSID
@@ -56,16 +58,16 @@ speed: $(STAMP)
 # engine's own settings one at a time (382 runs, 16 minutes of it); then the report, which shows
 # every sweep in OUT/sweeps.
 sweep: $(STAMP)
-	$(BIN)/wbos-bench sweep push --engine all --sweep-id reference --out $(OUT)
-	$(BIN)/wbos-bench sweep push --engine all --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)
-	$(BIN)/wbos-bench sweep push --engine all --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT)
-	$(BIN)/wbos-bench sweep obstacle --engine all --out $(OUT)
-	$(BIN)/wbos-bench sweep walk-obstacle --engine all --sweep-id reference --out $(OUT)
-	$(BIN)/wbos-bench sweep walk-obstacle --engine all --sweep-id terrain --set controller.swing.step_down_speed=0.3 --out $(OUT)
-	$(BIN)/wbos-bench sweep speed --engine all --out $(OUT)
-	$(BIN)/wbos-bench sweep noise --engine all --out $(OUT)
-	$(BIN)/wbos-bench sweep dt --engine all --out $(OUT)
-	$(BIN)/wbos-bench sweep settings --engine all --out $(OUT)
+	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id reference --out $(OUT)
+	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)
+	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT)
+	$(BIN)/wbos-bench sweep obstacle --engine $(ENGINES) --out $(OUT)
+	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id reference --out $(OUT)
+	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id terrain --set controller.swing.step_down_speed=0.3 --out $(OUT)
+	$(BIN)/wbos-bench sweep speed --engine $(ENGINES) --out $(OUT)
+	$(BIN)/wbos-bench sweep noise --engine $(ENGINES) --out $(OUT)
+	$(BIN)/wbos-bench sweep dt --engine $(ENGINES) --out $(OUT)
+	$(BIN)/wbos-bench sweep settings --engine $(ENGINES) --out $(OUT)
 	$(BIN)/wbos-bench report --out $(OUT)
 
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one

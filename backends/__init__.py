@@ -34,12 +34,15 @@ def backend_class(name: str) -> type[Backend]:
 
 
 def resolve_engines(choice: str, skip_missing: bool) -> list[str]:
-    """`--engine` as a list. One engine is checked now: a missing package is EngineUnavailable
-    before anything runs. Of `all`, those whose package is missing are said and left out
-    (`skip_missing`, a sweep or a measurement), or kept, each then a failed run of its own."""
+    """`--engine` (one engine, a comma-separated list or `all`) as a list. Named engines are checked
+    now: a missing package is EngineUnavailable before anything runs. Of `all`, those whose package
+    is missing are said and left out (`skip_missing`, a sweep or a measurement), or kept, each then
+    a failed run of its own."""
     if choice != "all":
-        backend_class(choice)
-        return [choice]
+        names = choice.split(",")
+        for name in names:
+            backend_class(name)
+        return names
     engines = []
     for engine in sorted(ENGINES):
         try:

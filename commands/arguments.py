@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from backends import ENGINES
 from core_controller.controller import LAWS
 from scenarios.definitions import SCENARIO_OWNED
 from scenarios.files import clean_stale
@@ -52,6 +53,17 @@ def seeds(text: str) -> list[int]:
             raise argparse.ArgumentTypeError(f"bad seed range {part!r}: LOW-HIGH with LOW <= HIGH <= {SEED_MAX}")
         seeds += [s for s in range(first, last + 1) if s not in seeds]
     return seeds
+
+
+def engines(text: str) -> str:
+    """Engines: one (mujoco), a list (mujoco,dart) or all; a list comes back without spaces or repeats."""
+    if text.strip() == "all":
+        return "all"
+    names = list(dict.fromkeys(part.strip() for part in text.split(",")))
+    unknown = [name for name in names if name not in ENGINES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown engine {', '.join(map(repr, unknown)) or repr(text)}: one or more of {', '.join(sorted(ENGINES))}, or all")
+    return ",".join(names)
 
 
 def laws(text: str) -> list[str]:

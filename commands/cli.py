@@ -46,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run a scenario on an engine", formatter_class=_Help)
-    run.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
+    run.add_argument("--engine", required=True, type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     run.add_argument("--scenario", required=True, choices=[*SCENARIOS, "all"], help="a scenario, or all of them")
     run.add_argument("--controller", type=arguments.laws, metavar="LAWS",
                      help="control laws, one run per law: wbos, tsid, a list (wbos,tsid) or all (none: controller.law, wbos unless set)")
@@ -60,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a parameter (repeatable): a scenario key (push.force=3000, obstacle.height=0.05), "
         "controller.KEY, robot.KEY or engine.KEY (an engine's own setting); `wbos-bench scenarios` lists them. A disturbance's "
         "key turns it on in a scenario without it; with --scenario all it sets it only in the scenarios that have it, and with "
-        "--engine all an engine.KEY sets it only in the engine that has it",
+        "several engines an engine.KEY sets it only in the engines that have it",
     )
     run.add_argument("--workers", type=arguments.positive_int, help="parallel runs (none: one per core)")
     run.add_argument("--resume", action="store_true", help="skip runs whose folders are complete with the same parameters, "
@@ -77,11 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
         "torques replayed, no controller), the closed loop with the compiled kernel, with the Python kernel and with the TSID law: "
         "microseconds per control tick, real-time factor, where the time goes, and the ratios. Timings are this machine's.",
     )
-    speed.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
+    speed.add_argument("--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     speed.add_argument("--duration", type=arguments.positive_float, default=10.0, help="simulated seconds per measurement")
     speed.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]; the controller runs at 1 kHz")
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop", formatter_class=_Help)
-    validate.add_argument("--engine", default="all", choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
+    validate.add_argument("--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     validate.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder (writes DIR/validation/)")
     validate.add_argument(
         "--duration", type=arguments.positive_float, default=20.0,
@@ -140,7 +140,7 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     robot = override(BipedDescription(), groups["robot"])
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
     engines = resolve_engines(args.engine, skip_missing=False)  # a run of a missing engine is a failed row
-    settings = {e: engine_settings(e, groups["engine"], every_engine=args.engine == "all") for e in engines}
+    settings = {e: engine_settings(e, groups["engine"], every_engine=len(engines) > 1) for e in engines}
     configs = []
     for name in names:
         base = get_scenario(name)
@@ -210,9 +210,10 @@ def command_report(args: argparse.Namespace) -> int:
 def command_speed(args: argparse.Namespace) -> int:
     from experiments.speed import config, measure_apart, report
 
-    config(args.engine if args.engine != "all" else sorted(ENGINES)[0], args.duration, args.dt)  # a bad dt stops here
+    engines = resolve_engines(args.engine, skip_missing=True)
+    config(engines[0] if engines else sorted(ENGINES)[0], args.duration, args.dt)  # a bad dt stops here
     failed = 0
-    for engine in resolve_engines(args.engine, skip_missing=True):
+    for engine in engines:
         try:
             loops = measure_apart(engine, args.duration, args.dt)
         except Exception as error:  # that engine's measurement, not the others'

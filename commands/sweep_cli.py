@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from backends import ENGINES, EngineUnavailable, resolve_engines
+from backends import EngineUnavailable, resolve_engines
 from core_controller.kernels import ControllerUnavailable
 
 from experiments.executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
@@ -27,7 +27,7 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
                        "obstacle (stepping in place), walk-obstacle (walking), noise: raised until the first fall; "
                        "speed: commanded walking speed raised until not sustained; dt: real-time factor against divergence; "
                        "settings: each engine's own settings, one changed at a time: flat, push and the lateral envelope at mid swing")
-    sweep.add_argument("--engine", required=True, choices=[*sorted(ENGINES), "all"], help="an engine, or all of them")
+    sweep.add_argument("--engine", required=True, type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     sweep.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
     sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a running Dask scheduler (else a LocalCluster is started); DIR must be shared with its workers")

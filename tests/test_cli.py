@@ -43,7 +43,9 @@ def test_run_writes_summary_timeseries_and_results(tmp_path, capsys):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--engine", "ode", "--scenario", "flat"], "invalid choice: 'ode'"),
+        (["--engine", "ode", "--scenario", "flat"], "unknown engine 'ode'"),
+        (["--engine", "mujoco,ode", "--scenario", "flat"], "unknown engine 'ode'"),
+        (["--engine", "mujoco,", "--scenario", "flat"], "unknown engine ''"),
         (["--engine", "mujoco", "--scenario", "moon"], "invalid choice: 'moon'"),
         (["--engine", "mujoco", "--scenario", "flat", "--duration", "-5"], "must be > 0"),
         (["--engine", "mujoco", "--scenario", "flat", "--dt", "zero"], "not a number"),
@@ -107,6 +109,12 @@ def test_python_dash_m_commands_is_the_same_command(tmp_path):
         capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1],
     )
     assert result.returncode == 2 and "invalid choice" in result.stderr
+
+
+def test_a_list_of_engines_runs_those_engines_only(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert run(tmp_path, "--engine", "pybullet, mujoco,pybullet", "--scenario", "flat", "--duration", "0.2", "--workers", "1", "--out", str(out)) == 0
+    assert sorted(pd.read_parquet(out / "results.parquet")["engine"]) == ["mujoco", "pybullet"]
 
 
 def test_all_engines_keep_going_past_a_missing_engine_package(tmp_path, capsys, monkeypatch):
