@@ -1,7 +1,7 @@
 """Many runs: each in its own process (one per core, experiments.executors), each written atomically
 as it finishes; a run that crashes, or whose engine package is missing, becomes a failed row and
 the rest go on. Interrupted, a matrix loses only the runs in flight: every run that ended has its
-folder and its row."""
+folder and its row (killed outright, its folder: --resume adds the row)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from tqdm import tqdm
 
 from scenarios.config import RunConfig
 from scenarios.execute import execute
-from scenarios.results import append_results
+from scenarios.results import ResultsAppender
 
 from .executors import LocalExecutor
 
@@ -23,16 +23,17 @@ def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, 
     workers = max(1, min(len(configs), workers or os.cpu_count() or 1))
     summaries: list[dict[str, object]] = []
     if workers == 1:
-        for config in tqdm(configs, desc="runs", unit="run", disable=not progress or len(configs) == 1):
-            summaries.append(execute(config, out, progress=progress))
-            append_results(out, summaries[-1:])
+        with ResultsAppender(out) as results:
+            for config in tqdm(configs, desc="runs", unit="run", disable=not progress or len(configs) == 1):
+                summaries.append(execute(config, out, progress=progress))
+                results.add(summaries[-1])
         return summaries
-    with LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
+    with ResultsAppender(out) as results, LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
         for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
             pool.submit(config)
         for config, summary in pool.completed():
             summaries.append(summary)
-            append_results(out, [summary])
+            results.add(summary)
             bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
             bar.update()
     return summaries

@@ -55,7 +55,7 @@ from scenarios.engine_settings import PREFIX, engine_settings
 from scenarios.files import write_table
 from scenarios.limits import check_run, check_values, run_parameters
 from scenarios.parameters import override, param
-from scenarios.results import append_results, complete_summary, read_results
+from scenarios.results import ResultsAppender, complete_summary, read_results
 from scenarios.timeseries import TIMING_COLUMNS
 
 from .executors import Executor, Summary
@@ -671,7 +671,8 @@ def latest_sweep(out: Path, kind: str) -> str | None:
 def run_sweep(
     sweep_id: str, searches: list[Search], executor: Executor, out: Path, progress: bool = True, resume: bool = False
 ) -> SweepOutcome:
-    """Drive the searches on the executor: each run's row joins DIR/results as it ends, the sweep
+    """Drive the searches on the executor: each run's row joins DIR/results as it ends (within
+    seconds: scenarios.results.ResultsAppender), the sweep
     table is written once all searches are done. With `resume`, a run whose folder is complete
     with the same parameters is not made again: its summary is what the search is told, so the
     sweep proposes what it proposed before and ends with the same table."""
@@ -694,15 +695,15 @@ def run_sweep(
                 pending += search.proposals()
 
     started = time.perf_counter()
-    with tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar:
+    with ResultsAppender(out) as results, tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar:
         for search in searches:
             launch(search)
         for config, summary in executor.completed():
             search = owners.pop(config.name)
             search.record(summary)
-            append_results(out, [summary])
+            launch(search)  # before the row: the worker that is free takes the next probe at once
+            results.add(summary)
             summaries.append(summary)
-            launch(search)
             bar.total = bar.n + 1 + sum(s.runs_left() for s in searches)
             bar.set_postfix_str(f"{60 * len(summaries) / (time.perf_counter() - started):.1f} runs/min", refresh=False)
             bar.update()

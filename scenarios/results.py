@@ -10,6 +10,7 @@ place of a complete run of the same name, folder or row."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -153,6 +154,41 @@ def append_results(out: Path, summaries: list[dict[str, object]]) -> pd.DataFram
         return _write_results(out, table, [result_row(s) for s in kept])
 
 
+class ResultsAppender:
+    """The rows of a matrix's or a sweep's runs into DIR/results as they end. The table is read and
+    rewritten whole under the lock, which takes longer the more rows it holds (a third of a second
+    at 800 rows): row by row, a sweep of thousands of runs spent more time writing it than running
+    some engines. So rows that end soon after a write wait for the next one, and writing takes at
+    most `share` of the time. Leaving the block, on an error or an interrupt too, writes what
+    waits; a process killed outright loses the rows of its last seconds, not their runs'
+    folders, which --resume adds back to the table."""
+
+    def __init__(self, out: Path, share: float = 0.1):
+        self.out, self.share = out, share
+        self._waiting: list[dict[str, object]] = []
+        self._next_write = -math.inf  # [s] perf_counter from which a row is written at once
+
+    def add(self, summary: dict[str, object]) -> None:
+        self._waiting.append(summary)
+        if time.perf_counter() >= self._next_write:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self._waiting:
+            return
+        start = time.perf_counter()
+        append_results(self.out, self._waiting)
+        self._waiting = []
+        end = time.perf_counter()
+        self._next_write = end + (end - start) * (1 - self.share) / self.share
+
+    def __enter__(self) -> ResultsAppender:
+        return self
+
+    def __exit__(self, *exception: object) -> None:
+        self.flush()
+
+
 def _write_results(out: Path, table: pd.DataFrame, rows: list[dict[str, object]]) -> pd.DataFrame:
     if rows:
         new = pd.DataFrame(rows)
@@ -183,6 +219,6 @@ def rebuild_results(out: Path) -> list[str]:
 
 
 __all__ = [
-    "OutputNotWritable", "RESULTS_CSV", "RESULTS_PARQUET", "ResultsUnreadable", "append_results", "check_writable",
+    "OutputNotWritable", "RESULTS_CSV", "RESULTS_PARQUET", "ResultsAppender", "ResultsUnreadable", "append_results", "check_writable",
     "complete_summary", "read_results", "read_summary", "rebuild_results", "result_row", "verified_summary", "write_run",
 ]

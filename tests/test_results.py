@@ -15,7 +15,7 @@ import pytest
 
 from commands.cli import main
 from scenarios.files import HOST, clean_stale, json_text
-from scenarios.results import append_results, write_run
+from scenarios.results import ResultsAppender, append_results, write_run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,6 +39,21 @@ def test_many_parallel_writers_lose_no_row(tmp_path):
         assert w.exitcode == 0
     assert sorted(pd.read_parquet(tmp_path / "results.parquet")["run"]) == [f"run{i:03d}" for i in range(80)]
     assert len(pd.read_csv(tmp_path / "results.csv")) == 80
+
+
+def test_rows_that_wait_for_the_next_write_are_written_on_leaving_even_by_an_error(tmp_path):
+    table = lambda: sorted(pd.read_parquet(tmp_path / "results.parquet")["run"])  # noqa: E731
+    with pytest.raises(KeyboardInterrupt), ResultsAppender(tmp_path, share=1e-6) as results:  # a write, then a long wait
+        results.add(_summary("first"))
+        assert table() == ["first"]  # the first row is written at once
+        results.add(_summary("second"))
+        results.add(_summary("third"))
+        assert table() == ["first"]  # these wait for the next write
+        raise KeyboardInterrupt
+    assert table() == ["first", "second", "third"]
+    with ResultsAppender(tmp_path, share=1.0) as results:  # all the time for writing: every row at once
+        results.add(_summary("fourth"))
+        assert table() == ["first", "fourth", "second", "third"]
 
 
 def run(out: Path, *args: str) -> int:
