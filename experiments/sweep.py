@@ -373,7 +373,8 @@ class ObstacleSweep:
 
 # Walking at 0.3 m/s the feet land about 4.5 cm apart along x, and a landing within a few millimetres
 # of a box edge falls on every engine, so that one box position decides survival by where the steps
-# happen to fall (docs/design.md §7): the walk-obstacle sweep tries the box at five places a step apart.
+# happen to fall (docs/design.md §4): the walk-obstacle sweep tries the box at five places a
+# centimetre apart, over about a step.
 WALK_OBSTACLE_OFFSETS = (0.0, 0.01, 0.02, 0.03, 0.04)
 
 
@@ -672,8 +673,8 @@ def run_sweep(
     sweep_id: str, searches: list[Search], executor: Executor, out: Path, progress: bool = True, resume: bool = False
 ) -> SweepOutcome:
     """Drive the searches on the executor: each run's row joins DIR/results as it ends (within
-    seconds: scenarios.results.ResultsAppender), the sweep
-    table is written once all searches are done. With `resume`, a run whose folder is complete
+    seconds: scenarios.results.ResultsAppender), the sweep table is written once all searches are
+    done. With `resume`, a run whose folder is complete
     with the same parameters is not made again: its summary is what the search is told, so the
     sweep proposes what it proposed before and ends with the same table."""
     owners: dict[str, Search] = {}
