@@ -674,9 +674,9 @@ def run_sweep(
 ) -> SweepOutcome:
     """Drive the searches on the executor: each run's row joins DIR/results as it ends (within
     seconds: scenarios.results.ResultsAppender), the sweep table is written once all searches are
-    done. With `resume`, a run whose folder is complete
-    with the same parameters is not made again: its summary is what the search is told, so the
-    sweep proposes what it proposed before and ends with the same table."""
+    done. With `resume`, a run whose folder is complete with the same parameters is not made
+    again: its summary is what the search is told, so the sweep proposes what it proposed before
+    and ends with the same table."""
     owners: dict[str, Search] = {}
     summaries: list[Summary] = []
     kept = 0
