@@ -52,23 +52,26 @@ bench: $(STAMP)
 speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine $(ENGINES) --duration 10
 
-# Where the controller stops coping (about an hour on 2 cores with four engines): the push envelope
-# for the paper's controller, for the option that widens it and, sideways at mid swing, for the TSID
-# law; obstacle height (stepping in place and walking), walking speed, noise level, time step; each
-# engine's own settings one at a time (382 runs, 16 minutes of it); then the report, which shows
-# every sweep in OUT/sweeps.
+# Where the controller stops coping (42 minutes on 2 cores with four engines, 56 % of it in Drake runs): the
+# push envelope for the paper's controller, for the option that widens it and, sideways at mid
+# swing, for the TSID law; obstacle height (stepping in place, and walking at five box places),
+# walking speed, noise level, time step; each engine's own settings one at a time (364 runs, 4.5
+# minutes); then the report, which shows every sweep in OUT/sweeps. A run that failed (an engine
+# that diverged) is a row of its sweep: the other sweeps and the report still run, and the exit
+# status is then non-zero.
 sweep: $(STAMP)
-	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id reference --out $(OUT)
-	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT)
-	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT)
-	$(BIN)/wbos-bench sweep obstacle --engine $(ENGINES) --out $(OUT)
-	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id reference --out $(OUT)
-	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id terrain --set controller.swing.step_down_speed=0.3 --out $(OUT)
-	$(BIN)/wbos-bench sweep speed --engine $(ENGINES) --out $(OUT)
-	$(BIN)/wbos-bench sweep noise --engine $(ENGINES) --out $(OUT)
-	$(BIN)/wbos-bench sweep dt --engine $(ENGINES) --out $(OUT)
-	$(BIN)/wbos-bench sweep settings --engine $(ENGINES) --out $(OUT)
-	$(BIN)/wbos-bench report --out $(OUT)
+	status=0; \
+	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep obstacle --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id terrain --set controller.swing.step_down_speed=0.3 --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep speed --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep noise --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep dt --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench sweep settings --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one
 # file with every engine overlaid (out/compare/).

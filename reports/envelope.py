@@ -25,6 +25,7 @@ PAPER_DIRECTION = 90.0  # [deg] the paper's push: on the right side, towards +y
 LEVELS = {  # level column -> axis label, factor from the table's unit to the axis's
     "obstacle_height": ("box height [cm]", 100.0),
     "noise_scale": ("sensor noise [x the paper's 7 % / 10 %]", 1.0),
+    "walk_speed": ("commanded walking speed [m/s]", 1.0),
 }
 
 
@@ -139,9 +140,10 @@ def envelope_table(table: pd.DataFrame, moment: str | None = None) -> pd.DataFra
 
 
 def survival_curve(table: pd.DataFrame, level: str) -> Figure:
-    """Obstacle height or noise level (`level`: obstacle_height, noise_scale) against survival, one
-    row per engine: a filled dot survived, a cross fell (at the time written beside it), grey a
-    run that failed; levels above an engine's first fall were not run."""
+    """Obstacle height, noise level or walking speed (`level`: a key of LEVELS) against survival, one
+    row per engine (and box place): a filled dot survived, a cross fell (at the time written beside
+    it), a ring did not survive without a fall (a box never placed, a speed not kept), grey a run
+    that failed; levels above the first not survived were not run."""
     label, scale = LEVELS[level]
     ladders = _ladders(table)
     fig = Figure(layout="constrained", figsize=(7.5, 1.0 + 0.7 * len(ladders)))
@@ -152,11 +154,13 @@ def survival_curve(table: pd.DataFrame, level: str) -> Figure:
         color = engine_color_hex(engine)
         ok = runs["survived"].astype(bool).to_numpy()
         crashed = (runs["status"] != "ok").to_numpy()
-        fell = ~ok & ~crashed
+        fell = ~ok & ~crashed & (runs["fell"] == True).to_numpy()  # noqa: E712 (None for a crashed run)
+        missed = ~ok & ~crashed & ~fell
         if ok.any():
             ax.plot([x[0], x[ok].max()], [row, row], color=color, lw=2, alpha=0.5)
         ax.scatter(x[ok], np.full(ok.sum(), row), color=color, s=40, zorder=3)
         ax.scatter(x[fell], np.full(fell.sum(), row), color=color, marker="x", s=70, zorder=3)
+        ax.scatter(x[missed], np.full(missed.sum(), row), facecolors="none", edgecolors=color, s=60, zorder=3)
         ax.scatter(x[crashed], np.full(crashed.sum(), row), color="0.6", marker="s", s=40, zorder=3)
         for xi, t in zip(x[fell], runs["fall_time"].to_numpy()[fell]):
             ax.annotate(f"fell at {float(t):.1f} s", (xi, row), textcoords="offset points", xytext=(6, 6), fontsize="small")

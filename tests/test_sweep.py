@@ -94,6 +94,33 @@ def test_walk_obstacle_sweep_tries_the_box_at_several_places():
         plan("walk-obstacle", ["mujoco"], parse_assignments(["sweep.offsets=2"]), sweep_id="x")
 
 
+def test_the_report_shows_every_ladder_sweep_whatever_ended_it(tmp_path):
+    """Real ladder rows of each kind the report shows, ended by a fall, a box never placed, a speed
+    not kept and a crash: the report's sweep section has a figure and a table for each."""
+    from reports.plots import PlotParams
+    from reports.report import sweep_blocks
+
+    endings = {  # kind, --set, the summaries its levels get
+        "obstacle": (["sweep.heights=0.02,0.2"], [{"fell": False, "obstacle_placed_at": 5.0}, {"fell": False, "obstacle_placed_at": None}]),
+        "walk-obstacle": (["sweep.heights=0.02,0.03", "sweep.offsets=0,0.01"], [{"fell": False, "obstacle_placed_at": 0.0}, {"fell": True, "fall_time": 7.1}]),
+        "speed": (["sweep.speeds=0.3,0.6"], [{"fell": False, "walk_speed_error": 0.0}, {"fell": False, "walk_speed_error": -0.3}]),
+        "noise": (["sweep.scales=0,2"], [{"fell": False}, {"status": "failed", "fell": None}]),
+    }
+    for kind, (assignments, summaries) in endings.items():
+        sweep_id, searches = plan(kind, ["mujoco"], parse_assignments(assignments), sweep_id="x")
+        for search in searches:
+            for summary in summaries:
+                if (proposed := search.proposals()):
+                    search.record({"status": "ok", "fall_time": None, **summary, "run": proposed[0].name})
+        table = pd.DataFrame([row for search in searches for row in search.rows(tmp_path)])
+        (tmp_path / "sweeps").mkdir(exist_ok=True)
+        table.to_parquet(tmp_path / "sweeps" / f"{sweep_id}.parquet")
+    captions = [block.caption for block in sweep_blocks(tmp_path, PlotParams()) if hasattr(block, "caption")]
+    for prefix in ("obstacle-height-x", "walk-obstacle-height-x", "walk-speed-x", "noise-level-x"):
+        assert sum(caption.startswith(f"{prefix}:") for caption in captions) == 2, prefix  # its figure and its table
+    assert any("at every box place" in caption for caption in captions)
+
+
 def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
     _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0,0.02,0.04,0.06"]), sweep_id="x")
     seen = []
@@ -239,11 +266,11 @@ def test_envelope_figures_and_table_from_sweep_tables():
     assert table.set_index("direction_deg").loc[90.0, "paper"] == PAPER_IMPULSE and table["paper"].isna().sum() == 7
     assert len(envelope.push_envelope(push).axes) == 2
     ladder = pd.DataFrame({"engine": ["mujoco"] * 3, "obstacle_height": [0.0, 0.01, 0.02], "survived": [True, True, False],
-                           "status": ["ok"] * 3, "fall_time": [None, None, 7.5]})
+                           "status": ["ok"] * 3, "fell": [False, False, True], "fall_time": [None, None, 7.5]})
     assert envelope.survival_limits(ladder, "obstacle_height").iloc[0].tolist() == ["mujoco", 0.01, 0.02]
     # two box places: 2 cm survived at one of them only, so 1 cm is the highest survived everywhere
     places = pd.DataFrame({"engine": ["dart"] * 5, "obstacle_offset": [0.0, 0.0, 0.0, 0.01, 0.01], "obstacle_height": [0.0, 0.01, 0.02, 0.01, 0.02],
-                           "survived": [True, True, True, True, False], "status": ["ok"] * 5})
+                           "survived": [True, True, True, True, False], "status": ["ok"] * 5, "fell": [False] * 4 + [True]})
     limits = envelope.survival_limits(places, "obstacle_height").iloc[0].to_dict()
     assert limits == {"engine": "dart", "highest_obstacle_height_survived": 0.01, "first_obstacle_height_failed": 0.02,
                       "highest_obstacle_height_survived_somewhere": 0.02, "box_positions": 2}
