@@ -63,6 +63,12 @@ class BipedModel:
         q_pin[self.q_index], v_pin[self.v_index] = q[7:], v[6:]
         return q_pin, v_pin
 
+    def configurations(self, q: np.ndarray) -> np.ndarray:
+        """`to_pinocchio`'s q for every row of an n x nq array of backend configurations at once."""
+        q_pin = np.empty((len(q), self.model.nq))
+        q_pin[:, :7], q_pin[:, self.q_index] = q[:, :7], q[:, 7:]
+        return q_pin
+
     def torques_to_joint_order(self, tau_pin: np.ndarray) -> np.ndarray:
         """Actuated torques in Pinocchio's order -> ACTUATED_JOINTS order."""
         return tau_pin[self.v_index - 6]

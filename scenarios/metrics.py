@@ -73,8 +73,7 @@ def slip_figures(ts: pd.DataFrame, model: BipedModel, foot_radius: float) -> dic
     point as a point of the foot, i.e. the centre's travel less R (dtheta x z), what rolling
     without sliding gives; summed over the run and per stance phase. From the true state."""
     q, stance = ts[list(Q_COLUMNS)].to_numpy(), ts["stance"].astype(str).to_numpy()
-    q_pin = np.empty((len(q), model.model.nq))
-    q_pin[:, :7], q_pin[:, model.q_index] = q[:, :7], q[:, 7:]
+    q_pin = model.configurations(q)
     phase = np.concatenate([[0], np.cumsum(stance[1:] != stance[:-1])])
     slid_per_phase, counted = np.zeros(phase[-1] + 1), np.zeros(phase[-1] + 1, dtype=bool)  # counted: a held pair in it
     for side in SIDES:
