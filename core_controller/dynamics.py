@@ -69,6 +69,17 @@ class BipedModel:
         q_pin[:, :7], q_pin[:, self.q_index] = q[:, :7], q[:, 7:]
         return q_pin
 
+    def frame_poses(self, frames: list[int], q_pin: np.ndarray) -> np.ndarray:
+        """World poses (len(frames) x n x 4 x 4, homogeneous) of frames at n configurations in
+        Pinocchio's order: one forward kinematics per configuration, each pose read as one matrix
+        (half the cost of its rotation and translation apart)."""
+        poses = np.empty((len(frames), len(q_pin), 4, 4))
+        for k, configuration in enumerate(q_pin):
+            pin.forwardKinematics(self.model, self.data, configuration)
+            for j, frame in enumerate(frames):
+                poses[j, k] = pin.updateFramePlacement(self.model, self.data, frame).homogeneous
+        return poses
+
     def torques_to_joint_order(self, tau_pin: np.ndarray) -> np.ndarray:
         """Actuated torques in Pinocchio's order -> ACTUATED_JOINTS order."""
         return tau_pin[self.v_index - 6]

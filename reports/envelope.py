@@ -171,9 +171,14 @@ def survival_curve(table: pd.DataFrame, level: str) -> Figure:
     return fig
 
 
+def box_places(table: pd.DataFrame) -> int:
+    """How many box places a ladder table tried (1: one, or a ladder of no box)."""
+    return int(table["obstacle_offset"].nunique()) if "obstacle_offset" in table else 1
+
+
 def _ladders(table: pd.DataFrame) -> list[tuple[tuple[str, float | None], pd.DataFrame]]:
     """The table's ladders, by engine and, when it tried several, box position (offset None: one place)."""
-    if "obstacle_offset" not in table or table["obstacle_offset"].nunique() < 2:
+    if box_places(table) < 2:
         return [((str(engine), None), runs) for engine, runs in table.groupby("engine", sort=True)]
     return [((str(engine), float(offset)), runs) for (engine, offset), runs in table.groupby(["engine", "obstacle_offset"], sort=True)]
 
@@ -185,7 +190,7 @@ def survival_limits(table: pd.DataFrame, level: str) -> pd.DataFrame:
     rows = []
     for engine, runs in table.groupby("engine", sort=True):
         survived = runs["survived"].astype(bool)
-        positions = runs["obstacle_offset"].nunique() if "obstacle_offset" in runs else 1
+        positions = box_places(runs)
         # a level survived at every position; level 0 (no box) is one run, whatever the box's place
         everywhere = [h for h, at in runs.groupby(level) if at["survived"].astype(bool).all() and (len(at) == positions or h == 0)]
         row = {"engine": engine, f"highest_{level}_survived": max(everywhere) if everywhere else None,

@@ -279,7 +279,7 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
         blocks.append(Table(envelope.envelope_comparison(sweeps["push"]).map(fmt), "every push sweep side by side: largest recovered impulse [N*s]"))
     for kind, level in (("obstacle", "obstacle_height"), ("walk-obstacle", "obstacle_height"), ("speed", "walk_speed"), ("noise", "noise_scale")):
         for sweep_id, table in sweeps.get(kind, []):
-            places = "obstacle_offset" in table and table["obstacle_offset"].nunique() > 1
+            places = envelope.box_places(table) > 1
             where = (" at every box place (where the steps land against the box's edges decides a fall: "
                      "the box is moved a centimetre at a time over about a step)") if places else ""
             blocks += [

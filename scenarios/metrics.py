@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from core_controller.dynamics import BipedModel
@@ -82,7 +81,8 @@ def slip_figures(ts: pd.DataFrame, model: BipedModel, foot_radius: float) -> dic
         if not rows.size:
             continue
         placed = np.union1d(rows, rows + 1)
-        rotation, translation = foot_placements(model, model.foot_frame[side], q_pin[placed])
+        (pose,) = model.frame_poses([model.foot_frame[side]], q_pin[placed])
+        rotation, translation = pose[:, :3, :3], pose[:, :3, 3]
         before, after = np.searchsorted(placed, rows), np.searchsorted(placed, rows + 1)
         dtheta = Rotation.from_matrix(np.einsum("nij,nkj->nik", rotation[after], rotation[before])).as_rotvec()  # log3(R1 R0^T)
         rolled_xy = foot_radius * np.stack([dtheta[:, 1], -dtheta[:, 0]], axis=1)  # R (dtheta x z), horizontal part
@@ -95,16 +95,6 @@ def slip_figures(ts: pd.DataFrame, model: BipedModel, foot_radius: float) -> dic
         "slip_per_step_mean": float(slips.mean()) if slips.size else float("nan"),
         "slip_per_step_max": float(slips.max()) if slips.size else float("nan"),
     }
-
-
-def foot_placements(model: BipedModel, frame: int, q_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World rotation (n x 3 x 3) and position (n x 3) of a frame at each configuration (Pinocchio's order)."""
-    rotation, translation = np.empty((len(q_pin), 3, 3)), np.empty((len(q_pin), 3))
-    for i, configuration in enumerate(q_pin):
-        pin.forwardKinematics(model.model, model.data, configuration)
-        placement = pin.updateFramePlacement(model.model, model.data, frame)
-        rotation[i], translation[i] = placement.rotation, placement.translation
-    return rotation, translation
 
 
 def stance_changes(ts: pd.DataFrame) -> np.ndarray:

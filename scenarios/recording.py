@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pinocchio as pin
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
@@ -136,13 +135,7 @@ def _log_robot(
     model = BipedModel(robot)
     links = robot.links()
     frames = [model.model.getFrameId(name) for name in links]
-    q_all = model.configurations(ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows])
-    poses = np.empty((len(frames), len(rows), 4, 4))
-    for k, q in enumerate(q_all):
-        pin.framesForwardKinematics(model.model, model.data, q)
-        placements = model.data.oMf
-        for j, frame in enumerate(frames):
-            poses[j, k] = placements[frame].homogeneous  # one matrix: half the cost of translation and rotation apart
+    poses = model.frame_poses(frames, model.configurations(ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows]))
     translations, rotations = np.ascontiguousarray(poses[:, :, :3, 3]), poses[:, :, :3, :3]
     color = (*engine_color(engine), params.robot_opacity)
     times = _time(ts, rows)
