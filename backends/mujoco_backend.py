@@ -6,7 +6,7 @@ frame and angular velocity in the BODY frame. Static links are kept (fusestatic 
 stay bodies of their own. Feet use condim 4: sliding plus torsional friction (the passive foot's
 yaw friction), no rolling friction (that would be an ankle torque). Feet do not collide with each
 other, as in the other engines. Integrator (default implicitfast), friction cone (default
-pyramidal) and the foot contact's time constant are the adapter's keyword arguments (the run's
+elliptic), impratio (default 10) and the foot contact's time constant are the adapter's keyword arguments (the run's
 engine settings). Torques go through qfrc_applied; xfrc_applied persists, so it is zeroed after a
 step that had a force.
 
@@ -43,7 +43,8 @@ class MujocoBackend(Backend):
         world: World,
         dt: float,
         integrator: str = "implicitfast",
-        cone: str = "pyramidal",
+        cone: str = "elliptic",
+        impratio: float = 10.0,
         contact_timeconst: float = 0.012,
     ):
         super().__init__(robot, world, dt)
@@ -59,6 +60,10 @@ class MujocoBackend(Backend):
         self.contact_timeconst = max(contact_timeconst, 2 * dt)
         spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
         spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{cone.upper()}")
+        # MuJoCo's soft friction lets a loaded foot creep (6.4 mm per step at impratio 1, 1.2 mm at 10,
+        # against < 0.1 mm in the other engines); creeping off a box's far edge felled the robot
+        # (docs/design.md §5). MuJoCo's documentation pairs impratio > 1 with the elliptic cone.
+        spec.option.impratio = impratio
         for side in SIDES:
             for geom in spec.body(foot_link(side)).geoms:
                 geom.condim = 4
@@ -171,7 +176,7 @@ class MujocoBackend(Backend):
     def settings(self) -> dict[str, object]:
         return {
             "dt": self.dt, "integrator": _name(mujoco.mjtIntegrator(self.model.opt.integrator)), "solver": "Newton",
-            "cone": _name(mujoco.mjtCone(self.model.opt.cone)), "foot_condim": 4,
+            "cone": _name(mujoco.mjtCone(self.model.opt.cone)), "impratio": float(self.model.opt.impratio), "foot_condim": 4,
             "contact_solref": [self.contact_timeconst, 1.0], "friction": "the surface's (surfaces have the higher priority)",
         }
 

@@ -32,7 +32,9 @@ def to_kernel_params(params: object, target: object) -> object:
         if f.name in LOOP_FIELDS:
             continue
         value = getattr(params, f.name)
-        if dataclasses.is_dataclass(value):
+        if value is None:  # an optional number that is off: C++ has no None
+            value = float("nan")
+        elif dataclasses.is_dataclass(value):
             value = to_kernel_params(value, type(getattr(target, f.name))())
         if not hasattr(target, f.name):
             raise AttributeError(f"the compiled kernel has no parameter {type(params).__name__}.{f.name}: rebuild it (make venv)")
@@ -61,7 +63,7 @@ class CompiledController:
             swing_ref=view("swing_ref", 3), swing_pos=view("swing_pos", 3), feet_pos=self._feet,
             com_pos=view("com_pos", 3), com_vel=view("com_vel", 3), com_acc_cmd=0.0, grf_model=view("grf_model", 3), fell=False,
         )
-        self._buffer, self._acc_index = buffer, at["com_acc_cmd"]
+        self._buffer, self._acc_index, self._scale_index = buffer, at["com_acc_cmd"], at["task_scale"]
         self._started = False
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput:
@@ -74,5 +76,5 @@ class CompiledController:
             self.gait.switch(t, self._feet)
         out = self._out
         out.stance, out.switched, out.fell = SIDES[stance], switched, fell
-        out.com_acc_cmd = float(self._buffer[self._acc_index])
+        out.com_acc_cmd, out.task_scale = float(self._buffer[self._acc_index]), float(self._buffer[self._scale_index])
         return out

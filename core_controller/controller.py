@@ -14,7 +14,7 @@ from .planner import PlannerParams, StrideVelocity, foot_target
 from .robot import SIDES
 from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TaskStack, TorsoTiltTask, heading
 from .tsid_law import TsidLaw, TsidParams
-from .wbos import contact_force, project_contact, wbos_torques
+from .wbos import WbosParams, contact_force, guarded_torques, project_contact
 
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
 KERNELS = ("compiled", "python")
@@ -38,6 +38,7 @@ class ControllerParams:
     # The torque law: "tsid" runs in the Python controller whatever `kernel` says (the compiled tick
     # is WBOS only); the run's params then record kernel=python (docs/design.md §3.1).
     law: str = "wbos"
+    wbos: WbosParams = field(default_factory=WbosParams)
     tsid: TsidParams = field(default_factory=TsidParams)
 
     def __post_init__(self) -> None:
@@ -70,6 +71,7 @@ class ControlOutput:
     com_acc_cmd: float
     grf_model: np.ndarray  # eq. (13): force of the ground on the stance foot implied by tau
     fell: bool
+    task_scale: float = 1.0  # s of the unilateral guard: the tasks ran at s u (1: untouched)
 
 
 class WalkingController:
@@ -131,11 +133,12 @@ class WalkingController:
         if self._tsid is None:
             limit = self.model.description.max_torque
             c = project_contact(kin.A_inv, stance_foot.J)
-            tau = wbos_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated)
+            tau, scale = guarded_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated, p.wbos.min_normal_force)
             np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
             grf = contact_force(c, kin.nle, stance_foot.dJv, tau)
         else:  # torques inside the limits by a constraint, the force TSID's (eq. 13 of the torques)
             tau, grf = self._tsid.solve(t, q_pin, v_pin, kin, stance, swing, swing_ref)
+            scale = 1.0
         return ControlOutput(
             tau=self.model.torques_to_joint_order(tau),
             stance=stance,
@@ -149,4 +152,5 @@ class WalkingController:
             com_acc_cmd=self._com_zdd,
             grf_model=grf,
             fell=p.fall.has_fallen(com.pos[2], kin.torso_rotation),
+            task_scale=scale,
         )

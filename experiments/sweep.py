@@ -400,7 +400,7 @@ class DtSweep:
 # Per engine, the settings the settings sweep changes, one at a time from the defaults
 # (scenarios.engine_settings), chosen to span what a user of that engine might pick.
 ALTERNATIVES: dict[str, tuple[tuple[str, str], ...]] = {
-    "mujoco": (("integrator", "euler"), ("integrator", "implicit"), ("integrator", "rk4"), ("cone", "elliptic"), ("contact_timeconst", "0.002"), ("contact_timeconst", "0.02")),
+    "mujoco": (("integrator", "euler"), ("integrator", "implicit"), ("integrator", "rk4"), ("cone", "pyramidal"), ("impratio", "1"), ("contact_timeconst", "0.002"), ("contact_timeconst", "0.02")),
     "pybullet": (("solver_iterations", "10"), ("solver_iterations", "200"), ("contact_erp", "0.02"), ("contact_erp", "0.8")),
     "dart": (("lcp_solver", "pgs"), ("collision_detector", "fcl"), ("collision_detector", "dart")),
     "drake": (("discrete_solver", "sap"), ("discrete_solver", "tamsi"), ("contact_model", "hydroelastic")),

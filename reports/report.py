@@ -66,6 +66,7 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("CoM xy excursion [m]", lambda r: r.get("com_xy_max_excursion"), "{:.3f}"),
     ("GRF eq. (13) pulling", lambda r: r.get("grf_model_pulling_fraction"), "{:.2%}"),
     ("GRF eq. (13) outside friction cone", lambda r: r.get("grf_model_outside_cone_fraction"), "{:.2%}"),
+    ("tasks slowed by the unilateral guard", lambda r: r.get("guarded_fraction"), "{:.3%}"),
     ("push recovered", lambda r: r.get("recovered"), "{}"),
     ("steps to recover", lambda r: r.get("steps_to_recover"), "{:.0f}"),
     ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),

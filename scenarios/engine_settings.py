@@ -21,7 +21,8 @@ def _choice(key: str, value: str, choices: tuple[str, ...]) -> None:
 @dataclass(frozen=True)
 class MujocoSettings:
     integrator: str = param("implicitfast", "", "MuJoCo's integrator: euler, implicitfast, implicit or rk4")
-    cone: str = param("pyramidal", "", "friction cone: pyramidal or elliptic")
+    cone: str = param("elliptic", "", "friction cone: pyramidal or elliptic")
+    impratio: float = param(10.0, "", "friction's impedance over the normal force's (opt.impratio; > 1 stiffens friction against creep)")
     contact_timeconst: float = param(0.012, "s", "time constant of a foot contact (solref; MuJoCo raises it to 2 dt at least)")
 
     def __post_init__(self) -> None:

@@ -32,6 +32,7 @@ SCALAR_SERIES: dict[str, tuple[tuple[str, ...], str]] = {
     "grf_model": (("grf_model_x", "grf_model_y", "grf_model_z"), "GRF, model eq. (13), stance foot [N]"),
     "grf_left": (("grf_left_x", "grf_left_y", "grf_left_z"), "GRF, engine, left foot [N]"),
     "grf_right": (("grf_right_x", "grf_right_y", "grf_right_z"), "GRF, engine, right foot [N]"),
+    "task_scale": (("task_scale",), "task scale s of the unilateral guard (1: the paper's law)"),
 }
 TORQUES = "tau"
 SWING_TIME = "swing_time"

@@ -44,6 +44,9 @@ def summarize(
         "com_vz_max_abs": float(settled["com_vz"].abs().max()),
         "grf_model_z_min": float(grf_z.min()),
         "grf_model_pulling_fraction": float((grf_z < 0).mean()),
+        # where the paper's law would have let the stance force fall below the guard's floor
+        "guarded_fraction": float((ts["task_scale"] < 1).mean()),
+        "task_scale_min": float(ts["task_scale"].min()),
         # the WBOS assumes a fixed stance foot: the implied force must also stay in the friction cone
         "grf_model_outside_cone_fraction": float((np.hypot(ts["grf_model_x"], ts["grf_model_y"]) > friction * grf_z.clip(lower=0)).mean()),
         "settle_time": settle_time,

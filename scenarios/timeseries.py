@@ -28,6 +28,7 @@ COLUMNS: tuple[str, ...] = (
     *(f"foot_{side}_{axis}" for side in SIDES for axis in "xyz"),
     *(f"tau_{j}" for j in ACTUATED_JOINTS),
     "grf_model_x", "grf_model_y", "grf_model_z",  # eq. (13), on the stance foot
+    "task_scale",  # the unilateral guard's s: the tasks ran at s u (1: untouched)
     *(f"grf_{side}_{axis}" for side in SIDES for axis in "xyz"),  # the engine's contact force
     "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw",
     *(f"q_{j}" for j in ACTUATED_JOINTS),
@@ -44,7 +45,7 @@ def _span(first: str, count: int) -> slice:
     return slice(start, start + count)
 
 
-T, COM_AZ, STANCE = COLUMNS.index("t"), COLUMNS.index("com_az_cmd"), COLUMNS.index("stance")
+T, COM_AZ, STANCE, TASK_SCALE = COLUMNS.index("t"), COLUMNS.index("com_az_cmd"), COLUMNS.index("stance"), COLUMNS.index("task_scale")
 CONTACT = {side: COLUMNS.index(f"contact_{side}") for side in SIDES}
 COM_POS, COM_VEL = _span("com_x", 3), _span("com_vx", 3)
 TARGET, SWING, SWING_REF = _span("target_x", 2), _span("swing_x", 3), _span("swing_ref_x", 3)
@@ -79,7 +80,7 @@ class TimeSeries:
         for side in SIDES:
             contact = contacts[side]
             row[CONTACT[side]], row[GRF[side]], row[FOOT[side]] = contact.in_contact, contact.force, out.feet_pos[side]
-        row[TAU], row[GRF_MODEL] = out.tau, out.grf_model
+        row[TAU], row[GRF_MODEL], row[TASK_SCALE] = out.tau, out.grf_model, out.task_scale
         row[Q], row[DQ] = q, v[6:]
         self.rows += 1
 

@@ -77,11 +77,11 @@ def test_a_bad_setting_is_refused_before_anything_runs(engine, assignment, messa
 
 
 def test_with_every_engine_a_setting_applies_to_the_engine_that_has_it():
-    changed = {e: engine_settings(e, {"cone": "elliptic"}, every_engine=True) for e in ENGINES}
-    assert changed["mujoco"].cone == "elliptic"
+    changed = {e: engine_settings(e, {"cone": "pyramidal"}, every_engine=True) for e in ENGINES}
+    assert changed["mujoco"].cone == "pyramidal"
     assert all(changed[e] == SETTINGS[e]() for e in ENGINES if e != "mujoco")
     named = {e: RunConfig(e, SCENARIOS["flat"], settings=changed[e]).name for e in ENGINES}
-    assert named["mujoco"] == "mujoco__flat__engine.cone=elliptic"
+    assert named["mujoco"] == "mujoco__flat__engine.cone=pyramidal"
     assert named["dart"] == "dart__flat"
 
 

@@ -12,6 +12,7 @@ import pytest
 
 from backends import ENGINES, World, backend_class
 from core_controller.controller import ControllerParams, WalkingController
+from core_controller.wbos import WbosParams
 from core_controller.kernels import make_controller
 from core_controller.robot import SIDES
 
@@ -44,25 +45,35 @@ def assert_same_tick(python, compiled) -> None:
     for side in SIDES:
         np.testing.assert_allclose(compiled.feet_pos[side], python.feet_pos[side], rtol=1e-9, atol=1e-12)
     assert compiled.com_acc_cmd == pytest.approx(python.com_acc_cmd, rel=1e-9, abs=1e-9)
+    assert compiled.task_scale == pytest.approx(python.task_scale, rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.parametrize("floor", [250.0, 300.0, None])  # the guard slows the tasks, stops them (the weight is 285 N), is off
 @pytest.mark.parametrize("profile", ["paper", "smooth"])
-def test_both_kernels_agree_on_random_states_with_every_option(model, profile):
-    """Options off by default (velocity bias, walking, hip-centred reach, swing feed-forward, the smooth swing) take other branches."""
+def test_both_kernels_agree_on_random_states_with_every_option(model, profile, floor):
+    """Options off by default (velocity bias, walking, hip-centred reach, swing feed-forward, the smooth swing) take other
+    branches; a floor of the unilateral guard near the robot's weight acts on most of these ticks."""
     planner = dataclasses.replace(
         ControllerParams().planner, velocity_gain=0.2, desired_velocity=(0.3, -0.1), commanded_velocity=(0.25, -0.05), reach_origin="hip"
     )
     swing = dataclasses.replace(
         ControllerParams().swing, velocity_feedforward=True, touchdown_depth=0.2, step_down_speed=0.3, step_down_after=0.06, step_delay=0.02, profile=profile
     )
-    params = ControllerParams(planner=planner, swing=swing, first_stance="left")
+    params = ControllerParams(planner=planner, swing=swing, first_stance="left", wbos=WbosParams(min_normal_force=floor))
     python, compiled = WalkingController(model, params), CompiledController(model, params)
     rng = np.random.default_rng(12)
+    scales = []
     for i in range(300):
         q, v = random_state(model.description, rng)
         contact = {side: bool(rng.integers(2)) for side in SIDES}
-        assert_same_tick(python.step(0.01 * i, q, v, contact), compiled.step(0.01 * i, q, v, contact))
+        out = compiled.step(0.01 * i, q, v, contact)
+        assert_same_tick(python.step(0.01 * i, q, v, contact), out)
+        scales.append(out.task_scale)
     assert len(compiled.gait.swing_durations) > 10
+    if floor is None:
+        assert set(scales) == {1.0}
+    else:
+        assert sum(s < 1 for s in scales) > 10 and sum(s == 1 for s in scales) > 10
     assert compiled.gait.swing_durations == python.gait.swing_durations
 
 

@@ -10,6 +10,8 @@ import pytest
 
 from backends import ENGINES
 from commands.cli import main
+from core_controller.controller import ControllerParams
+from core_controller.wbos import WbosParams
 from experiments.matrix import run_matrix
 from scenarios import runner
 from scenarios.config import RunConfig
@@ -63,6 +65,18 @@ def test_walk_tracks_the_commanded_velocity_and_stepping_in_place_does_not_walk(
     assert abs(walked["walk_lateral_speed_mean"]) < 0.03
     in_place = simulate(short("flat", duration=8.0, settle_time=3.0), progress=False).summary
     assert in_place["walk_speed_mean"] < 0.03 and in_place["walk_speed_error"] is None
+
+
+def test_the_unilateral_guard_walks_over_a_5_cm_box_whose_edge_fells_the_paper_law():
+    # PyBullet, the box 1.50 m ahead: a foot lands on its front edge and slides down the face, where
+    # the paper's law pulls on the ground and flings the leg (docs/design.md §3.2)
+    base = get_scenario("walk_obstacle")
+    scenario = dataclasses.replace(base, duration=9.0, obstacle=dataclasses.replace(base.obstacle, height=0.05))
+    guarded = simulate(RunConfig("pybullet", scenario), progress=False).summary
+    paper = simulate(RunConfig("pybullet", scenario, controller=ControllerParams(wbos=WbosParams(min_normal_force=None))), progress=False).summary
+    assert paper["fell"] is True and paper["guarded_fraction"] == 0.0
+    assert guarded["fell"] is False and guarded["obstacle_touchdowns"] >= 3
+    assert 0 < guarded["guarded_fraction"] < 0.01 and guarded["task_scale_min"] < 1
 
 
 def test_walking_needs_station_keeping_and_its_velocity_is_the_scenarios():

@@ -37,7 +37,7 @@ def test_one_search_per_engine_and_setting_each_changing_one_setting():
 
 def test_the_settings_sweep_refuses_engine_settings_of_its_own():
     with pytest.raises(ValueError, match="sets the engines' settings itself"):
-        plan("settings", ["mujoco"], parse_assignments(["engine.cone=elliptic"]), sweep_id="t")
+        plan("settings", ["mujoco"], parse_assignments(["engine.cone=pyramidal"]), sweep_id="t")
 
 
 def summaries_of(search: SettingSearch, figures: dict[str, float], threshold: float) -> None:
@@ -74,9 +74,9 @@ def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
 
 
 def test_other_sweeps_take_engine_settings_as_runs_do():
-    _, searches = plan("dt", ["mujoco"], parse_assignments(["engine.cone=elliptic", "sweep.steps=0.001"]), sweep_id="t")
-    assert searches[0].configs[0].settings.cone == "elliptic"
-    _, searches = plan("dt", ["mujoco", "dart"], parse_assignments(["engine.cone=elliptic", "sweep.steps=0.001"]), sweep_id="t")
+    _, searches = plan("dt", ["mujoco"], parse_assignments(["engine.cone=pyramidal", "sweep.steps=0.001"]), sweep_id="t")
+    assert searches[0].configs[0].settings.cone == "pyramidal"
+    _, searches = plan("dt", ["mujoco", "dart"], parse_assignments(["engine.cone=pyramidal", "sweep.steps=0.001"]), sweep_id="t")
     assert [s.configs[0].settings == SETTINGS[e]() for s, e in zip(searches, ("mujoco", "dart"))] == [False, True]
     with pytest.raises(ValueError, match="engine.cone is a setting of mujoco, not of dart"):
-        plan("dt", ["dart"], parse_assignments(["engine.cone=elliptic"]), sweep_id="t")
+        plan("dt", ["dart"], parse_assignments(["engine.cone=pyramidal"]), sweep_id="t")

@@ -300,13 +300,13 @@ def test_a_sweep_is_named_by_the_controller_options_and_engine_settings_it_ran_w
     hip["planner"]["reach_origin"] = "hip"
     old = json.loads(json.dumps(params))
     old["planner"]["retired_option"] = 2.0  # results written by an older version
-    elliptic = {"engine": "mujoco", "engine_settings": {"integrator": "implicitfast", "cone": "elliptic", "contact_timeconst": 0.012}}
+    pyramidal = {"engine": "mujoco", "engine_settings": {"integrator": "implicitfast", "cone": "pyramidal", "contact_timeconst": 0.012}}
     pd.DataFrame({
         "sweep_id": ["push-envelope-a", "push-envelope-b", "push-envelope-c", "push-envelope-d"],
-        "params_json": [json.dumps({"controller": p, **e}) for p, e in ((params, {}), (hip, {}), (old, {}), (params, elliptic))],
+        "params_json": [json.dumps({"controller": p, **e}) for p, e in ((params, {}), (hip, {}), (old, {}), (params, pyramidal))],
     }).to_parquet(tmp_path / "results.parquet")
     assert envelope.controller_variant(tmp_path, "push-envelope-a") == "reference (the paper's configuration)"
     assert envelope.controller_variant(tmp_path, "push-envelope-b") == "controller.planner.reach_origin=hip"
     assert envelope.controller_variant(tmp_path, "push-envelope-c") == "controller.planner.retired_option=2.0"
-    assert envelope.controller_variant(tmp_path, "push-envelope-d") == "engine.cone=elliptic (mujoco)"
+    assert envelope.controller_variant(tmp_path, "push-envelope-d") == "engine.cone=pyramidal (mujoco)"
     assert envelope.controller_variant(tmp_path, "push-envelope-missing") == "unknown"

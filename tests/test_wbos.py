@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from core_controller.wbos import contact_force, project_contact, wbos_torques
+from core_controller.wbos import contact_force, project_contact, pushing_scale, wbos_torques
 
 from .conftest import random_state
 
@@ -85,6 +85,30 @@ def test_contact_force_is_the_constraint_force_of_the_dynamics(model):
         tau = rng.normal(scale=20.0, size=N_ACTUATED)
         _, f = constrained_dynamics(M, kin.nle, foot.J, foot.dJv, tau)
         np.testing.assert_allclose(contact_force(project_contact(kin.A_inv, foot.J), kin.nle, foot.dJv, tau), f, rtol=1e-8, atol=1e-8)
+
+
+def test_the_guard_slows_the_tasks_just_enough_to_keep_the_stance_force_at_its_floor(model):
+    """Torques at s u, s from pushing_scale, give tasks accelerating as s u and a normal force at the
+    floor, in the KKT dynamics; a floor the tasks meet leaves them whole, one out of reach stops them."""
+    guarded = 0
+    for q, v, kin, M, rng in states(model, 20, seed=6):
+        J, dJv = walking_tasks(kin, "right")
+        foot, c = kin.feet["left"], project_contact(kin.A_inv, kin.feet["left"].J)
+        u = rng.normal(scale=20.0, size=6)
+        tau, at_rest = (wbos_torques(c, kin.nle, foot.dJv, J, dJv, x, N_ACTUATED) for x in (u, np.zeros(6)))
+        f_z, f_z_at_rest = (constrained_dynamics(M, kin.nle, foot.J, foot.dJv, t)[1][2] for t in (tau, at_rest))
+        if f_z > f_z_at_rest:  # the floor must lie between the two, below the tasks' force
+            continue
+        floor = 0.5 * (f_z + f_z_at_rest)
+        s = pushing_scale(f_z, f_z_at_rest, floor)
+        qdd, f = constrained_dynamics(M, kin.nle, foot.J, foot.dJv, at_rest + s * (tau - at_rest))
+        assert 0 < s < 1
+        np.testing.assert_allclose(J @ qdd + dJv, s * u, atol=1e-8)
+        assert f[2] == pytest.approx(floor, rel=1e-8)
+        assert pushing_scale(f_z, f_z_at_rest, f_z - 1.0) == 1.0
+        assert pushing_scale(f_z, f_z_at_rest, f_z_at_rest + 1.0) == 0.0
+        guarded += 1
+    assert guarded >= 5
 
 
 def test_model_quantities_match_pinocchio_references(model):

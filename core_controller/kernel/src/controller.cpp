@@ -88,7 +88,8 @@ TickFlags WalkingController::step(double t, const double* q, const double* v, bo
 
   const PointKinematics& stance_foot = k.feet[stance];
   const ContactProjection c = project_contact(k.A_inv, stance_foot.J);
-  Vector6 tau = wbos_torques(c, k.nle, stance_foot.dJv, J, dJ_v, u);
+  double scale = 1.0;
+  Vector6 tau = guarded_torques(c, k.nle, stance_foot.dJv, J, dJ_v, u, p_.wbos.min_normal_force, scale);
   for (double& torque : tau) {
     if (!std::isnan(torque)) torque = std::clamp(torque, -robot_.max_torque, robot_.max_torque);  // NaN stays a NaN
   }
@@ -104,6 +105,7 @@ TickFlags WalkingController::step(double t, const double* q, const double* v, bo
   put(o, out::COM_VEL, k.com.vel);
   o[out::COM_ACC_CMD] = com_zdd_;
   put(o, out::GRF_MODEL, contact_force(c, k.nle, stance_foot.dJv, tau));
+  o[out::TASK_SCALE] = scale;
   return {stance, switched, has_fallen(p_.fall, k.com.pos[2], k.torso_rotation)};
 }
 

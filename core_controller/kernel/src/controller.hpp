@@ -16,7 +16,7 @@ namespace wbos {
 // One tick's outputs, one flat buffer that Python reads as a NumPy view (layout: compiled.py).
 namespace out {
 constexpr int TAU = 0, TARGET = 6, SWING_REF = 8, SWING_POS = 11, FOOT_LEFT = 14, FOOT_RIGHT = 17, COM_POS = 20,
-              COM_VEL = 23, COM_ACC_CMD = 26, GRF_MODEL = 27, SIZE = 30;
+              COM_VEL = 23, COM_ACC_CMD = 26, GRF_MODEL = 27, TASK_SCALE = 30, SIZE = 31;
 }
 
 struct TickFlags {

@@ -47,6 +47,7 @@ NB_MODULE(wbos_kernel, m) {
       .def(nb::init<>())
       .def_rw("min_com_height", &FallCriterion::min_com_height)
       .def_rw("max_tilt", &FallCriterion::max_tilt);
+  nb::class_<WbosParams>(m, "WbosParams").def(nb::init<>()).def_rw("min_normal_force", &WbosParams::min_normal_force);
   nb::class_<ControllerParams>(m, "ControllerParams")
       .def(nb::init<>())
       .def_rw("com_height", &ControllerParams::com_height)
@@ -56,7 +57,8 @@ NB_MODULE(wbos_kernel, m) {
       .def_rw("swing", &ControllerParams::swing)
       .def_rw("planner", &ControllerParams::planner)
       .def_rw("fall", &ControllerParams::fall)
-      .def_rw("first_stance", &ControllerParams::first_stance);
+      .def_rw("first_stance", &ControllerParams::first_stance)
+      .def_rw("wbos", &ControllerParams::wbos);
   nb::class_<RobotGeometry>(m, "RobotGeometry")
       .def(nb::init<>())
       .def_rw("hip_width", &RobotGeometry::hip_width)
@@ -89,6 +91,7 @@ NB_MODULE(wbos_kernel, m) {
   layout["tau"] = out::TAU, layout["target_xy"] = out::TARGET, layout["swing_ref"] = out::SWING_REF, layout["swing_pos"] = out::SWING_POS;
   layout["foot_left"] = out::FOOT_LEFT, layout["foot_right"] = out::FOOT_RIGHT, layout["com_pos"] = out::COM_POS;
   layout["com_vel"] = out::COM_VEL, layout["com_acc_cmd"] = out::COM_ACC_CMD, layout["grf_model"] = out::GRF_MODEL;
+  layout["task_scale"] = out::TASK_SCALE;
   layout["size"] = out::SIZE;
   m.attr("OUTPUT_LAYOUT") = layout;
 

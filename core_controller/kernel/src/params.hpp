@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <string>
 
 namespace wbos {
@@ -30,6 +31,10 @@ struct PlannerParams {
   std::string reach_origin = "torso";
 };
 
+struct WbosParams {
+  double min_normal_force = NAN;  // [N] the unilateral guard's floor; NaN (Python's None) is off
+};
+
 struct FallCriterion {
   double min_com_height = 0.0, max_tilt = 0.0;
 };
@@ -41,6 +46,7 @@ struct ControllerParams {
   PlannerParams planner;
   FallCriterion fall;
   std::string first_stance = "right";
+  WbosParams wbos;
 };
 
 }  // namespace wbos
