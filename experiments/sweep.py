@@ -371,10 +371,10 @@ class ObstacleSweep:
     )
 
 
-# Walking at 0.3 m/s the feet land about 4.5 cm apart along x, and a landing within a few millimetres
-# of a box edge falls on every engine, so that one box position decides survival by where the steps
-# happen to fall (docs/design.md §4): the walk-obstacle sweep tries the box at five places a
-# centimetre apart, over about a step.
+# Walking at 0.3 m/s the feet land about 4.5 cm apart along x, and with the paper's law a landing
+# within a few millimetres of a box edge fell on every engine, so that one box position decided
+# survival by where the steps happened to fall (docs/design.md §4): the walk-obstacle sweep tries the
+# box at five places a centimetre apart, over about a step.
 WALK_OBSTACLE_OFFSETS = (0.0, 0.01, 0.02, 0.03, 0.04)
 
 
