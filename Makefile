@@ -57,8 +57,9 @@ speed: $(STAMP)
 # envelope for the paper's controller, for the option that widens it and, sideways at mid swing,
 # for the TSID law; obstacle height (stepping in place, and walking at five box places), walking
 # speed, noise level, time step; each engine's own settings one at a time (364 runs, 4.5 minutes);
-# then the report, which shows every sweep in OUT/sweeps. A run that failed (an engine that diverged) is a row of its sweep:
-# the other sweeps and the report still run, and the exit status is then non-zero.
+# then the report, which shows every sweep in OUT/sweeps. A run that failed (an engine that
+# diverged) is a row of its sweep: the other sweeps and the report still run, and the exit status
+# is then non-zero.
 sweep: $(STAMP)
 	status=0; \
 	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
