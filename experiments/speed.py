@@ -1,11 +1,12 @@
 """`wbos-bench speed`: where a closed-loop tick's time goes on this machine, per engine.
 
-Four ways of running each engine on the flat scenario: the engine stepping alone (the torques
-of a closed-loop run replayed from the same start, no controller in the loop), the closed loop
-with the compiled kernel, with the Python kernel, and with the TSID law (docs/design.md §3.1; Python
-only). Each engine is measured in
-a process of its own, one engine after the other, so that engines neither share the cores nor
-inherit each other's state. The figures are this machine's: noisy when it is shared.
+Five ways of running each engine on the flat scenario: the engine stepping alone (the torques
+of a closed-loop run replayed from the same start, no controller in the loop); the bare loop, which
+does only what every loop must (the adapter's reads, the compiled tick, the engine's steps), the
+least a loop in Python can cost; the closed loop with the compiled kernel, with the Python kernel,
+and with the TSID law (docs/design.md §3.1; Python only). Each engine is measured in a process of
+its own, one engine after the other, so that engines neither share the cores nor inherit each
+other's state. The figures are this machine's: noisy when it is shared (docs/design.md §8).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import dataclasses
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +24,8 @@ import pandas as pd
 from backends import backend_class
 from core_controller.controller import ControllerParams
 from core_controller.dynamics import BipedModel
-from core_controller.kernels import ControllerUnavailable, require_controller
+from core_controller.kernels import ControllerUnavailable, make_controller, require_controller
+from core_controller.robot import SIDES
 
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
@@ -31,6 +34,7 @@ from scenarios.runner import initial_state, simulate
 from scenarios.timeseries import Q, TAU, TIMING_COLUMNS
 
 ENGINE_ALONE = "engine alone (replay)"
+BARE_LOOP = "bare loop, compiled kernel"
 
 
 @dataclass(frozen=True)
@@ -95,24 +99,67 @@ def time_engine_alone(run: RunConfig, ts: pd.DataFrame) -> Loop:
     return Loop(ENGINE_ALONE, us_per_tick=us, real_time_factor=ticks * run.control_period / wall, engine_step_us=us, engine_share=1.0, note=note)
 
 
+def time_bare_loop(run: RunConfig) -> Loop:
+    """Per tick only what any loop must do: the adapter's state and contact reads, the controller's
+    tick, the engine's steps. Nothing recorded, no hook, no divergence check, no progress; it stops
+    at a fall. Its overhead is the reads alone: the floor of a loop written in Python."""
+    model = BipedModel(run.robot)
+    backend = backend_class(run.engine)(run.robot, run.scenario.world(), run.dt, **adapter_arguments(run.settings))
+    try:
+        backend.set_state(*initial_state(run, model))
+        controller = make_controller(model, run.resolved_controller())
+        ticks, substeps, clock = int(round(run.scenario.duration / run.control_period)), run.substeps, time.perf_counter
+        spent = np.zeros((ticks, 3))  # reads, controller, engine [s]
+        start = clock()
+        for k in range(ticks):
+            read_start = clock()
+            q, v = backend.state()
+            contacts = backend.contacts()
+            control_start = clock()
+            out = controller.step(k * run.control_period, q, v, {side: contacts[side].in_contact for side in SIDES})
+            engine_start = clock()
+            for _ in range(substeps):
+                backend.step(out.tau)
+            spent[k] = control_start - read_start, engine_start - control_start, clock() - engine_start
+            if out.fell:
+                spent = spent[: k + 1]
+                break
+        wall = clock() - start
+    finally:
+        backend.close()
+    reads_us, controller_us, engine_us = np.median(1e6 * spent, axis=0)
+    return Loop(
+        BARE_LOOP,
+        us_per_tick=1e6 * wall / len(spent),
+        real_time_factor=len(spent) * run.control_period / wall,
+        engine_step_us=float(engine_us),
+        controller_us=float(controller_us),
+        overhead_us=float(reads_us),
+        engine_share=float(spent[:, 2].sum() / wall),
+        note="bare loop: the robot fell" if out.fell else "",
+    )
+
+
 def measure(engine: str, duration: float, dt: float) -> list[Loop]:
-    """The four loops of one engine, in this process: the Python kernel's closed loop first (the
-    replay takes its torques), then the replay, then the compiled kernel's closed loop, or why not,
-    then the TSID law's."""
+    """The five loops of one engine, in this process: the Python kernel's closed loop first (the
+    replay takes its torques), then the replay, then the bare loop and the compiled kernel's closed
+    loop, or why not, then the TSID law's."""
     python, ts = time_closed_loop(config(engine, duration, dt))
     alone = time_engine_alone(config(engine, duration, dt), ts)
-    compiled = loop_if_available(config(engine, duration, dt, kernel="compiled"))
-    baseline = loop_if_available(config(engine, duration, dt, law="tsid"))
-    return [alone, compiled, python, baseline]
+    compiled = config(engine, duration, dt, kernel="compiled")
+    bare = if_available(compiled, BARE_LOOP, time_bare_loop)
+    closed = if_available(compiled, loop_name(compiled), lambda run: time_closed_loop(run)[0])
+    baseline = config(engine, duration, dt, law="tsid")
+    return [alone, bare, closed, python, if_available(baseline, loop_name(baseline), lambda run: time_closed_loop(run)[0])]
 
 
-def loop_if_available(run: RunConfig) -> Loop:
-    """The closed loop of `run` timed, or why not: its kernel or law cannot be loaded here."""
+def if_available(run: RunConfig, name: str, timed: Callable[[RunConfig], Loop]) -> Loop:
+    """`timed(run)`, or why not: its kernel or law cannot be loaded here."""
     try:
         require_controller(run.controller)
     except ControllerUnavailable as error:
-        return Loop(loop_name(run), note=f"{loop_name(run)}: NOT MEASURED, not importable: {error}")
-    return time_closed_loop(run)[0]
+        return Loop(name, note=f"{name}: NOT MEASURED, not importable: {error}")
+    return timed(run)
 
 
 def measure_apart(engine: str, duration: float, dt: float) -> list[Loop]:

@@ -18,6 +18,7 @@ import rerun as rr
 from scipy.spatial.transform import Rotation
 
 from core_controller.dynamics import BipedModel
+from core_controller.poses import frame_poses
 from core_controller.robot import ACTUATED_JOINTS, BipedDescription
 
 from . import layout
@@ -134,8 +135,7 @@ def _log_robot(
     base pose and joint angles (the same model every engine loaded)."""
     model = BipedModel(robot)
     links = robot.links()
-    frames = [model.model.getFrameId(name) for name in links]
-    poses = model.frame_poses(frames, model.configurations(ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows]))
+    poses = frame_poses(model, list(links), model.configurations(ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows]))
     translations, rotations = np.ascontiguousarray(poses[:, :, :3, 3]), poses[:, :, :3, :3]
     color = (*engine_color(engine), params.robot_opacity)
     times = _time(ts, rows)

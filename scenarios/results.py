@@ -103,7 +103,10 @@ def write_run(
         return None
     with staging_folder(final) as staging:
         if timeseries is not None:
-            timeseries.to_parquet(staging / "timeseries.parquet", index=False)
+            # Dictionary encoding only where values repeat: tried on every float column it took
+            # two thirds of the writing time, for a larger file.
+            categorical = [c for c in timeseries.columns if isinstance(timeseries[c].dtype, pd.CategoricalDtype)]
+            timeseries.to_parquet(staging / "timeseries.parquet", index=False, use_dictionary=categorical)
         if extras is not None:
             extras(staging)
         write_json(staging / "summary.json", summary)

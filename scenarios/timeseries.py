@@ -93,8 +93,10 @@ class TimeSeries:
         self._data[self.rows - 1, TIMING] = controller_us, engine_step_us, overhead_us
 
     def frame(self) -> pd.DataFrame:
-        df = pd.DataFrame(self._data[: self.rows], columns=list(COLUMNS))
-        df["stance"] = df["stance"].astype(int).map(STANCE_NAME).astype("category")
+        """The rows recorded, as a table over the same memory (a copy of a 300 s run took half a
+        second): called once the run has ended, when nothing writes the rows any more."""
+        df = pd.DataFrame(self._data[: self.rows], columns=list(COLUMNS), copy=False)
+        df["stance"] = pd.Categorical.from_codes(df["stance"].to_numpy().astype(np.int8), categories=[STANCE_NAME[0], STANCE_NAME[1]])
         for side in SIDES:
             df[f"contact_{side}"] = df[f"contact_{side}"].astype(bool)
         return df

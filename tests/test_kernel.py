@@ -124,3 +124,23 @@ def test_a_run_asking_for_a_missing_kernel_stops_before_writing(tmp_path, capsys
     assert main(["run", "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--out", str(out)]) == 2
     assert "make venv" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_compiled_frame_poses_are_the_python_ones(model):
+    """The recording's robot and the slip figure pose frames at every recorded tick with the compiled
+    batch; BipedModel.frame_poses is its specification."""
+    from core_controller import poses
+
+    rng = np.random.default_rng(5)
+    q = np.array([random_state(model.description, rng)[0] for _ in range(50)])
+    q[:, :3] += rng.normal(scale=2.0, size=(50, 3))  # anywhere in the world
+    links = list(model.description.links())
+    q_pin = model.configurations(q)
+    expected = model.frame_poses([model.model.getFrameId(name) for name in links], q_pin)
+    assert poses.wbos_kernel is wbos_kernel  # the compiled one is what runs read
+    np.testing.assert_allclose(poses.frame_poses(model, links, q_pin), expected, rtol=0, atol=1e-12)
+    assert poses.frame_poses(model, links, q_pin[:0]).shape == (len(links), 0, 4, 4)
+    with pytest.raises(ValueError, match="13 values"):
+        wbos_kernel.frame_poses(model.description.to_urdf(), links, q_pin[:, :7])
+    with pytest.raises(ValueError, match="no frame"):
+        wbos_kernel.frame_poses(model.description.to_urdf(), ["tail"], q_pin)

@@ -1,4 +1,5 @@
-// Python bindings (nanobind): the controller tick as one call, and the WBOS law for the tests.
+// Python bindings (nanobind): the controller tick as one call, the WBOS law for the tests, and frame
+// poses at many configurations.
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
@@ -7,12 +8,14 @@
 #include <nanobind/stl/vector.h>
 
 #include "controller.hpp"
+#include "poses.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
 using namespace wbos;
 
 using State = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Configurations = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 NB_MODULE(wbos_kernel, m) {
   m.doc() = "The wbos-bench walking controller's tick, compiled; core_controller is its specification.";
@@ -106,4 +109,13 @@ NB_MODULE(wbos_kernel, m) {
         return Vector3(contact_force(project_contact(A_inv, J_c), nle, dJc_v, tau));
       },
       "A_inv"_a, "nle"_a, "J_c"_a, "dJc_v"_a, "tau"_a, "Eq. (13): the ground's force on the stance foot.");
+  m.def(
+      "frame_poses",
+      [](const std::string& urdf, const std::vector<std::string>& frames, Configurations q_pin) {
+        const size_t n = q_pin.shape(0);
+        auto* poses = new std::vector<double>(frame_poses(urdf, frames, q_pin.data(), n, q_pin.shape(1)));
+        nb::capsule owner(poses, [](void* p) noexcept { delete static_cast<std::vector<double>*>(p); });
+        return nb::ndarray<nb::numpy, double, nb::ndim<4>>(poses->data(), {frames.size(), n, 4, 4}, owner);
+      },
+      "urdf"_a, "frames"_a, "q_pin"_a, "World poses (frames x n x 4 x 4) of named frames at n configurations in Pinocchio's order.");
 }
