@@ -4,9 +4,9 @@
 
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/center-of-mass.hpp>
-#include <pinocchio/algorithm/compute-all-terms.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 #include <pinocchio/parsers/urdf.hpp>
@@ -62,11 +62,18 @@ const Kinematics& BipedModel::kinematics(const double* q, const double* v) {
     m.q[m.q_index[i]] = q[7 + i];
     m.v[m.v_index[i]] = v[6 + i];
   }
-  pin::computeAllTerms(m.model, d, m.q, m.v);  // M, b + g, joint Jacobians, CoM Jacobian
+  // Only what the tick reads, each pass once: 3.4 us here, against 5.2 us with computeAllTerms as in
+  // dynamics.py. A^-1 as there (an LLT of M instead gave torques 2e-9 apart, relative, on a stiff
+  // tick); A^-1 and b + g first, as their passes overwrite the kinematics.
   pin::computeMinverse(m.model, d, m.q);
   d.Minv.triangularView<Eigen::StrictlyLower>() = d.Minv.transpose().triangularView<Eigen::StrictlyLower>();
   k.A_inv = d.Minv;
+  pin::nonLinearEffects(m.model, d, m.q, m.v);
   k.nle = d.nle;
+  // Placements and velocities, and the classical accelerations at zero joint acceleration: the
+  // drift terms Jdot*v.
+  pin::forwardKinematics(m.model, d, m.q, m.v, m.zero_v);
+  pin::jacobianCenterOfMass(m.model, d, false);  // also fills the joint Jacobians the frames' are read from
   for (int side = 0; side < 2; ++side) {
     m.frame_jacobian.setZero();
     pin::getFrameJacobian(m.model, d, m.foot_frame[side], pin::LOCAL_WORLD_ALIGNED, m.frame_jacobian);  // updates oMf
@@ -77,8 +84,6 @@ const Kinematics& BipedModel::kinematics(const double* q, const double* v) {
   k.torso_angular.J = m.frame_jacobian.bottomRows<3>();
   k.torso_rotation = d.oMf[m.torso_frame].rotation();
   k.torso_position = d.oMf[m.torso_frame].translation();
-  // Drift terms Jdot*v are the classical accelerations at zero joint acceleration.
-  pin::forwardKinematics(m.model, d, m.q, m.v, m.zero_v);
   pin::centerOfMass(m.model, d, pin::ACCELERATION, false);
   k.com.pos = d.com[0];
   k.com.vel = d.vcom[0];
