@@ -93,9 +93,10 @@ class TimeSeries:
         self._data[self.rows - 1, TIMING] = controller_us, engine_step_us, overhead_us
 
     def frame(self) -> pd.DataFrame:
-        """The rows recorded, as a table over the same memory (a copy of a 300 s run took half a
-        second): called once the run has ended, when nothing writes the rows any more."""
-        df = pd.DataFrame(self._data[: self.rows], columns=list(COLUMNS), copy=False)
+        """The rows recorded as a table, called once the run has ended: over the same memory when
+        the run used all of it (copying a 300 s run took half a second), a copy when it ended early,
+        so that a run that fell at once does not keep its whole duration's rows alive."""
+        df = pd.DataFrame(self._data[: self.rows], columns=list(COLUMNS), copy=self.rows < len(self._data))
         df["stance"] = pd.Categorical.from_codes(df["stance"].to_numpy().astype(np.int8), categories=[STANCE_NAME[0], STANCE_NAME[1]])
         for side in SIDES:
             df[f"contact_{side}"] = df[f"contact_{side}"].astype(bool)

@@ -27,8 +27,11 @@ def bench(*args: str, out: Path) -> subprocess.CompletedProcess:
 def interrupt_after_first_run(args: list[str], out: Path, signum: int) -> tuple[int, list[psutil.Process], str]:
     """Start the command, send `signum` to it once a run has ended; its exit code, the processes it
     had started that are still alive 3 s later, and its stderr."""
+    # SIGINT as a terminal sends it, whatever this test inherited: a job started in the background
+    # by a shell without job control has it ignored, and Python then installs no handler for it.
     process = subprocess.Popen([sys.executable, "-m", "commands", *args, "--out", str(out)], cwd=ROOT,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     family: set[psutil.Process] = set()
     deadline = time.monotonic() + 60
     while not (out / "results.parquet").exists() and time.monotonic() < deadline:
