@@ -48,11 +48,12 @@ bench: $(STAMP)
 	$(BIN)/wbos-bench validate --engine $(ENGINES) --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded
-# torque sequence replayed), the closed loop with the compiled kernel, the Python one and the TSID law.
+# torque sequence replayed), the bare loop (reads, compiled tick, steps: the least a Python loop
+# costs), the closed loop with the compiled kernel, the Python one and the TSID law.
 speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine $(ENGINES) --duration 10
 
-# Where the controller stops coping (34 minutes on 2 cores with four engines, most of it in Drake
+# Where the controller stops coping (31 minutes on 2 cores with four engines, most of it in Drake
 # runs; 15 with ENGINES=mujoco,pybullet,dart, measured before the unilateral guard): the push
 # envelope for the paper's controller, for the option that widens it and, sideways at mid swing,
 # for the TSID law; obstacle height (stepping in place, and walking at five box places), walking
