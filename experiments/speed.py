@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from backends import backend_class
 from core_controller.controller import ControllerParams
 from core_controller.dynamics import BipedModel
 from core_controller.kernels import ControllerUnavailable, make_controller, require_controller
@@ -29,8 +28,7 @@ from core_controller.robot import SIDES
 
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
-from scenarios.engine_settings import adapter_arguments
-from scenarios.runner import initial_state, simulate
+from scenarios.runner import simulate, standing_backend
 from scenarios.timeseries import Q, TAU, TIMING_COLUMNS
 
 ENGINE_ALONE = "engine alone (replay)"
@@ -81,9 +79,7 @@ def time_engine_alone(run: RunConfig, ts: pd.DataFrame) -> Loop:
     """The closed loop's torques, each held over its tick's engine steps, up to its last tick; then
     the state against the one the closed loop recorded there."""
     torques, recorded = ts.iloc[:, TAU].to_numpy(), ts.iloc[-1, Q].to_numpy(dtype=float)
-    backend = backend_class(run.engine)(run.robot, run.scenario.world(), run.dt, **adapter_arguments(run.settings))
-    try:
-        backend.set_state(*initial_state(run, BipedModel(run.robot)))
+    with standing_backend(run, BipedModel(run.robot)) as backend:
         substeps, clock = run.substeps, time.perf_counter
         start = clock()
         for tau in torques[:-1]:
@@ -91,8 +87,6 @@ def time_engine_alone(run: RunConfig, ts: pd.DataFrame) -> Loop:
                 backend.step(tau)
         wall = clock() - start
         departure = float(np.abs(backend.state()[0] - recorded).max())
-    finally:
-        backend.close()
     ticks = len(torques) - 1
     us = 1e6 * wall / ticks
     note = "replay retraces the closed loop exactly" if departure == 0.0 else f"replay departs from the closed loop by up to {departure:.1e} in q"
@@ -104,9 +98,7 @@ def time_bare_loop(run: RunConfig) -> Loop:
     tick, the engine's steps. Nothing recorded, no hook, no divergence check, no progress; it stops
     at a fall. Its overhead is the reads alone: the floor of a loop written in Python."""
     model = BipedModel(run.robot)
-    backend = backend_class(run.engine)(run.robot, run.scenario.world(), run.dt, **adapter_arguments(run.settings))
-    try:
-        backend.set_state(*initial_state(run, model))
+    with standing_backend(run, model) as backend:
         controller = make_controller(model, run.resolved_controller())
         ticks, substeps, clock = int(round(run.scenario.duration / run.control_period)), run.substeps, time.perf_counter
         spent = np.zeros((ticks, 3))  # reads, controller, engine [s]
@@ -125,8 +117,6 @@ def time_bare_loop(run: RunConfig) -> Loop:
                 spent = spent[: k + 1]
                 break
         wall = clock() - start
-    finally:
-        backend.close()
     reads_us, controller_us, engine_us = np.median(1e6 * spent, axis=0)
     return Loop(
         BARE_LOOP,

@@ -5,7 +5,8 @@ from __future__ import annotations
 import dataclasses
 import platform
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib import metadata
 from typing import Protocol
@@ -78,6 +79,17 @@ def initial_state(config: RunConfig, model: BipedModel) -> tuple[np.ndarray, np.
     return q0, v0
 
 
+@contextmanager
+def standing_backend(config: RunConfig, model: BipedModel) -> Iterator[Backend]:
+    """The run's engine and world with the robot at its initial state; closed on leaving."""
+    backend = backend_class(config.engine)(config.robot, config.scenario.world(), config.dt, **adapter_arguments(config.settings))
+    try:
+        backend.set_state(*initial_state(config, model))
+        yield backend
+    finally:
+        backend.close()
+
+
 def disturbances(config: RunConfig, model: BipedModel) -> list[Disturbance]:
     """The scenario's disturbances, in the order their figures appear in the summary."""
     scenario, found = config.scenario, []
@@ -92,18 +104,14 @@ def disturbances(config: RunConfig, model: BipedModel) -> list[Disturbance]:
 
 def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     """Run the closed loop for the scenario's duration or until the robot falls."""
-    backend_type = backend_class(config.engine)
+    backend_class(config.engine)  # an engine that is not installed says so before the noise calibrates on it
     scenario, model = config.scenario, BipedModel(config.robot)
     hooks = disturbances(config, model)
-    backend = backend_type(config.robot, scenario.world(), config.dt, **adapter_arguments(config.settings))
-    try:
-        backend.set_state(*initial_state(config, model))
+    with standing_backend(config, model) as backend:
         controller = make_controller(model, config.resolved_controller())
         with tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False) as bar:
             loop = closed_loop(config, backend, controller, hooks, bar.update)
         engine = {"version": backend.version(), "settings": backend.settings()}
-    finally:
-        backend.close()
     ts = loop.series.frame()
     swings = controller.gait.swing_durations
     figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, scenario.ground_friction)
@@ -251,4 +259,4 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown cpu"
 
 
-__all__ = ["RunConfig", "RunResult", "failed_summary", "initial_state", "simulate"]
+__all__ = ["RunConfig", "RunResult", "failed_summary", "initial_state", "simulate", "standing_backend"]

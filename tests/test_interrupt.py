@@ -15,9 +15,9 @@ import psutil
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-MATRIX = ["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--seed", "0-3", "--duration", "20", "--workers", "2"]
+MATRIX = ["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--seed", "0-3", "--duration", "5", "--workers", "2"]
 SWEEP = ["sweep", "obstacle", "--engine", "mujoco", "--no-progress", "--workers", "1", "--sweep-id", "stop",
-         "--set", "duration=5", "--set", "sweep.heights=0,0.01,0.02,0.03,0.04"]
+         "--set", "duration=1.5", "--set", "sweep.heights=0,0.01,0.02,0.03,0.04"]
 
 
 def bench(*args: str, out: Path) -> subprocess.CompletedProcess:
