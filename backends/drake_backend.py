@@ -181,6 +181,9 @@ class DrakeBackend(Backend):
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         x = self.plant.GetPositionsAndVelocities(self.context)
         q, v = x[self._q_from], x[self._v_from]
+        # Drake's discrete update lets the quaternion's norm drift and normalizes it wherever Drake
+        # uses it (Drake issue #14800); Pinocchio takes it as given, so it is normalized here.
+        q[3:7] /= math.sqrt(q[3:7] @ q[3:7])
         rotate_into_base(q[3:7], v[:3])  # Drake's floating body velocities are in the world frame
         rotate_into_base(q[3:7], v[3:6])
         return q, v
