@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
@@ -88,6 +89,13 @@ class ResultsFolder:
         for run in sorted(runs, key=lambda r: preference(r.row)):
             chosen.setdefault(run.engine, run)
         return sorted(chosen.values(), key=lambda r: order.get(r.engine, len(order)))
+
+
+def invalid(row: Mapping[str, object]) -> bool:
+    """A run (or measurement) whose state failed a validity gate (docs/design.md §7): none of its
+    figures is shown as a number."""
+    valid = row.get("valid")
+    return isinstance(valid, (bool, np.bool_)) and not valid
 
 
 def preference(row: Mapping[str, object]) -> tuple[bool, bool, float]:

@@ -19,10 +19,10 @@ import pandas as pd
 
 from scenarios.files import write_text
 
-from . import controllers, envelope, paper, plots, settings
+from . import accuracy, controllers, envelope, paper, plots, settings
 from .seeds import seed_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
-from .folder import ResultsFolder, Run, load, preference
+from .folder import ResultsFolder, Run, invalid, load, preference
 from .reproduce import DIR, commands
 
 TITLE = "wbos-bench: one WBOS controller, four physics engines, and the paper"
@@ -47,9 +47,16 @@ def fmt(value: object, spec: str = "{:.4g}") -> str:
 def outcome(row: Row) -> str:
     if row.get("status") not in (None, "ok"):
         return f"{row.get('status')}: {row.get('error') or 'no error recorded'}"
+    if invalid(row):
+        return f"INVALID: {row.get('invalid_reasons') or 'a validity gate failed'}"
     if paper.flag(row, "fell"):
         return f"FELL at {fmt(row.get('fall_time'), '{:.2f}')} s"
     return "ok" if row.get("status") == "ok" else NA
+
+
+def published(row: Row, value: object, spec: str) -> str:
+    """A run's figure as a cell: "invalid" for a run that failed a validity gate."""
+    return "invalid" if invalid(row) else fmt(value, spec)
 
 
 Column = tuple[str, Callable[[Row], object], str]
@@ -101,7 +108,7 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
     mixed = len({controller(r) for r in rows}) > 1
     records = [
         {"engine": fmt(r.get("engine")), "scenario": fmt(r.get("scenario")), **({"controller": controller(r)} if mixed else {}),
-         **{name: fmt(get(r), spec) for name, get, spec in columns}}
+         **{name: fmt(get(r), spec) if get is outcome else published(r, get(r), spec) for name, get, spec in columns}}
         for r in rows
     ]
     return pd.DataFrame(records, columns=["engine", "scenario", *(["controller"] if mixed else []), *(name for name, _, _ in columns)])
@@ -124,8 +131,8 @@ def paper_table(folder: ResultsFolder, previous: bool = False) -> pd.DataFrame:
         verdicts = {}
         for engine in engines:
             row = by_key.get((engine, figure.scenario))
-            ours = figure.ours(row) if row is not None and row.get("status") == "ok" else None
-            record[engine] = fmt(ours)
+            ours = figure.ours(row) if row is not None and row.get("status") == "ok" and not invalid(row) else None
+            record[engine] = "invalid" if row is not None and invalid(row) else fmt(ours)
             difference = paper.difference(figure.paper, ours)
             record[f"{engine} - paper"] = fmt(difference, "{:+.4g}")
             verdicts[engine] = figure.within(ours)
@@ -311,6 +318,14 @@ def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
     return blocks
 
 
+def accuracy_section(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
+    """Which engine is right (reports.accuracy), beside the newest settings sweep, if any."""
+    settings_sweeps = envelope.sweep_tables(folder.out).get("settings", [])
+    settings_table = settings_sweeps[-1][1] if settings_sweeps else None
+    rows = folder.table.to_dict("records")
+    return accuracy.accuracy_blocks(folder.out, rows, folder.engines(), settings_table, folder.notes, lambda figure: plots._png(figure, params))
+
+
 def controller_blocks(folder: ResultsFolder) -> list[Block]:
     """WBOS against the other laws, when the folder has runs that differ only in the law."""
     table = controllers.comparison(folder.table.to_dict("records"))
@@ -373,6 +388,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         *previous_default_blocks(folder),
         *figure_blocks(folder, params),
         *sweep_blocks(folder.out, params),
+        *accuracy_section(folder, params),
         Heading("Speed"),
         Table(run_table(folder, SPEED_COLUMNS), "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor"),
         *controller_blocks(folder),

@@ -14,6 +14,7 @@ from backends.base import Backend
 from core_controller.controller import ControlOutput
 from core_controller.gait import GaitState
 
+from .contact_quality import BoxMove
 from .definitions import Obstacle, Push, SensorNoise
 from .metrics import obstacle_figures, push_figures
 from .timeseries import TimeSeries
@@ -47,6 +48,10 @@ class Disturbance:
     def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
         """The disturbance's own figures for the run's summary."""
         return {}
+
+    def box_moves(self) -> list[BoxMove]:
+        """Where it moved the world's boxes, for the contact figures' geometry."""
+        return []
 
 
 class PushSchedule(Disturbance):
@@ -128,6 +133,10 @@ class ObstaclePlacer(Disturbance):
 
     def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
         return obstacle_figures(ts, self, swing_durations, self.foot_radius)
+
+    def box_moves(self) -> list[BoxMove]:
+        moved = self.obstacle.at_next_landing and self.placed_at is not None and self.center is not None
+        return [BoxMove(self.placed_at, 0, self.center)] if moved else []
 
 
 class JointNoise(Disturbance):

@@ -25,10 +25,12 @@ from core_controller.kernels import make_controller
 from core_controller.robot import SIDES
 
 from .config import RunConfig
+from .contact_quality import contact_figures
 from .disturbances import Disturbance, JointNoise, ObstaclePlacer, PushSchedule, Tick
 from .engine_settings import adapter_arguments
 from .metrics import slip_figures, summarize, walk_figures
 from .timeseries import TimeSeries
+from .validity import run_validity
 
 PACKAGES = ("pin", "wbos-kernel", "mujoco", "pybullet", "dartpy", "drake", "numpy", "scipy", "pandas", "pyarrow", "rerun-sdk")
 
@@ -117,9 +119,12 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, scenario.ground_friction)
     figures["law_unsolved_ticks"] = controller.unsolved_ticks
     figures |= slip_figures(ts, model, config.robot.foot_radius)
+    moves = [move for hook in hooks for move in hook.box_moves()]
+    figures |= contact_figures(ts, model, scenario.world(), moves, config.robot.foot_radius)
     figures |= walk_figures(ts, scenario.walk_velocity, scenario.settle_time)
     for hook in hooks:
         figures |= hook.figures(ts, loop.fall_time, swings)
+    figures |= run_validity(ts)
     return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
 
 

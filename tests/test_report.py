@@ -171,3 +171,14 @@ def test_runs_that_differ_only_in_their_seed_are_summarised_over_the_seeds(run: 
 
 def test_no_seed_summary_without_seeds(out: Path) -> None:
     assert "Across seeds" not in build_report(out)["markdown"].read_text()
+
+
+def test_a_run_that_failed_a_validity_gate_shows_no_figure(run: RunResult, out: Path) -> None:
+    assert run.summary["valid"] is True and run.summary["invalid_reasons"] is None
+    append_results(out, [{**run.summary, "valid": False, "invalid_reasons": "base quaternion norm off by 3.0e-05 (> 1e-06)"}])
+    markdown = build_report(out)["markdown"].read_text()
+    [row] = table_rows(markdown, RUNS)
+    assert row[2] == "INVALID: base quaternion norm off by 3.0e-05 (> 1e-06)"
+    assert row[3:] == ["invalid"] * (len(row) - 3)
+    assert all(r[4] == "invalid" for r in paper_rows(markdown).values() if r[0] == "flat")
+    assert "run mujoco__flat__duration=2: INVALID" in markdown
