@@ -7,7 +7,7 @@ OUT ?= out
 # The engines of bench, speed and sweep: all, or a list (make bench ENGINES=mujoco,pybullet).
 ENGINES ?= all
 
-.PHONY: venv test bench speed sweep view clean
+.PHONY: venv test bench speed sweep accuracy view clean
 
 KERNEL := core_controller/kernel
 WHEELS := $(VENV)/wheels
@@ -53,14 +53,17 @@ bench: $(STAMP)
 speed: $(STAMP)
 	$(BIN)/wbos-bench speed --engine $(ENGINES) --duration 10
 
-# Where the controller stops coping (31 minutes on 2 cores with four engines, most of it in Drake
-# runs; 15 with ENGINES=mujoco,pybullet,dart, measured before the unilateral guard): the push
-# envelope for the paper's controller, for the option that widens it and, sideways at mid swing,
-# for the TSID law; obstacle height (stepping in place, and walking at five box places), walking
-# speed, noise level, time step; each engine's own settings one at a time (364 runs, 4.5 minutes);
-# then the report, which shows every sweep in OUT/sweeps. A run that failed (an engine that
-# diverged) is a row of its sweep: the other sweeps and the report still run, and the exit status
-# is then non-zero.
+# Which engine is right (docs/design.md §9): conservation, drop and rest, local error, the engines
+# against each other and the replay contracts, per engine, time step and setting; then the report.
+accuracy: $(STAMP)
+	$(BIN)/wbos-bench accuracy --engine $(ENGINES) --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT)
+
+# Where the controller stops coping: the push envelope for the paper's controller, for the option
+# that widens it and, sideways at mid swing, for the TSID law; obstacle height (stepping in place,
+# and walking at five box places), walking speed, noise level, time step; each engine's own
+# settings one at a time; the accuracy measurements; then the report, which shows every sweep in
+# OUT/sweeps. A run that failed (an engine that diverged) is a row of its sweep: the other sweeps
+# and the report still run, and the exit status is then non-zero.
 sweep: $(STAMP)
 	status=0; \
 	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
@@ -73,6 +76,7 @@ sweep: $(STAMP)
 	$(BIN)/wbos-bench sweep noise --engine $(ENGINES) --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench sweep dt --engine $(ENGINES) --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench sweep settings --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(BIN)/wbos-bench accuracy --engine $(ENGINES) --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench report --out $(OUT) && exit $$status
 
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one

@@ -64,6 +64,10 @@ class FootContact:
 class Backend(ABC):
     name: ClassVar[str]
     package: ClassVar[str]  # the PyPI package it needs
+    # Largest difference of the velocities [m/s, rad/s] after one step from a state restored with
+    # `set_state`, against the step the engine took from that state itself: round-off, unless the
+    # adapter keeps state that (q, v) does not carry (its docstring says what; docs/design.md §9).
+    restored_step_tolerance: ClassVar[float] = 1e-10
 
     def __init__(self, robot: BipedDescription, world: World, dt: float):
         if dt <= 0:

@@ -16,7 +16,8 @@ directions. Friction (docs/design.md §5): DART gives a pair min(foot, surface),
 the largest surface coefficient of the world and the pair has exactly the surface's. DART has no torsional
 friction (no such contact row or surface property in 6.20; DART issue #473), so the adapter
 adds the robot's `foot_torsional_friction` as a Coulomb torque about the contact normal
-(`_torsional_friction`; `torsional_friction=False` shows DART without it).
+(`_torsional_friction`; `torsional_friction=False` shows DART without it), bounded by the last
+step's contact forces, which `set_state` clears: the first step from a restored state has none.
 Collision detector (`collision_detector`): ODE by default. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
 on an edge); Bullet missed the sphere resting on a box edge. Penetration is corrected down to
 `contact_slop`, not to zero (see `_set_contact_error_allowance`). The ground is a static box whose
@@ -54,6 +55,7 @@ def _xyzw(quat: dart.math.Quaternion) -> tuple[float, float, float, float]:
 class DartBackend(Backend):
     name = "dart"
     package = "dartpy"
+    restored_step_tolerance = 0.05  # the yaw friction a restored state's first step lacks (above)
 
     def __init__(
         self,

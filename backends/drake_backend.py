@@ -36,7 +36,8 @@ friction whatever Drake's combination rule, 2 a b / (a + b): the feet get the la
 coefficient and each surface the one that combines with it to its own (`_surface`). Drake's point
 contact has no torsional friction, so the adapter adds the robot's `foot_torsional_friction` as a
 Coulomb torque about the contact normal, as on DART (`_torsional_friction`;
-`torsional_friction=False` shows Drake without it).
+`torsional_friction=False` shows Drake without it), bounded by the last step's contact forces, which
+`set_state` clears: the first step from a restored state has none.
 """
 
 from __future__ import annotations
@@ -85,6 +86,7 @@ logging.getLogger("drake").addFilter(lambda record: not record.getMessage().star
 class DrakeBackend(Backend):
     name = "drake"
     package = "drake"
+    restored_step_tolerance = 0.05  # the yaw friction a restored state's first step lacks (above)
 
     def __init__(
         self,

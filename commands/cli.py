@@ -27,7 +27,7 @@ from scenarios.parameters import describe, override
 from scenarios.results import OutputNotWritable, append_results, check_writable, complete_summary
 from scenarios.timeseries import TIMING_COLUMNS
 
-from . import arguments, sweep_cli
+from . import accuracy_cli, arguments, sweep_cli
 
 
 def _version() -> str:
@@ -89,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     validate.add_argument("--configurations", type=arguments.positive_int, default=10, help="random configurations for model agreement")
     validate.add_argument("--seed", type=arguments.non_negative_int, default=0, help="random seed of the configurations and torques")
+    accuracy_cli.register(commands, _Help)
     return parser
 
 
@@ -249,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()  # only it may set handlers
     previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None  # the same orderly stop as Ctrl-C
     try:
-        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed}[args.command](args)
+        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed,
+                "accuracy": accuracy_cli.command_accuracy}[args.command](args)
     except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2

@@ -10,6 +10,7 @@ import pytest
 from backends import ENGINES, Box, World, backend_class
 from backends.base import rotate_into_base, rotation_from_xyzw
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription
+from experiments.accuracy.replay import determinism, state_contract
 
 from .conftest import random_state
 
@@ -169,3 +170,27 @@ def test_rotate_into_base_is_the_transposed_rotation_of_the_normalized_quaternio
         expected = rotation_from_xyzw(quat).T @ vector
         rotate_into_base(quat, vector)
         np.testing.assert_allclose(vector, expected, rtol=0, atol=1e-14)
+
+
+@pytest.fixture(scope="module")
+def replays() -> dict[str, dict[str, object]]:
+    """L0 for every engine at once: one fresh interpreter for all (docs/design.md §9)."""
+    return {row["engine"]: row for row in determinism(sorted(ENGINES), 1.0)}
+
+
+def test_replay_is_bit_for_bit_in_one_process_and_across_processes(engine, replays):
+    row = replays[engine]
+    assert row["same_in_process"], f"differs from tick {row['first_differing_tick_in_process']}"
+    assert row["same_across_processes"], f"differs from tick {row['first_differing_tick_across_processes']}"
+
+
+def test_a_restored_state_steps_as_the_engine_does_to_the_adapters_tolerance(engine, robot):
+    """L1: what an adapter keeps beyond (q, v) it declares, with its size (restored_step_tolerance);
+    an adapter that declares more than round-off must indeed keep something."""
+    row = state_contract(engine, robot, samples=10, walk_time=1.0, seed=0)
+    tolerance = backend_class(engine).restored_step_tolerance
+    assert row["round_trip_q_error"] < 1e-12 and row["round_trip_v_error"] < 1e-12
+    assert row["feet_in_contact"] >= 1
+    assert row["restored_step_v_error"] <= tolerance and row["fresh_step_v_error"] <= tolerance
+    if tolerance > 1e-6:
+        assert row["restored_step_v_error"] > 1e-6

@@ -1,0 +1,192 @@
+"""`wbos-bench accuracy`: which engine is closer to the physics, measured on the project's own biped
+(docs/design.md §9), per engine, at every time step of the dt sweep and at every setting of the
+settings sweep: conservation without contact, drop and rest, local error against the same engine
+at a sixteenth of the step, the engines against each other at a fine step, and the replay and
+state contracts. Writes DIR/accuracy/<table>.{parquet,csv}; the report reads them."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+from tqdm import tqdm
+
+from core_controller.robot import STANDARD_GRAVITY, BipedDescription
+from scenarios.files import write_table
+from scenarios.parameters import param
+
+from ..sweep import ALTERNATIVES, DtSweep
+from .conservation import FlightParams, free_fall, free_flight
+from .drop import DropParams, drop_and_rest
+from .replay import determinism, state_contract
+from .stepping import DEFAULT_SETTING, REFERENCE, Case
+from .windows import Walk, WindowParams, cross_engine, local_error, record_walk
+
+ACCURACY = "accuracy"  # DIR/accuracy/<table>.{parquet,csv}
+TABLES = ("conservation", "drop", "local_error", "cross_engine", "replay", "state_contract")
+
+
+@dataclass(frozen=True)
+class AccuracyParams:
+    steps: tuple[float, ...] = param(DtSweep().steps, "s", "engine time steps (the dt sweep's)")
+    settings: bool = param(True, "", "every alternative setting of the settings sweep, one changed at a time, besides the defaults")
+    seed: int = param(0, "", "seed of the tumbling robot's initial state")
+    flight_duration: float = param(5.0, "s", "zero gravity, torques zero: the tumble's length")
+    fall_duration: float = param(2.0, "s", "under gravity, no contact: the free fall's length")
+    base_speed: float = param(0.5, "m/s", "scale of the tumble's random base velocity")
+    base_rotation: float = param(0.1, "rad/s", "scale of the tumble's random base angular velocity (faster, the free legs reach their limits)")
+    joint_rate: float = param(0.02, "rad/s", "scale of the tumble's random joint rates")
+    drop_height: float = param(0.05, "m", "of the feet above the ground at the drop's start")
+    drop_duration: float = param(2.5, "s", "the drop and the rest after it")
+    rest_window: float = param(1.0, "s", "at the drop's end, over which rest is measured")
+    hold_kp: float = param(800.0, "N*m/rad", "stiffness of the joint hold during the drop")
+    hold_kd: float = param(40.0, "N*m*s/rad", "damping of the joint hold during the drop")
+    walk_duration: float = param(6.0, "s", "the closed-loop flat walk whose states start the windows")
+    walk_settle: float = param(2.0, "s", "windows start after this time of the walk")
+    windows_per_kind: int = param(3, "", "windows per kind of start: at a touchdown, mid swing, just before a touchdown")
+    window: float = param(0.05, "s", "of open-loop stepping per window")
+    refinement: int = param(16, "", "the reference of a window steps at dt / refinement")
+    cross_engine_dt: float = param(0.00025, "s", "the step at which the engines are compared with each other")
+    sample_period: float = param(0.001, "s", "states sampled this often (every step, when it is longer)")
+    replay_duration: float = param(2.0, "s", "of the flat scenario run thrice for the replay contract")
+    round_trips: int = param(20, "", "random states set and read back for the state contract")
+
+    def __post_init__(self) -> None:
+        if not self.steps or min(self.steps) <= 0 or self.refinement < 2 or self.windows_per_kind < 1:
+            raise ValueError("accuracy.steps must be > 0 s, accuracy.refinement >= 2, accuracy.windows_per_kind >= 1")
+        if self.rest_window >= self.drop_duration or self.walk_settle >= self.walk_duration:
+            raise ValueError("accuracy.rest_window must be shorter than accuracy.drop_duration, accuracy.walk_settle than accuracy.walk_duration")
+
+    def flight(self, height: float) -> FlightParams:
+        return FlightParams(self.seed, height, self.base_speed, self.base_rotation, self.joint_rate, self.sample_period)
+
+    def drop(self) -> DropParams:
+        return DropParams(self.drop_height, self.drop_duration, self.rest_window, self.hold_kp, self.hold_kd, self.sample_period)
+
+    def windows(self) -> WindowParams:
+        return WindowParams(self.window, self.refinement, self.sample_period)
+
+
+FLIGHT_HEIGHT = 10.0  # [m]: the tumble never reaches the ground
+
+
+def fall_height(p: AccuracyParams) -> float:
+    """[m] from which the robot falls for the whole fall without reaching the ground."""
+    return FLIGHT_HEIGHT + 0.5 * STANDARD_GRAVITY * p.fall_duration**2 + 3 * p.base_speed * p.fall_duration
+
+
+def cases(engines: list[str], p: AccuracyParams) -> list[Case]:
+    """Every engine at its defaults and at each alternative setting, at every step."""
+    settings = {e: [DEFAULT_SETTING, *(f"{k}={v}" for k, v in ALTERNATIVES.get(e, ()) if p.settings)] for e in engines}
+    return [Case(e, s, dt) for e in engines for s in settings[e] for dt in p.steps]
+
+
+Row = dict[str, object]
+
+
+def _case_columns(case: Case) -> Row:
+    return {"engine": case.engine, "setting": case.setting, "dt": case.dt}
+
+
+def conservation_rows(case: Case, p: AccuracyParams) -> list[Row]:
+    robot = BipedDescription()
+    return [
+        {**_case_columns(case), "measure": "free_flight", **free_flight(case, robot, p.flight(FLIGHT_HEIGHT), p.flight_duration)},
+        {**_case_columns(case), "measure": "free_fall", **free_fall(case, robot, p.flight(fall_height(p)), p.fall_duration)},
+    ]
+
+
+def drop_rows(case: Case, p: AccuracyParams) -> list[Row]:
+    return [{**_case_columns(case), **drop_and_rest(case, BipedDescription(), p.drop())}]
+
+
+def local_error_rows(case: Case, p: AccuracyParams, walk: Walk) -> list[Row]:
+    return [{**_case_columns(case), "refinement": p.refinement, **local_error(case, BipedDescription(), walk, p.windows())}]
+
+
+def replay_rows(engines: list[str], p: AccuracyParams) -> list[Row]:
+    return determinism(engines, p.replay_duration)
+
+
+def state_rows(engine: str, p: AccuracyParams) -> list[Row]:
+    return [state_contract(engine, BipedDescription(), p.round_trips, p.replay_duration, p.seed)]
+
+
+def cross_engine_rows(engines: list[str], p: AccuracyParams, walks: list[Walk]) -> list[Row]:
+    return cross_engine(engines, BipedDescription(), walks, p.cross_engine_dt, p.windows())
+
+
+def guarded(columns: Row, measure: Callable[..., list[Row]], *args: object) -> list[Row]:
+    """The measure's rows, or one row of `columns` that says why it has none (an engine that
+    diverged, a walk that fell): a failure is a result of the table, never a lost table."""
+    try:
+        return measure(*args)
+    except Exception as error:
+        return [{**columns, "valid": False, "invalid_reasons": f"failed: {type(error).__name__}: {error}"}]
+
+
+@dataclass
+class AccuracyOutcome:
+    tables: dict[str, pd.DataFrame]
+    wall_time: float  # [s]
+
+
+Task = tuple[str, Row, Callable[..., list[Row]], tuple[object, ...]]  # table, the columns that say what failed, measure, arguments
+
+
+def run_accuracy(engines: list[str], out: Path, p: AccuracyParams = AccuracyParams(), workers: int | None = None,
+                 progress: bool = True) -> AccuracyOutcome:
+    """Every measure for every case, in a pool of `workers` processes (one per core)."""
+    start = time.perf_counter()
+    workers = max(1, workers or os.cpu_count() or 1)
+    rows: dict[str, list[Row]] = {table: [] for table in TABLES}
+    with ProcessPoolExecutor(workers) as pool, tqdm(desc="accuracy", unit="task", disable=not progress) as bar:
+        walk_futures = {pool.submit(record_walk, e, p.walk_duration, p.walk_settle, p.windows_per_kind): e for e in engines}
+        tasks: list[Task] = [
+            *(("conservation", _case_columns(case), conservation_rows, (case, p))
+              for case in [*(Case(REFERENCE, DEFAULT_SETTING, dt) for dt in p.steps), *cases(engines, p)]),
+            *(("drop", _case_columns(case), drop_rows, (case, p)) for case in cases(engines, p)),
+            ("replay", {"engine": ",".join(engines)}, replay_rows, (engines, p)),
+            *(("state_contract", {"engine": e}, state_rows, (e, p)) for e in engines),
+        ]
+        futures = {pool.submit(guarded, columns, task, *args): table for table, columns, task, args in tasks}
+        walks, walk_failures = {}, {}
+        for future in as_completed(walk_futures):
+            try:
+                walks[walk_futures[future]] = future.result()
+            except Exception as error:
+                walk_failures[walk_futures[future]] = f"failed: the walk that starts the windows: {type(error).__name__}: {error}"
+        bar.total = len(tasks) + len(cases(engines, p)) + (len(walks) > 1)
+        bar.refresh()
+        for case in sorted(cases(engines, p), key=lambda c: c.dt):  # the finest steps, the longest tasks, first
+            if case.engine in walks:
+                futures[pool.submit(guarded, _case_columns(case), local_error_rows, case, p, walks[case.engine])] = "local_error"
+            else:
+                rows["local_error"].append({**_case_columns(case), "valid": False, "invalid_reasons": walk_failures[case.engine]})
+                bar.update()
+        if len(walks) > 1:
+            walked = [e for e in engines if e in walks]
+            futures[pool.submit(guarded, {"a": ",".join(walked)}, cross_engine_rows, walked, p, [walks[e] for e in walked])] = "cross_engine"
+        for future in as_completed(futures):
+            rows[futures[future]] += future.result()
+            bar.update()
+    order = ["engine", "setting", "dt", "measure"]
+    tables = {}
+    for name, found in rows.items():
+        table = pd.DataFrame(found)
+        keys = [c for c in order if c in table.columns]
+        tables[name] = table.sort_values(keys, kind="stable").reset_index(drop=True) if keys else table
+    folder = out / ACCURACY
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, table in tables.items():
+        write_table(table, folder / name)
+    return AccuracyOutcome(tables, time.perf_counter() - start)
+
+
+__all__ = ["ACCURACY", "AccuracyOutcome", "AccuracyParams", "TABLES", "cases", "run_accuracy"]

@@ -1,0 +1,114 @@
+"""The accuracy measures against answers known without them: the integrator's order, Hooke's law,
+the engine's own documented allowance, geometry (docs/design.md §9)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from core_controller.dynamics import BipedModel
+from core_controller.robot import STANDARD_GRAVITY, BipedDescription
+from experiments.accuracy import AccuracyParams, fall_height
+from experiments.accuracy.conservation import FlightParams, free_fall, free_flight, tumbling_state
+from experiments.accuracy.drop import drop_and_rest
+from experiments.accuracy.replay import first_difference, flat_series
+from experiments.accuracy.stepping import REFERENCE, Case
+from experiments.accuracy.windows import Walk, WindowParams, local_error, record_walk
+
+PARAMS = AccuracyParams()
+FLIGHT = PARAMS.flight(10.0)
+
+
+@pytest.mark.parametrize("kind", ["free_flight", "free_fall"])
+def test_pinocchio_integration_conserves_to_first_order(robot: BipedDescription, kind: str) -> None:
+    """Semi-implicit Euler is first order: halving the step halves each drift."""
+    measure = {"free_flight": lambda dt: free_flight(Case(REFERENCE, dt=dt), robot, FLIGHT, 2.0),
+               "free_fall": lambda dt: free_fall(Case(REFERENCE, dt=dt), robot, PARAMS.flight(fall_height(PARAMS)), 2.0)}[kind]
+    coarse, fine = measure(0.002), measure(0.001)
+    assert coarse["valid"] and fine["valid"]
+    drifts = [k for k in coarse if k.endswith("_drift")]
+    assert drifts
+    for key in drifts:
+        assert 1e-9 < fine[key] < coarse[key]
+        assert coarse[key] / fine[key] == pytest.approx(2.0, rel=0.1), key
+
+
+def test_free_fall_energy_drift_is_that_of_a_falling_mass(robot: BipedDescription) -> None:
+    """Under a uniform field the CoM falls as a point mass: semi-implicit Euler on its world-frame
+    velocity (MuJoCo's) loses exactly m g^2 dt t / 2 of energy, RK4 none; the internal motion, as
+    in zero gravity, adds little to either."""
+    dt, duration = 0.001, 2.0
+    p = PARAMS.flight(fall_height(PARAMS))
+    q, v = tumbling_state(robot, p)
+    model = BipedModel(robot)
+    vz = model.com_state(q, v)[1][2] - STANDARD_GRAVITY * duration
+    largest_kinetic = 0.5 * model.mass * vz**2  # the CoM's part, nearly all of it
+    euler = free_fall(Case("mujoco", "integrator=euler", dt), robot, p, duration)
+    assert euler["energy_drift"] == pytest.approx(0.5 * model.mass * STANDARD_GRAVITY**2 * dt * duration / largest_kinetic, rel=0.01)
+    assert free_fall(Case("mujoco", "integrator=rk4", dt), robot, p, duration)["energy_drift"] < 1e-3 * euler["energy_drift"]
+
+
+def test_tumbling_past_a_joint_limit_is_not_a_conservation_figure(robot: BipedDescription) -> None:
+    fast = dataclasses.replace(FLIGHT, base_rotation=1.0, joint_rate=1.0)
+    row = free_flight(Case("mujoco", dt=0.001), robot, fast, 2.0)
+    assert not row["valid"] and "limit" in row["invalid_reasons"]
+
+
+def rest_penetration(robot: BipedDescription, engine: str) -> float | None:
+    """What an engine's contact should rest at, where it is known: Drake's point contact is a spring
+    of 1e6 N/m per geometry in series with the ground's, each foot carrying half the weight; DART
+    corrects penetration down to the adapter's contact_slop."""
+    weight = sum(link.mass for link in robot.links().values()) * STANDARD_GRAVITY
+    return {"drake": (weight / 2) / 5e5, "dart": 1e-4}.get(engine)
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet", "dart", "drake"])
+def test_dropped_robot_comes_to_rest(robot: BipedDescription, engine: str) -> None:
+    row = drop_and_rest(Case(engine, dt=0.001), robot, dataclasses.replace(PARAMS.drop(), duration=1.2, rest_window=0.5))
+    assert row["valid"], row["invalid_reasons"]
+    assert row["rest_jitter"] < 1e-4  # [m/s]
+    assert 0.0 < row["peak_penetration"] < 0.02
+    assert row["rest_penetration"] <= row["peak_penetration"]
+    if (known := rest_penetration(robot, engine)) is not None:
+        assert row["rest_penetration"] == pytest.approx(known, rel=0.02)
+
+
+def test_a_drop_that_never_lands_is_invalid(robot: BipedDescription) -> None:
+    row = drop_and_rest(Case("mujoco", dt=0.001), robot, dataclasses.replace(PARAMS.drop(), height=20.0, duration=0.5, rest_window=0.1))
+    assert not row["valid"] and "never reached the ground" in row["invalid_reasons"]
+
+
+def flight_walk(robot: BipedDescription) -> Walk:
+    """A 'walk' of one airborne state, tumbling fast, and zero torques: windows without contact."""
+    q, v = tumbling_state(robot, dataclasses.replace(FLIGHT, base_rotation=2.0, joint_rate=1.0))
+    ticks = 200
+    return Walk("mujoco", np.tile(q, (ticks, 1)), np.tile(v, (ticks, 1)), np.zeros((ticks, 6)), 0.001,
+                {"at_touchdown": [0], "mid_swing": [0], "before_touchdown": [0]})
+
+
+@pytest.mark.parametrize(("setting", "order"), [("default", 1), ("integrator=rk4", 4)])
+def test_local_error_converges_at_the_integrators_order(robot: BipedDescription, setting: str, order: int) -> None:
+    walk, windows = flight_walk(robot), WindowParams(duration=0.1, refinement=16, sample_period=0.001)
+    coarse = local_error(Case("mujoco", setting, 0.002), robot, walk, windows)["local_error_mean"]
+    fine = local_error(Case("mujoco", setting, 0.001), robot, walk, windows)["local_error_mean"]
+    # the reference's own error, (1/16)^order of the step's, shifts the ratio a little at order 1
+    assert coarse / fine == pytest.approx(2.0**order, rel=0.15)
+
+
+def test_local_error_of_a_walk_in_contact_is_first_order(robot: BipedDescription) -> None:
+    walk = record_walk("mujoco", duration=3.0, settle=2.0, per_kind=1)
+    windows = WindowParams(duration=0.05, refinement=16, sample_period=0.001)
+    coarse, fine = (local_error(Case("mujoco", dt=dt), robot, walk, windows) for dt in (0.002, 0.001))
+    assert coarse["valid"] and fine["valid"]
+    assert coarse["local_error_mean"] / fine["local_error_mean"] == pytest.approx(2.0, rel=0.25)
+
+
+def test_first_difference_names_the_tick() -> None:
+    series = flat_series("mujoco", 0.2)
+    changed = series.copy()
+    changed.loc[37, "com_z"] = np.nextafter(changed.loc[37, "com_z"], np.inf)  # one bit
+    assert first_difference(series, series.copy()) is None
+    assert first_difference(series, changed) == 37
+    assert first_difference(series, series.iloc[:100]) == 100
