@@ -11,7 +11,7 @@ from .dynamics import BipedModel, Kinematics
 from .fall import FallCriterion
 from .gait import GaitState, SwingParams, swing_reference
 from .planner import PlannerParams, StrideVelocity, foot_target
-from .robot import SIDES
+from .robot import SIDES, Side
 from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TaskStack, TorsoTiltTask, heading
 from .tsid_law import TsidLaw, TsidParams
 from .wbos import WbosParams, contact_force, guarded_torques, project_contact
@@ -31,7 +31,7 @@ class ControllerParams:
     swing: SwingParams = field(default_factory=SwingParams)
     planner: PlannerParams = field(default_factory=PlannerParams)
     fall: FallCriterion = field(default_factory=FallCriterion)
-    first_stance: str = "right"
+    first_stance: Side = "right"
     # "compiled": the C++ tick (core_controller/kernel); "python": this module, its specification.
     kernel: str = "compiled"
     rate: float = 1000.0  # [Hz] control rate; the engine step must divide its period

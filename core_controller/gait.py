@@ -12,13 +12,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import math
+from typing import Literal, get_args
 
 import numpy as np
 
 from .tasks import Reference
 
 OTHER = {"left": "right", "right": "left"}
-PROFILES = ("paper", "smooth")
+SwingProfile = Literal["paper", "smooth"]
+PROFILES: tuple[SwingProfile, ...] = get_args(SwingProfile)
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,7 @@ class SwingParams:
     # swing lasts as sqrt(alpha)), then on down at that speed to the clamp. The stance foot's friction
     # need grows with z'' (the bent leg rising pushes the robot fore and aft): 0.5 alpha at 100 m/s^2,
     # the same duration, felled all four engines on slippery ground (0.25 alpha at 50 m/s^2: none).
-    profile: str = "smooth"
+    profile: SwingProfile = "smooth"
     apex_fraction: float = 0.25  # of alpha
     max_acceleration: float = 50.0  # [m/s^2]
     touchdown_speed: float = 0.3  # [m/s]

@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
 from .robot import STANDARD_GRAVITY
 
-REACH_ORIGINS = ("torso", "hip")
+ReachOrigin = Literal["torso", "hip"]
+REACH_ORIGINS: tuple[ReachOrigin, ...] = get_args(ReachOrigin)
 
 
 @dataclass(frozen=True)
@@ -44,7 +46,7 @@ class PlannerParams:
     # reachable set centred on the swing leg's own hip. At the standing height |r_foot - r_torso|
     # <= 0.88 m allows only 0.11 m horizontally, the leg's own reach ~0.2 m; on DART the largest
     # lateral impulse recovered (mid swing) rose from 17.0 to 22.0 N*s.
-    reach_origin: str = "torso"
+    reach_origin: ReachOrigin = "torso"
 
     def __post_init__(self) -> None:
         if self.step_width < 0 or self.max_reach <= 0:

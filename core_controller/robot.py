@@ -8,9 +8,11 @@ high with the knees bent.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 STANDARD_GRAVITY = 9.81  # [m/s^2] the one value the planner, every engine and the validation use
-SIDES = ("left", "right")
+Side = Literal["left", "right"]
+SIDES: tuple[Side, ...] = get_args(Side)
 JOINTS_PER_LEG = ("hip_roll", "hip_pitch", "knee")
 
 

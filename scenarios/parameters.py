@@ -101,6 +101,10 @@ def _parse(text: str, hint: Any, name: str) -> Any:
             return text.lower() in ("true", "1", "yes")
         if hint in (int, float, str):
             return hint(text)
+        if typing.get_origin(hint) is typing.Literal:  # a choice among strings
+            if text not in typing.get_args(hint):
+                raise ValueError
+            return text
         if typing.get_origin(hint) is tuple:
             parts = [p for p in text.replace("(", "").replace(")", "").split(",") if p.strip()]
             element = typing.get_args(hint)[0]
@@ -117,6 +121,8 @@ def _parse(text: str, hint: Any, name: str) -> Any:
 
 
 def _type_name(hint: Any) -> str:
+    if typing.get_origin(hint) is typing.Literal:
+        return "one of " + ", ".join(typing.get_args(hint))
     if typing.get_origin(hint) is tuple:
         args = [a for a in typing.get_args(hint) if a is not Ellipsis]
         return f"{len(args)} comma-separated {args[0].__name__} values"

@@ -123,6 +123,9 @@ def test_noise_run_is_reproducible_per_seed_and_reaches_only_the_controller():
         ("push.direction=1,2", "3 comma-separated float values"),
         ("noise.position_fraction=lots", "bad value 'lots'"),
         ("controller.swing_gains.kp=-1", "gains must be non-negative"),
+        ("controller.swing.profile=sine", "bad value 'sine' for 'profile' (expected one of paper, smooth)"),
+        ("controller.planner.reach_origin=knee", "expected one of torso, hip"),
+        ("controller.first_stance=both", "expected one of left, right"),
         ("push.force", "KEY=VALUE"),
     ],
 )
