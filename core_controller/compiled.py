@@ -1,10 +1,17 @@
 """The controller tick compiled (C++ in core_controller/kernel, module `wbos_kernel`), behind the same
 `step` and `gait` as `WalkingController`, which is its specification: the tests hold the two to the
-same torques tick by tick. The same `ControllerParams` drive it, copied over field by field."""
+same torques tick by tick. The same `ControllerParams` drive it, copied over by a walk over the
+fields the kernel declares (each C++ struct's FIELDS), which refuses any difference between the two
+sides' names and types."""
 
 from __future__ import annotations
 
 import dataclasses
+import enum
+import functools
+import types
+import typing
+from typing import Any
 
 import numpy as np
 
@@ -23,22 +30,71 @@ except ImportError as error:
 
 # Choices the Python side owns: which kernel, how often it runs, and the law (the compiled tick is
 # WBOS only: kernels.as_run sends any other law to the Python controller).
-LOOP_FIELDS = ("kernel", "rate", "law", "tsid")
+PYTHON_ONLY: dict[type, frozenset[str]] = {ControllerParams: frozenset({"kernel", "rate", "law", "tsid"})}
 
 
-def to_kernel_params(params: object, target: object) -> object:
-    """Copy a parameters dataclass into its C++ twin by field name; a field the kernel lacks is an error."""
-    for f in dataclasses.fields(params):
-        if f.name in LOOP_FIELDS:
+class KernelMismatch(ImportError):
+    """The built kernel does not declare the parameters core_controller does: it was built from other
+    sources, or a field was declared on one side only (params.hpp and the dataclasses)."""
+
+
+def annotation(hint: Any) -> str:
+    """A dataclass field's type as the kernel's FIELDS write it (module.cpp `annotation`)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if dataclasses.is_dataclass(hint):
+        return hint.__name__
+    if origin is typing.Literal:
+        return f"Literal[{', '.join(repr(a) for a in args)}]"
+    if origin is tuple:
+        return f"tuple[{', '.join(annotation(a) for a in args)}]"
+    if (origin is types.UnionType or origin is typing.Union) and type(None) in args:
+        return " | ".join([*(annotation(a) for a in args if a is not type(None)), "None"])
+    return hint.__name__
+
+
+@functools.cache
+def python_fields(cls: type) -> dict[str, str]:
+    """The fields of a parameters dataclass that the kernel mirrors, name -> annotation."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: annotation(hints[f.name]) for f in dataclasses.fields(cls) if f.name not in PYTHON_ONLY.get(cls, ())}
+
+
+@functools.cache
+def mismatches(cls: type, kernel_cls: type) -> tuple[str, ...]:
+    """Every difference between a dataclass's fields and its C++ twin's, both ways and recursively."""
+    python, kernel = python_fields(cls), dict(kernel_cls.FIELDS)
+    name = cls.__name__
+    found = [f"{name}.{f}: in Python only ({t})" for f, t in python.items() if f not in kernel]
+    found += [f"{name}.{f}: in C++ only ({t})" for f, t in kernel.items() if f not in python]
+    hints = typing.get_type_hints(cls)
+    for f, t in python.items():
+        if f not in kernel:
             continue
-        value = getattr(params, f.name)
-        if value is None:  # an optional number that is off: C++ has no None
-            value = float("nan")
-        elif dataclasses.is_dataclass(value):
-            value = to_kernel_params(value, type(getattr(target, f.name))())
-        if not hasattr(target, f.name):
-            raise AttributeError(f"the compiled kernel has no parameter {type(params).__name__}.{f.name}: rebuild it (make venv)")
-        setattr(target, f.name, value)
+        if t != kernel[f]:
+            found.append(f"{name}.{f}: {t} in Python, {kernel[f]} in C++")
+        elif dataclasses.is_dataclass(hints[f]):
+            found += mismatches(hints[f], getattr(wbos_kernel, t))
+    return tuple(found)
+
+
+def to_kernel(params: Any) -> Any:
+    """The C++ twin of a parameters dataclass, field by declared field; a string choice becomes the
+    kernel's enum here, once. Any difference between the two sides' fields is a KernelMismatch."""
+    kernel_cls = getattr(wbos_kernel, type(params).__name__, None)
+    if kernel_cls is None:
+        raise KernelMismatch(f"the compiled kernel has no {type(params).__name__}: rebuild it (make venv)")
+    found = mismatches(type(params), kernel_cls)
+    if found:
+        raise KernelMismatch("the compiled kernel's parameters differ from core_controller's (rebuild it with make venv, "
+                             "or declare the field on both sides): " + "; ".join(found))
+    target = kernel_cls()
+    for name in kernel_cls.FIELDS:
+        value, current = getattr(params, name), getattr(target, name)
+        if dataclasses.is_dataclass(value):
+            value = to_kernel(value)
+        elif isinstance(current, enum.Enum):
+            value = type(current)[value]
+        setattr(target, name, value)
     return target
 
 
@@ -52,7 +108,7 @@ class CompiledController:
         robot.hip_width, robot.max_torque = desc.hip_width, desc.max_torque
         self._kernel = wbos_kernel.WalkingController(
             desc.to_urdf(), list(ACTUATED_JOINTS), [foot_link(side) for side in SIDES], "torso",
-            to_kernel_params(params, wbos_kernel.ControllerParams()), robot,
+            to_kernel(params), robot,
         )
         self.gait = GaitState(stance=params.first_stance)  # the record of switches the runner reads
         buffer, at = self._kernel.outputs, wbos_kernel.OUTPUT_LAYOUT

@@ -18,11 +18,12 @@ class ControllerUnavailable(RuntimeError):
 
 def require_controller(params: ControllerParams) -> None:
     """Fail before anything runs when what `params` ask for (after `as_run`) cannot be loaded: the
-    compiled kernel, TSID; never fall back to another kernel or law."""
+    compiled kernel (built from these sources: its parameters are core_controller's), TSID; never
+    fall back to another kernel or law."""
     run = as_run(params)
     try:
         if run.kernel == "compiled":
-            importlib.import_module(f"{__package__}.compiled")
+            importlib.import_module(f"{__package__}.compiled").to_kernel(run)
         if run.law == "tsid":
             load_tsid()
     except ImportError as error:

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 namespace wbos {
 
@@ -41,15 +40,11 @@ void put(double* buffer, int at, const Eigen::Ref<const Eigen::VectorXd>& values
 
 WalkingController::WalkingController(BipedModel model, const ControllerParams& params, const RobotGeometry& robot)
     : model_(std::move(model)), p_(params), robot_(robot) {
-  if (params.first_stance != "left" && params.first_stance != "right") throw std::invalid_argument("first_stance must be left or right");
-  if (params.planner.reach_origin != "torso" && params.planner.reach_origin != "hip")
-    throw std::invalid_argument("planner.reach_origin must be torso or hip");
-  if (params.swing.profile != "paper" && params.swing.profile != "smooth") throw std::invalid_argument("swing.profile must be paper or smooth");
-  gait_.stance = params.first_stance == "left" ? LEFT : RIGHT;
+  gait_.stance = params.first_stance;
 }
 
 Vector3 WalkingController::reach_origin(const Kinematics& k, int swing) const {
-  if (p_.planner.reach_origin == "torso") return k.torso_position;
+  if (p_.planner.reach_origin == ReachOrigin::torso) return k.torso_position;
   return k.torso_position + k.torso_rotation * Vector3(0.0, side_sign(swing) * robot_.hip_width / 2, 0.0);
 }
 

@@ -3,8 +3,6 @@
 #pragma once
 
 #include <array>
-#include <string>
-#include <vector>
 
 #include "gait.hpp"
 #include "model.hpp"
@@ -24,8 +22,16 @@ struct TickFlags {
   bool switched, fell;
 };
 
+// What the tick reads of robot.BipedDescription (compiled.py sets both).
 struct RobotGeometry {
   double hip_width = 0.0, max_torque = 0.0;
+
+  template <class Visitor>
+  static void visit_fields(Visitor&& visit) {
+    using Self = RobotGeometry;
+    visit(WBOS_FIELD(hip_width));
+    visit(WBOS_FIELD(max_torque));
+  }
 };
 
 class WalkingController {

@@ -39,7 +39,7 @@ inline SwingReference swing_reference(double t, const Vector3& liftoff, const Ei
   ref.vel.head<2>() = blend_rate * (target_xy - liftoff.head<2>());
   ref.acc.setZero();
   Vector3 z = Vector3::Zero();  // height above lift-off, its rate and acceleration
-  if (p.profile == "smooth") {
+  if (p.profile == SwingProfile::smooth) {
     z = smooth_height(t, p);
   } else {
     const double phase = p.omega * std::min(t, 1.5 * T);  // descend until -alpha, then hold

@@ -8,11 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "params.hpp"
 #include "wbos.hpp"
 
 namespace wbos {
-
-constexpr int LEFT = 0, RIGHT = 1;  // index of a side, in SIDES order
 
 struct PointKinematics {
   Vector3 pos, vel, dJv;

@@ -1,11 +1,17 @@
-// Python bindings (nanobind): the controller tick as one call, the WBOS law for the tests, and frame
-// poses at many configurations.
+// Python bindings (nanobind): the parameters, the controller tick as one call, the WBOS law for the
+// tests, and frame poses at many configurations.
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
+
+#include <array>
+#include <optional>
+#include <string>
+#include <type_traits>
 
 #include "controller.hpp"
 #include "poses.hpp"
@@ -17,55 +23,83 @@ using namespace wbos;
 using State = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Configurations = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
+namespace {
+
+template <class Member>
+struct MemberType;
+template <class Struct, class T>
+struct MemberType<T Struct::*> {
+  using type = T;
+};
+
+template <class T>
+struct IsArray : std::false_type {};
+template <class T, size_t N>
+struct IsArray<std::array<T, N>> : std::true_type {};
+
+template <class T>
+struct IsOptional : std::false_type {};
+template <class T>
+struct IsOptional<std::optional<T>> : std::true_type {};
+
+// A field's type as the Python dataclasses annotate it (compiled.py compares the two): float,
+// bool, float | None, tuple[float, float], Literal['a', 'b'] for an enum, or a nested struct's name.
+template <class T>
+std::string annotation() {
+  if constexpr (std::is_same_v<T, double>) {
+    return "float";
+  } else if constexpr (std::is_same_v<T, bool>) {
+    return "bool";
+  } else if constexpr (IsOptional<T>::value) {
+    return annotation<typename T::value_type>() + " | None";
+  } else if constexpr (IsArray<T>::value) {
+    std::string items;
+    for (size_t i = 0; i < std::tuple_size_v<T>; ++i) items += (i ? ", " : "") + annotation<typename T::value_type>();
+    return "tuple[" + items + "]";
+  } else if constexpr (std::is_enum_v<T>) {
+    std::string items;
+    for (const auto& [name, value] : choices(T{})) items += (items.empty() ? "'" : ", '") + std::string(name) + "'";
+    return "Literal[" + items + "]";
+  } else {
+    return nb::cast<std::string>(nb::type<T>().attr("__name__"));  // bound before (NB_MODULE's order)
+  }
+}
+
+template <class E>
+void bind_choices(nb::module_& m, const char* name) {
+  nb::enum_<E> choice(m, name);
+  for (const auto& [text, value] : choices(E{})) choice.value(text, value);
+}
+
+// A parameter struct's class, generated from its visit_fields: an attribute per field, and FIELDS
+// (name -> annotation, in declaration order) for compiled.py's copy and the tests.
+template <class T>
+void bind_params(nb::module_& m, const char* name) {
+  nb::class_<T> cls(m, name);
+  cls.def(nb::init<>());
+  nb::dict fields;
+  T::visit_fields([&](const char* field, auto member) {
+    cls.def_rw(field, member);
+    fields[field] = annotation<typename MemberType<decltype(member)>::type>();
+  });
+  cls.attr("FIELDS") = fields;
+}
+
+}  // namespace
+
 NB_MODULE(wbos_kernel, m) {
   m.doc() = "The wbos-bench walking controller's tick, compiled; core_controller is its specification.";
 
-  nb::class_<Gains>(m, "Gains").def(nb::init<>()).def_rw("kp", &Gains::kp).def_rw("kd", &Gains::kd);
-  nb::class_<SwingParams>(m, "SwingParams")
-      .def(nb::init<>())
-      .def_rw("height", &SwingParams::height)
-      .def_rw("omega", &SwingParams::omega)
-      .def_rw("min_swing_time", &SwingParams::min_swing_time)
-      .def_rw("touchdown_depth", &SwingParams::touchdown_depth)
-      .def_rw("velocity_feedforward", &SwingParams::velocity_feedforward)
-      .def_rw("step_down_speed", &SwingParams::step_down_speed)
-      .def_rw("step_down_after", &SwingParams::step_down_after)
-      .def_rw("step_delay", &SwingParams::step_delay)
-      .def_rw("profile", &SwingParams::profile)
-      .def_rw("apex_fraction", &SwingParams::apex_fraction)
-      .def_rw("max_acceleration", &SwingParams::max_acceleration)
-      .def_rw("touchdown_speed", &SwingParams::touchdown_speed);
-  nb::class_<PlannerParams>(m, "PlannerParams")
-      .def(nb::init<>())
-      .def_rw("step_width", &PlannerParams::step_width)
-      .def_rw("max_reach", &PlannerParams::max_reach)
-      .def_rw("gravity", &PlannerParams::gravity)
-      .def_rw("min_vertical_acceleration", &PlannerParams::min_vertical_acceleration)
-      .def_rw("velocity_gain", &PlannerParams::velocity_gain)
-      .def_rw("desired_velocity", &PlannerParams::desired_velocity)
-      .def_rw("position_gain", &PlannerParams::position_gain)
-      .def_rw("commanded_velocity", &PlannerParams::commanded_velocity)
-      .def_rw("reach_origin", &PlannerParams::reach_origin);
-  nb::class_<FallCriterion>(m, "FallCriterion")
-      .def(nb::init<>())
-      .def_rw("min_com_height", &FallCriterion::min_com_height)
-      .def_rw("max_tilt", &FallCriterion::max_tilt);
-  nb::class_<WbosParams>(m, "WbosParams").def(nb::init<>()).def_rw("min_normal_force", &WbosParams::min_normal_force);
-  nb::class_<ControllerParams>(m, "ControllerParams")
-      .def(nb::init<>())
-      .def_rw("com_height", &ControllerParams::com_height)
-      .def_rw("com_gains", &ControllerParams::com_gains)
-      .def_rw("posture_gains", &ControllerParams::posture_gains)
-      .def_rw("swing_gains", &ControllerParams::swing_gains)
-      .def_rw("swing", &ControllerParams::swing)
-      .def_rw("planner", &ControllerParams::planner)
-      .def_rw("fall", &ControllerParams::fall)
-      .def_rw("first_stance", &ControllerParams::first_stance)
-      .def_rw("wbos", &ControllerParams::wbos);
-  nb::class_<RobotGeometry>(m, "RobotGeometry")
-      .def(nb::init<>())
-      .def_rw("hip_width", &RobotGeometry::hip_width)
-      .def_rw("max_torque", &RobotGeometry::max_torque);
+  bind_choices<Side>(m, "Side");
+  bind_choices<SwingProfile>(m, "SwingProfile");
+  bind_choices<ReachOrigin>(m, "ReachOrigin");
+  bind_params<Gains>(m, "Gains");  // nested structs before the structs that hold them
+  bind_params<SwingParams>(m, "SwingParams");
+  bind_params<PlannerParams>(m, "PlannerParams");
+  bind_params<FallCriterion>(m, "FallCriterion");
+  bind_params<WbosParams>(m, "WbosParams");
+  bind_params<ControllerParams>(m, "ControllerParams");
+  bind_params<RobotGeometry>(m, "RobotGeometry");
 
   nb::class_<WalkingController>(m, "WalkingController")
       .def(

@@ -10,6 +10,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <optional>
 
 namespace wbos {
 
@@ -63,16 +64,16 @@ inline Vector3 contact_force(const ContactProjection& c, const VectorNV& nle, co
   return -(c.Jbar_c.transpose() * generalized + c.Lambda_c * dJc_v);
 }
 
-// wbos_torques for the tasks at s u, with the unilateral guard's s (1 when off, NaN, or untouched).
+// wbos_torques for the tasks at s u, with the unilateral guard's s (1 when off or untouched).
 inline Vector6 guarded_torques(const ContactProjection& c, const VectorNV& nle, const Vector3& dJc_v, const TaskJacobian& J,
-                               const Vector6& dJ_v, const Vector6& u, double min_force, double& s) {
+                               const Vector6& dJ_v, const Vector6& u, std::optional<double> min_force, double& s) {
   s = 1.0;
   const Vector6 tau = wbos_torques(c, nle, dJc_v, J, dJ_v, u);
-  if (std::isnan(min_force)) return tau;
+  if (!min_force) return tau;
   const double f_z = contact_force(c, nle, dJc_v, tau)[2];
-  if (f_z >= min_force) return tau;
+  if (f_z >= *min_force) return tau;
   const Vector6 at_rest = wbos_torques(c, nle, dJc_v, J, dJ_v, Vector6::Zero());
-  s = pushing_scale(f_z, contact_force(c, nle, dJc_v, at_rest)[2], min_force);
+  s = pushing_scale(f_z, contact_force(c, nle, dJc_v, at_rest)[2], *min_force);
   return at_rest + s * (tau - at_rest);
 }
 
