@@ -10,7 +10,7 @@ import numpy as np
 from .dynamics import BipedModel, Kinematics
 from .fall import FallCriterion
 from .gait import GaitState, SwingParams, swing_reference
-from .planner import PlannerParams, StrideVelocity, foot_target
+from .planner import PlannerParams, StrideVelocity, foot_target, reach_origin
 from .robot import SIDES, Side
 from .tasks import ComHeightTask, FootPositionTask, Gains, Reference, TaskStack, TorsoTiltTask, heading
 from .tsid_law import TsidLaw, TsidParams
@@ -97,11 +97,9 @@ class WalkingController:
         """Ticks whose law found no solution (TSID's QP; WBOS always has one)."""
         return 0 if self._tsid is None else self._tsid.unsolved
 
-    def _reach_origin(self, kin: Kinematics, swing: str) -> np.ndarray:
-        if self.params.planner.reach_origin == "torso":
-            return kin.torso_position
-        hip = np.array([0.0, SIDE_SIGN[swing] * self.model.description.hip_width / 2, 0.0])
-        return kin.torso_position + kin.torso_rotation @ hip
+    def tasks(self, kin: Kinematics, swing: str, swing_ref: Reference) -> TaskStack:
+        """[z_CoM, torso pitch, roll, swing foot x, y, z] at this state: J, Jdot*v and u (overwritten by the next call)."""
+        return self._stack.fill(kin, ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref)))
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput:
         """One tick. q, v in Pinocchio's conventions, joints in ACTUATED_JOINTS order."""
@@ -120,13 +118,14 @@ class WalkingController:
         if switched:
             self.stride_velocity.touchdown(t, com.pos[:2])
         home = self._home_xy + (t - self._start_time) * self._walk_velocity  # moves when walking
+        origin = reach_origin(kin.torso_position, kin.torso_rotation, SIDE_SIGN[swing], self.model.description.hip_width, p.planner)
         target = foot_target(
             com.pos[:2], com.vel[:2], self.stride_velocity.value, home, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
-            heading(kin.torso_rotation), self._reach_origin(kin, swing), feet_pos[stance], p.planner,
+            heading(kin.torso_rotation), origin, feet_pos[stance], p.planner,
         )
         swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)
 
-        tasks = self._stack.fill(kin, ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref)))
+        tasks = self.tasks(kin, swing, swing_ref)
         self._com_zdd = float(tasks.u[0])
 
         stance_foot = kin.feet[stance]

@@ -76,6 +76,15 @@ class StrideVelocity:
             self.value = (c1 - c0) / (t1 - t0)
 
 
+def reach_origin(
+    torso_position: np.ndarray, torso_rotation: np.ndarray, side_sign: float, hip_width: float, p: PlannerParams
+) -> np.ndarray:
+    """The centre of the reachable disc: the torso's origin (the paper's) or the swing leg's hip."""
+    if p.reach_origin == "torso":
+        return torso_position
+    return torso_position + torso_rotation @ np.array([0.0, side_sign * hip_width / 2, 0.0])
+
+
 def foot_target(
     com_xy: np.ndarray,
     com_vel_xy: np.ndarray,

@@ -18,7 +18,7 @@ find_package(pinocchio REQUIRED)
 
 # NOMINSIZE: nanobind builds for size (-Os) by default, which makes the Eigen code several times slower.
 nanobind_add_module(wbos_kernel NB_STATIC NOMINSIZE
-  src/module.cpp src/controller.cpp src/model.cpp src/poses.cpp)
+  src/module.cpp src/stages.cpp src/controller.cpp src/model.cpp src/poses.cpp)
 target_link_libraries(wbos_kernel PRIVATE pinocchio::pinocchio)
 # Installed into site-packages beside cmeel.prefix: find Pinocchio's libraries there at run time.
 set_target_properties(wbos_kernel PROPERTIES INSTALL_RPATH "$ORIGIN/cmeel.prefix/lib")

@@ -9,27 +9,10 @@ namespace {
 
 double side_sign(int side) { return side == LEFT ? 1.0 : -1.0; }
 
-double heading(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
-
 bool has_fallen(const FallCriterion& f, double com_z, const Eigen::Matrix3d& R) {
   const double up = R(2, 2);  // cos(tilt); min/max would turn a NaN into upright
   const double tilt = std::isfinite(up) ? std::acos(std::max(-1.0, std::min(1.0, up))) : INFINITY;
   return !(com_z >= f.min_com_height && tilt <= f.max_tilt);  // NaN counts as a fall
-}
-
-// Torso [pitch, roll] error: the rotation vector of the smallest rotation bringing the torso's up
-// axis back to world z (TorsoTiltTask in tasks.py).
-Eigen::Vector2d tilt_error(const Eigen::Matrix3d& R) {
-  const double a = R(0, 2), b = R(1, 2), c = R(2, 2);
-  const double s = std::hypot(a, b);
-  const double k = s > 1e-12 ? std::atan2(s, c) / s : 1.0;
-  return {-a * k, b * k};
-}
-
-template <int N>
-Eigen::Matrix<double, N, 1> command(const Gains& g, const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N, 1>& edot,
-                                    const Eigen::Matrix<double, N, 1>& acc_ref = Eigen::Matrix<double, N, 1>::Zero()) {
-  return acc_ref + g.kp * e + g.kd * edot;  // u = acc_ref + kp e + kd edot; acc_ref is the swing's, 0 elsewhere
 }
 
 void put(double* buffer, int at, const Eigen::Ref<const Eigen::VectorXd>& values) {
@@ -41,11 +24,6 @@ void put(double* buffer, int at, const Eigen::Ref<const Eigen::VectorXd>& values
 WalkingController::WalkingController(BipedModel model, const ControllerParams& params, const RobotGeometry& robot)
     : model_(std::move(model)), p_(params), robot_(robot) {
   gait_.stance = params.first_stance;
-}
-
-Vector3 WalkingController::reach_origin(const Kinematics& k, int swing) const {
-  if (p_.planner.reach_origin == ReachOrigin::torso) return k.torso_position;
-  return k.torso_position + k.torso_rotation * Vector3(0.0, side_sign(swing) * robot_.hip_width / 2, 0.0);
 }
 
 TickFlags WalkingController::step(double t, const double* q, const double* v, bool left_in_contact, bool right_in_contact) {
@@ -62,29 +40,17 @@ TickFlags WalkingController::step(double t, const double* q, const double* v, bo
   if (switched) stride_velocity_.touchdown(t, k.com.pos.head<2>());
   const Vector2 home = home_xy_ + (t - start_time_) * Vector2(p_.planner.commanded_velocity[0], p_.planner.commanded_velocity[1]);
   const Vector2 target = foot_target(k.com.pos.head<2>(), k.com.vel.head<2>(), stride_velocity_.value, home, k.com.pos[2], com_zdd_,
-                                     side_sign(swing), heading(k.torso_rotation), reach_origin(k, swing), k.feet[stance].pos, p_.planner);
+                                     side_sign(swing), heading(k.torso_rotation),
+                                     reach_origin(k.torso_position, k.torso_rotation, side_sign(swing), robot_.hip_width, p_.planner),
+                                     k.feet[stance].pos, p_.planner);
   const SwingReference swing_ref = swing_reference(t - gait_.liftoff_time, gait_.liftoff_pos, target, p_.swing);
-
-  // Tasks [z_CoM, torso pitch (world y), torso roll (world x), swing foot x, y, z].
-  TaskJacobian J;
-  Vector6 dJ_v, u;
-  J.row(0) = k.com.J.row(2);
-  dJ_v[0] = k.com.dJv[2];
-  u[0] = command<1>(p_.com_gains, Eigen::Matrix<double, 1, 1>(p_.com_height - k.com.pos[2]), Eigen::Matrix<double, 1, 1>(-k.com.vel[2]))[0];
-  J.row(1) = k.torso_angular.J.row(1);
-  J.row(2) = k.torso_angular.J.row(0);
-  dJ_v.segment<2>(1).setZero();
-  u.segment<2>(1) = command<2>(p_.posture_gains, tilt_error(k.torso_rotation), -Eigen::Vector2d(k.torso_angular.vel[1], k.torso_angular.vel[0]));
-  const PointKinematics& foot = k.feet[swing];
-  J.bottomRows<3>() = foot.J;
-  dJ_v.tail<3>() = foot.dJv;
-  u.tail<3>() = command<3>(p_.swing_gains, swing_ref.pos - foot.pos, swing_ref.vel - foot.vel, swing_ref.acc);
-  com_zdd_ = u[0];
+  const TaskStack tasks = walking_tasks(k, swing, swing_ref, p_);
+  com_zdd_ = tasks.u[0];
 
   const PointKinematics& stance_foot = k.feet[stance];
   const ContactProjection c = project_contact(k.A_inv, stance_foot.J);
   double scale = 1.0;
-  Vector6 tau = guarded_torques(c, k.nle, stance_foot.dJv, J, dJ_v, u, p_.wbos.min_normal_force, scale);
+  Vector6 tau = guarded_torques(c, k.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, p_.wbos.min_normal_force, scale);
   for (double& torque : tau) {
     if (!std::isnan(torque)) torque = std::clamp(torque, -robot_.max_torque, robot_.max_torque);  // NaN stays a NaN
   }
@@ -93,7 +59,7 @@ TickFlags WalkingController::step(double t, const double* q, const double* v, bo
   model_.torques_to_joint_order(tau, o + out::TAU);
   put(o, out::TARGET, target);
   put(o, out::SWING_REF, swing_ref.pos);
-  put(o, out::SWING_POS, foot.pos);
+  put(o, out::SWING_POS, k.feet[swing].pos);
   put(o, out::FOOT_LEFT, k.feet[LEFT].pos);
   put(o, out::FOOT_RIGHT, k.feet[RIGHT].pos);
   put(o, out::COM_POS, k.com.pos);

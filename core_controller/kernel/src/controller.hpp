@@ -8,6 +8,7 @@
 #include "model.hpp"
 #include "params.hpp"
 #include "planner.hpp"
+#include "tasks.hpp"
 
 namespace wbos {
 
@@ -42,8 +43,6 @@ class WalkingController {
   double* outputs() { return outputs_.data(); }
 
  private:
-  Vector3 reach_origin(const Kinematics& k, int swing) const;
-
   BipedModel model_;
   ControllerParams p_;
   RobotGeometry robot_;

@@ -1,5 +1,5 @@
-// Python bindings (nanobind): the parameters, the controller tick as one call, the WBOS law for the
-// tests, and frame poses at many configurations.
+// Python bindings (nanobind): the parameters, the controller tick as one call, its stages for the
+// tests (stages.cpp), and frame poses at many configurations.
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
@@ -13,6 +13,7 @@
 #include <string>
 #include <type_traits>
 
+#include "bindings.hpp"
 #include "controller.hpp"
 #include "poses.hpp"
 
@@ -20,7 +21,6 @@ namespace nb = nanobind;
 using namespace nb::literals;
 using namespace wbos;
 
-using State = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Configurations = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 namespace {
@@ -113,7 +113,7 @@ NB_MODULE(wbos_kernel, m) {
       .def(
           "step",
           [](WalkingController& c, double t, State q, State v, bool left_in_contact, bool right_in_contact) {
-            if (q.shape(0) != 7 + NA || v.shape(0) != NV) throw std::invalid_argument("q must have 13 and v 12 values");
+            require_state(q, v);
             const TickFlags flags = c.step(t, q.data(), v.data(), left_in_contact, right_in_contact);
             return std::make_tuple(flags.stance, flags.switched, flags.fell);
           },
@@ -132,17 +132,7 @@ NB_MODULE(wbos_kernel, m) {
   layout["size"] = out::SIZE;
   m.attr("OUTPUT_LAYOUT") = layout;
 
-  m.def(
-      "wbos_torques",
-      [](const MatrixNV& A_inv, const VectorNV& nle, const PointJacobian& J_c, const Vector3& dJc_v, const TaskJacobian& J,
-         const Vector6& dJ_v, const Vector6& u) { return Vector6(wbos_torques(project_contact(A_inv, J_c), nle, dJc_v, J, dJ_v, u)); },
-      "A_inv"_a, "nle"_a, "J_c"_a, "dJc_v"_a, "J"_a, "dJ_v"_a, "u"_a, "Single-support WBOS torques (Pinocchio's joint order).");
-  m.def(
-      "contact_force",
-      [](const MatrixNV& A_inv, const VectorNV& nle, const PointJacobian& J_c, const Vector3& dJc_v, const Vector6& tau) {
-        return Vector3(contact_force(project_contact(A_inv, J_c), nle, dJc_v, tau));
-      },
-      "A_inv"_a, "nle"_a, "J_c"_a, "dJc_v"_a, "tau"_a, "Eq. (13): the ground's force on the stance foot.");
+  bind_stages(m);
   m.def(
       "frame_poses",
       [](const std::string& urdf, const std::vector<std::string>& frames, Configurations q_pin) {

@@ -30,6 +30,13 @@ inline Vector2 clamp_to_reach(const Vector2& target_xy, const Eigen::Vector3d& o
   return origin.head<2>() + offset * (radius / distance);
 }
 
+// The centre of the reachable disc: the torso's origin (the paper's) or the swing leg's hip.
+inline Eigen::Vector3d reach_origin(const Eigen::Vector3d& torso_position, const Eigen::Matrix3d& torso_rotation, double side_sign,
+                                    double hip_width, const PlannerParams& p) {
+  if (p.reach_origin == ReachOrigin::torso) return torso_position;
+  return torso_position + torso_rotation * Eigen::Vector3d(0.0, side_sign * hip_width / 2, 0.0);
+}
+
 // Target (x, y) of the swing foot; side_sign is +1 for the left foot, -1 for the right.
 inline Vector2 foot_target(const Vector2& com_xy, const Vector2& com_vel_xy, const Vector2& stride_velocity, const Vector2& home_xy,
                            double com_z, double com_zdd, double side_sign, double heading, const Eigen::Vector3d& reach_origin,
