@@ -9,8 +9,10 @@ import sys
 
 import numpy as np
 import pytest
+import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 
 from backends import ENGINES, World, backend_class
+from core_controller.compiled import CompiledController
 from core_controller.controller import ControllerParams, WalkingController
 from core_controller.wbos import WbosParams
 from core_controller.kernels import make_controller
@@ -18,9 +20,6 @@ from core_controller.robot import SIDES
 
 from .conftest import random_state
 from .test_wbos import N_ACTUATED, constrained_dynamics, states, walking_tasks
-
-wbos_kernel = pytest.importorskip("wbos_kernel", reason="the compiled kernel is built by `make venv`")
-from core_controller.compiled import CompiledController  # noqa: E402
 
 
 @pytest.mark.parametrize("stance", SIDES)
