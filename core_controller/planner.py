@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
 from .robot import STANDARD_GRAVITY
 
-REACH_ORIGINS = ("torso", "hip")
+ReachOrigin = Literal["torso", "hip"]
+REACH_ORIGINS: tuple[ReachOrigin, ...] = get_args(ReachOrigin)
 
 
 @dataclass(frozen=True)
@@ -44,7 +46,7 @@ class PlannerParams:
     # reachable set centred on the swing leg's own hip. At the standing height |r_foot - r_torso|
     # <= 0.88 m allows only 0.11 m horizontally, the leg's own reach ~0.2 m; on DART the largest
     # lateral impulse recovered (mid swing) rose from 17.0 to 22.0 N*s.
-    reach_origin: str = "torso"
+    reach_origin: ReachOrigin = "torso"
 
     def __post_init__(self) -> None:
         if self.step_width < 0 or self.max_reach <= 0:
@@ -72,6 +74,15 @@ class StrideVelocity:
         if len(self._touchdowns) == 3:
             (t0, c0), (t1, c1) = self._touchdowns[0], self._touchdowns[2]
             self.value = (c1 - c0) / (t1 - t0)
+
+
+def reach_origin(
+    torso_position: np.ndarray, torso_rotation: np.ndarray, side_sign: float, hip_width: float, p: PlannerParams
+) -> np.ndarray:
+    """The centre of the reachable disc: the torso's origin (the paper's) or the swing leg's hip."""
+    if p.reach_origin == "torso":
+        return torso_position
+    return torso_position + torso_rotation @ np.array([0.0, side_sign * hip_width / 2, 0.0])
 
 
 def foot_target(

@@ -3,13 +3,12 @@
 #pragma once
 
 #include <array>
-#include <string>
-#include <vector>
 
 #include "gait.hpp"
 #include "model.hpp"
 #include "params.hpp"
 #include "planner.hpp"
+#include "tasks.hpp"
 
 namespace wbos {
 
@@ -24,8 +23,16 @@ struct TickFlags {
   bool switched, fell;
 };
 
+// What the tick reads of robot.BipedDescription (compiled.py sets both).
 struct RobotGeometry {
   double hip_width = 0.0, max_torque = 0.0;
+
+  template <class Visitor>
+  static void visit_fields(Visitor&& visit) {
+    using Self = RobotGeometry;
+    visit(WBOS_FIELD(hip_width));
+    visit(WBOS_FIELD(max_torque));
+  }
 };
 
 class WalkingController {
@@ -36,8 +43,6 @@ class WalkingController {
   double* outputs() { return outputs_.data(); }
 
  private:
-  Vector3 reach_origin(const Kinematics& k, int swing) const;
-
   BipedModel model_;
   ControllerParams p_;
   RobotGeometry robot_;
