@@ -19,7 +19,7 @@ class Heading:
 
 @dataclass(frozen=True)
 class Paragraph:
-    text: str  # `code` spans are rendered as code
+    text: str  # `code` spans are rendered as code, [text](href) as a link
 
 
 @dataclass(frozen=True)
@@ -54,8 +54,8 @@ th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: left; vertical-al
 th { background: #f0f0f0; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
 p.caption { font-weight: 600; margin: 1em 0 0.2em; }
 figure { margin: 1em 0 2em; } figure img { max-width: 100%; } figcaption { color: #555; }
-pre { background: #f6f6f6; padding: 0.7em; overflow-x: auto; }
-code { background: #f3f3f3; padding: 0 3px; } pre code { background: none; padding: 0; }
+pre { background: #f6f6f6; padding: 0.7em; white-space: pre-wrap; overflow-wrap: anywhere; }
+code { background: #f3f3f3; padding: 0 3px; overflow-wrap: anywhere; } pre code { background: none; padding: 0; }
 """
 
 
@@ -63,8 +63,11 @@ def _data_uri(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
+LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")  # [text](href), as Markdown writes a link
+
+
 def _inline_html(text: str) -> str:
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+    return LINK.sub(r"<a href='\2'>\1</a>", re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text)))
 
 
 NUMBER = re.compile(r"^[+-]?(\d[\d,]*\.?\d*|\.\d+)([eE][+-]?\d+)?%?$")

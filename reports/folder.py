@@ -70,9 +70,10 @@ class ResultsFolder:
         return sorted(self.table["scenario"].dropna().astype(str).unique()) if "scenario" in self.table else []
 
     def engines(self) -> list[str]:
-        """The registered engines first, in their order, then any other engine found in the results."""
+        """The engines of the folder's runs: the registered ones in their order, then any other.
+        An engine the folder never ran is not in it (nor missing from it)."""
         found = set(self.table["engine"].dropna().astype(str)) if "engine" in self.table else set()
-        return [*ENGINES, *sorted(found - set(ENGINES))]
+        return [*(e for e in ENGINES if e in found), *sorted(found - set(ENGINES))]
 
     def runs_of(self, scenario: str) -> list[Run]:
         """One WBOS run per engine of a scenario that has a time series (by `preference`), in engine

@@ -1,6 +1,6 @@
 """Recordings made from a results folder: a run folder's recording (re)written from its summary
 and time series, and per scenario one recording with every engine's run overlaid
-(DIR/compare/<scenario>.rrd). The command is `python -m commands.record`."""
+(DIR/compare/<scenario>.rrd). The command is `wbos-bench record`."""
 
 from __future__ import annotations
 

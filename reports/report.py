@@ -22,6 +22,7 @@ from scenarios.files import write_text
 from . import controllers, envelope, paper, plots, settings
 from .seeds import seed_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
+from .files import file_blocks
 from .folder import ResultsFolder, Run, load, preference
 from .reproduce import DIR, commands
 
@@ -353,7 +354,7 @@ def seed_blocks(folder: ResultsFolder) -> list[Block]:
 def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
     blocks: list[Block] = [
         Paragraph(
-            f"Results folder `{folder.out}`, {len(folder.table)} runs, engines {', '.join(folder.engines())}, "
+            f"Results folder `{folder.out}`, {len(folder.table)} runs, engines {', '.join(folder.engines()) or NA}, "
             f"scenarios {', '.join(folder.scenarios()) or NA}. Built {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}."
         ),
         *attention_blocks(folder),
@@ -388,13 +389,14 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
     else:
         blocks.append(Paragraph(f"No cross-engine validation in this folder (`wbos-bench validate --out {DIR}` writes it)."))
     blocks += environment_blocks(folder)
+    blocks += file_blocks(folder)
     blocks += [
         Heading("Reproduce"),
         Paragraph(f"`make bench` runs the benchmark and writes this report; by hand, with {DIR} the results folder:"),
         Code("\n".join(commands(folder))),
         Paragraph(
             f"Rerun recordings ({len(list(folder.out.glob('runs/*/recording.rrd')))} in this folder): `rerun {DIR}/runs/*/recording.rrd` "
-            f"opens each run (engines of a scenario share a layout); `python -m commands.record --compare {DIR}` merges each "
+            f"opens each run (engines of a scenario share a layout); `wbos-bench record --compare {DIR}` merges each "
             f"scenario's engines into `{DIR}/compare/<scenario>.rrd`, overlaid: `rerun {DIR}/compare/*.rrd`."
         ),
     ]

@@ -127,8 +127,7 @@ def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
     shutil.rmtree(out / "runs" / name)
     markdown = build_report(out)["markdown"].read_text()
     assert f"run {name} is in results.parquet but its folder runs/{name}/ is missing" in markdown
-    for engine in ("pybullet", "dart"):  # expected engine x scenario combinations that were never run
-        assert f"run {engine}__flat is missing" in markdown
+    assert "pybullet__flat is missing" not in markdown  # an engine this folder never ran is not a missing run
     assert table_rows(markdown, RUNS)[0][:3] == ["mujoco", "flat", "ok"]  # the row is still reported
     assert "No run has a time series: no figures." in markdown
 
@@ -171,3 +170,16 @@ def test_runs_that_differ_only_in_their_seed_are_summarised_over_the_seeds(run: 
 
 def test_no_seed_summary_without_seeds(out: Path) -> None:
     assert "Across seeds" not in build_report(out)["markdown"].read_text()
+
+
+def test_only_an_engine_the_folder_ran_can_miss_a_scenario(run: RunResult, out: Path) -> None:
+    push = {**run.summary, "run": "mujoco__push", "scenario": "push"}
+    other = {**run.summary, "run": "pybullet__flat", "engine": "pybullet"}
+    for summary in (push, other):
+        write_run(out, summary, run.timeseries)
+    append_results(out, [push, other])
+    markdown = build_report(out)["markdown"].read_text()
+    status = markdown.split("## Status", 1)[1].split("\n## ", 1)[0]
+    assert "run pybullet__push is missing: no pybullet run of scenario push in this folder." in status
+    assert "mujoco__push is missing" not in status and "dart" not in status and "drake" not in status
+    assert "engines mujoco, pybullet, scenarios flat, push." in markdown
