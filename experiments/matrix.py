@@ -5,6 +5,7 @@ folder and its row (killed outright, its folder: --resume adds the row)."""
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -12,23 +13,28 @@ from tqdm import tqdm
 
 from scenarios.config import RunConfig
 from scenarios.execute import execute
+from scenarios.live import LiveTarget
 from scenarios.results import ResultsAppender
 
-from .executors import LocalExecutor
+from .executors import LocalExecutor, run_quietly
 
 
-def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, progress: bool = True) -> list[dict[str, object]]:
+def run_matrix(
+    configs: list[RunConfig], out: Path, workers: int | None = None, progress: bool = True, live: LiveTarget | None = None
+) -> list[dict[str, object]]:
     """Run every config; results.{parquet,csv} gain each row as soon as its run ends. With one
-    worker the runs go one after another in this process, each with its own progress bar."""
+    worker the runs go one after another in this process, each with its own progress bar. With
+    `live`, each run streams as it runs, from the process that runs it."""
     workers = max(1, min(len(configs), workers or os.cpu_count() or 1))
     summaries: list[dict[str, object]] = []
     if workers == 1:
         with ResultsAppender(out) as results:
             for config in tqdm(configs, desc="runs", unit="run", disable=not progress or len(configs) == 1):
-                summaries.append(execute(config, out, progress=progress))
+                summaries.append(execute(config, out, progress=progress, live=live))
                 results.add(summaries[-1])
         return summaries
-    with ResultsAppender(out) as results, LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
+    task = run_quietly if live is None else functools.partial(run_streamed, live=live)
+    with ResultsAppender(out) as results, LocalExecutor(out, workers, task) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
         for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
             pool.submit(config)
         for config, summary in pool.completed():
@@ -37,6 +43,11 @@ def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, 
             bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
             bar.update()
     return summaries
+
+
+def run_streamed(config: RunConfig, out: Path, live: LiveTarget) -> dict[str, object]:
+    """A worker's run, streamed live (module level: a pool pickles it)."""
+    return execute(config, out, progress=False, live=live)
 
 
 def _outcome(summary: dict[str, object]) -> str:

@@ -13,22 +13,25 @@ from .blueprint import write_blueprint
 from .config import RunConfig
 from .engine_log import LOG_FILES, engine_log
 from .files import temporary_name
+from .live import LiveRecording, LiveTarget
 from .recording import write_recording
 from .results import write_run
 from .runner import failed_summary, simulate
 
 
-def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
-    """Simulate one run and write its folder (with its Rerun recording and the engine's log);
-    never raises for a failure of the run itself."""
+def execute(config: RunConfig, out: Path, progress: bool, live: LiveTarget | None = None) -> dict[str, object]:
+    """Simulate one run and write its folder (with its Rerun recording and the engine's log),
+    streaming it to `live` as it runs; never raises for a failure of the run itself."""
     runs = out / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     log = temporary_name(runs / config.name)  # moved into the folder once the run has one
+    stream = None
     try:
         with engine_log(config.engine, log):
             try:
-                backend_class(config.engine)
-                result = simulate(config, progress=progress)
+                backend_class(config.engine)  # imported (and any banner it prints) before a stream to stdout starts
+                stream = LiveRecording(config, live) if live is not None else None
+                result = simulate(config, progress=progress, watch=stream.update if stream else None)
                 summary, timeseries = result.summary, result.timeseries
             except Exception as error:  # EngineUnavailable included: that engine's row says which package
                 summary, timeseries = failed_summary(config, error), None
@@ -38,12 +41,28 @@ def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
                 os.replace(log, folder / LOG_FILES[config.engine])
             if timeseries is not None and config.recording:
                 record(summary, timeseries, config, folder)
+            if stream is not None and timeseries is not None:
+                finish_stream(stream, summary, timeseries, config)
 
         if write_run(out, summary, timeseries, extras) is None:
             print(f"{config.name}: {summary['error']}; the complete earlier run of these parameters is kept", file=sys.stderr)
     finally:
         log.unlink(missing_ok=True)
+        if stream is not None:
+            stream.close()
     return summary
+
+
+def finish_stream(stream: LiveRecording, summary: dict[str, object], timeseries, config: RunConfig) -> None:
+    """The rest of the live stream and its cost; a stream that fails is said, and the run stands."""
+    try:
+        stream.finish(summary, timeseries, config.robot)
+    except Exception as error:
+        summary["live_error"] = f"{type(error).__name__}: {error}"
+        print(f"{config.name}: live stream cut short: {summary['live_error']}", file=sys.stderr)
+        return
+    summary["live_seconds"] = stream.seconds
+    summary["live_share"] = stream.seconds / float(summary["wall_time"])
 
 
 def record(summary: dict[str, object], timeseries, config: RunConfig, folder: Path) -> None:

@@ -8,7 +8,7 @@ never one call per tick: recording a 300 s run must cost a small part of running
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,16 +71,70 @@ def write_atomically(path: Path, scenario: str, recording_id: str, fill: Callabl
 
 def _log_run(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, robot: BipedDescription, params: RecordingParams) -> None:
     engine = str(summary["engine"])
+    model = BipedModel(robot)
+    log_styles(rec, summary, ts.columns, model, params)
+    if len(ts):
+        log_rows(rec, engine, ts, *sampled_rows(ts, summary, params), model)
+    log_whole_run(rec, summary, ts, robot, params)
+
+
+def log_styles(rec: rr.RecordingStream, summary: dict, columns: Iterable[str], model: BipedModel, params: RecordingParams) -> None:
+    """What a recording says before any row: its name, axes, the robot's boxes, how each marker and
+    series is drawn (static; the same whatever the run does)."""
+    engine = str(summary["engine"])
     rec.send_recording_name(str(summary["run"]))
     rec.log(layout.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    color = (*engine_color(engine), params.robot_opacity)
+    for name, link in model.description.links().items():
+        rec.log(f"{layout.robot(engine)}/{name}", rr.Boxes3D(centers=[link.com], sizes=[link.size], colors=[color], fill_mode="solid"), static=True)
+    for name, (color, radius) in MARKERS.items():
+        rec.log(f"{layout.robot(engine)}/{name}", rr.Points3D.from_fields(colors=[color], radii=[radius]), static=True)
+    for quantity, columns in _series_groups(columns).items():
+        names = [engine] if len(columns) == 1 else [f"{engine} {c.removeprefix(quantity + '_')}" for c in columns]
+        rec.log(layout.series(quantity, engine), rr.SeriesLines(names=names, colors=shades(engine_color(engine), len(columns))), static=True)
+    rec.log(layout.PHASE, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for axis in layout.PHASE_AXES:
+        rec.log(f"{layout.phase_normalized(axis)}/{engine}/now", rr.Points3D.from_fields(colors=[(230, 30, 30)], radii=rr.Radius.ui_points(6.0)), static=True)
+
+
+def sampled_rows(ts: pd.DataFrame, summary: dict, params: RecordingParams) -> tuple[np.ndarray, np.ndarray]:
+    """The rows a recording keeps of a whole series: robot poses, markers and phase points; time series."""
+    dt = control_period(summary, ts)
+    return _every(len(ts), params.pose_period, dt), _every(len(ts), params.series_period, dt)
+
+
+def control_period(summary: dict, ts: pd.DataFrame) -> float:
+    """[s] between the series' rows: the run's control period (older runs did not record their rate)."""
+    if summary.get("control_rate"):
+        return 1.0 / float(summary["control_rate"])
+    t = ts["t"].to_numpy(dtype=float)
+    return float(np.median(np.diff(t))) if len(t) > 1 else float(summary.get("dt") or 0.001)
+
+
+def sample_step(period: float, dt: float) -> int:
+    """Every how many rows a recording keeps one, for a `period` between kept rows."""
+    return max(1, int(round(period / dt)))
+
+
+def log_rows(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, poses: np.ndarray, series: np.ndarray, model: BipedModel) -> None:
+    """The recording's rows of `ts` (any part of a run's series, in order): the robot posed, the
+    markers and phase points at `poses`, the time series at `series` (row positions in `ts`)."""
+    if len(poses):
+        _log_robot(rec, engine, ts, poses, model)
+        _log_markers(rec, engine, ts, poses)
+        _log_phase_points(rec, engine, ts, poses)
+    if len(series):
+        _log_series(rec, engine, ts, series)
+
+
+def log_whole_run(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, robot: BipedDescription, params: RecordingParams) -> None:
+    """What only the whole run gives: the ground's extent, the placed box, the CoM path, the phase
+    portraits and their scale, the touchdowns, contacts and swing times, the push and the fall."""
+    engine = str(summary["engine"])
     _log_world(rec, summary, ts, params)
     if len(ts):
-        t = ts["t"].to_numpy(dtype=float)
-        dt = float(np.median(np.diff(t))) if len(t) > 1 else float(summary.get("dt") or 0.001)
-        poses = _every(len(ts), params.pose_period, dt)
-        _log_robot(rec, engine, ts, poses, robot, params)
-        _log_markers(rec, engine, ts, poses)
-        _log_series(rec, engine, ts, _every(len(ts), params.series_period, dt))
+        poses = sampled_rows(ts, summary, params)[0]
+        rec.log(f"{layout.robot(engine)}/com_path", rr.LineStrips3D([_xyz(ts, "com_", poses)], colors=[(230, 30, 30)], radii=rr.Radius.ui_points(1.0)), static=True)
         _log_phase(rec, engine, ts, poses)
         _log_gait_events(rec, engine, ts)
         _log_push(rec, engine, ts, summary, robot, params)
@@ -89,7 +143,7 @@ def _log_run(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, robot: Bi
 
 def _every(rows: int, period: float, dt: float) -> np.ndarray:
     """Row indices one `period` apart, always including the last row (where a fall is)."""
-    idx = np.arange(0, rows, max(1, int(round(period / dt))))
+    idx = np.arange(0, rows, sample_step(period, dt))
     return idx if idx[-1] == rows - 1 else np.append(idx, rows - 1)
 
 
@@ -124,63 +178,61 @@ def _log_world(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, params:
         rec.send_columns(entity, indexes=[_at(placed_at)], columns=rr.Boxes3D.columns(centers=[center], half_sizes=[half_size]))
 
 
-def _box(center, size) -> rr.Boxes3D:
-    return rr.Boxes3D(centers=[center], sizes=[size], colors=[OBSTACLE_COLOR], fill_mode="solid")
-
-
-def _log_robot(
-    rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray, robot: BipedDescription, params: RecordingParams
-) -> None:
-    """Each link a box from the description, posed by Pinocchio's forward kinematics of the recorded
-    base pose and joint angles (the same model every engine loaded)."""
-    model = BipedModel(robot)
-    links = robot.links()
+def _log_robot(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray, model: BipedModel) -> None:
+    """Each link a box from the description (log_styles), posed by Pinocchio's forward kinematics of
+    the recorded base pose and joint angles (the same model every engine loaded)."""
+    links = model.description.links()
     poses = frame_poses(model, list(links), model.configurations(ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows]))
     translations, rotations = np.ascontiguousarray(poses[:, :, :3, 3]), poses[:, :, :3, :3]
-    color = (*engine_color(engine), params.robot_opacity)
     times = _time(ts, rows)
-    for j, (name, link) in enumerate(links.items()):
-        entity = f"{layout.robot(engine)}/{name}"
-        rec.log(entity, rr.Boxes3D(centers=[link.com], sizes=[link.size], colors=[color], fill_mode="solid"), static=True)
+    for j, name in enumerate(links):
         quaternions = Rotation.from_matrix(rotations[j]).as_quat()  # xyzw, as Rerun wants
-        rec.send_columns(entity, indexes=times, columns=rr.Transform3D.columns(translation=translations[j], quaternion=quaternions))
+        rec.send_columns(f"{layout.robot(engine)}/{name}", indexes=times, columns=rr.Transform3D.columns(translation=translations[j], quaternion=quaternions))
+
+
+MARKERS = {  # name -> colour, radius [m]
+    "com": ((230, 30, 30), 0.03),
+    "foot_target": ((240, 200, 0), 0.025),
+    "swing_foot": ((30, 180, 230), 0.025),
+    "swing_ref": ((140, 60, 200), 0.015),
+}
 
 
 def _log_markers(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
-    root, times = layout.robot(engine), _time(ts, rows)
     target = np.column_stack([ts[["target_x", "target_y"]].to_numpy(dtype=float)[rows], np.zeros(len(rows))])  # on the ground
-    markers = {
-        "com": (_xyz(ts, "com_", rows), (230, 30, 30), 0.03),
-        "foot_target": (target, (240, 200, 0), 0.025),
-        "swing_foot": (_xyz(ts, "swing_", rows), (30, 180, 230), 0.025),
-        "swing_ref": (_xyz(ts, "swing_ref_", rows), (140, 60, 200), 0.015),
-    }
-    for name, (positions, color, radius) in markers.items():
-        rec.log(f"{root}/{name}", rr.Points3D.from_fields(colors=[color], radii=[radius]), static=True)
-        rec.send_columns(f"{root}/{name}", indexes=times, columns=rr.Points3D.columns(positions=positions))
-    rec.log(f"{root}/com_path", rr.LineStrips3D([_xyz(ts, "com_", rows)], colors=[(230, 30, 30)], radii=rr.Radius.ui_points(1.0)), static=True)
+    positions = {"com": _xyz(ts, "com_", rows), "foot_target": target, "swing_foot": _xyz(ts, "swing_", rows), "swing_ref": _xyz(ts, "swing_ref_", rows)}
+    for name, points in positions.items():
+        rec.send_columns(f"{layout.robot(engine)}/{name}", indexes=_time(ts, rows), columns=rr.Points3D.columns(positions=points))
+
+
+def _series_groups(present: Iterable[str]) -> dict[str, tuple[str, ...]]:
+    """Time-series entity -> the columns it plots, of those in `present` (an older run's series may lack some)."""
+    groups = {**{quantity: columns for quantity, (columns, _) in layout.SCALAR_SERIES.items()}, layout.TORQUES: tuple(f"tau_{j}" for j in ACTUATED_JOINTS)}
+    return {quantity: columns for quantity, columns in groups.items() if set(columns) <= set(present)}
 
 
 def _log_series(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
-    times, color = _time(ts, rows), engine_color(engine)
-    groups = {**layout.SCALAR_SERIES, layout.TORQUES: (tuple(f"tau_{j}" for j in ACTUATED_JOINTS), "")}
-    for quantity, (columns, _) in groups.items():
-        if not set(columns) <= set(ts.columns):
-            continue
-        entity = layout.series(quantity, engine)
-        names = [engine] if len(columns) == 1 else [f"{engine} {c.removeprefix(quantity + '_')}" for c in columns]
-        rec.log(entity, rr.SeriesLines(names=names, colors=shades(color, len(columns))), static=True)
-        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=ts[list(columns)].to_numpy(dtype=float)[rows]))
+    times = _time(ts, rows)
+    for quantity, columns in _series_groups(ts.columns).items():
+        rec.send_columns(layout.series(quantity, engine), indexes=times, columns=rr.Scalars.columns(scalars=ts[list(columns)].to_numpy(dtype=float)[rows]))
+
+
+def _phase_points(ts: pd.DataFrame, rows: np.ndarray, axis: str) -> np.ndarray:
+    return np.column_stack([ts[[f"com_{axis}", f"com_v{axis}"]].to_numpy(dtype=float)[rows], np.zeros(len(rows))])
+
+
+def _log_phase_points(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
+    for axis in layout.PHASE_AXES:
+        rec.send_columns(f"{layout.phase_normalized(axis)}/{engine}/now", indexes=_time(ts, rows), columns=rr.Points3D.columns(positions=_phase_points(ts, rows, axis)))
 
 
 def _log_phase(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
     """CoM (position, velocity) per axis as a curve in the plane z = 0 of a 3D view: Rerun has no
     x-y plot, and its 2D views point y down. A static scale maps each portrait's range to about
     [-1, 1] so that millimetres against m/s stay visible; the values logged are the true ones."""
-    color, times = engine_color(engine), _time(ts, rows)
-    rec.log(layout.PHASE, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    color = engine_color(engine)
     for axis in layout.PHASE_AXES:
-        points = np.column_stack([ts[[f"com_{axis}", f"com_v{axis}"]].to_numpy(dtype=float)[rows], np.zeros(len(rows))])
+        points = _phase_points(ts, rows, axis)
         low, high = np.nanmin(points[:, :2], axis=0), np.nanmax(points[:, :2], axis=0)
         scale = 2.0 / np.maximum(high - low, 1e-9)
         rec.log(
@@ -188,10 +240,7 @@ def _log_phase(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.
             rr.Transform3D(translation=(*(-scale * (low + high) / 2), 0.0), scale=(*scale, 1.0)),
             static=True,
         )
-        entity = f"{layout.phase_normalized(axis)}/{engine}"
-        rec.log(f"{entity}/curve", rr.LineStrips3D([points], colors=[color], radii=rr.Radius.ui_points(1.0)), static=True)
-        rec.log(f"{entity}/now", rr.Points3D.from_fields(colors=[(230, 30, 30)], radii=rr.Radius.ui_points(6.0)), static=True)
-        rec.send_columns(f"{entity}/now", indexes=times, columns=rr.Points3D.columns(positions=points))
+        rec.log(f"{layout.phase_normalized(axis)}/{engine}/curve", rr.LineStrips3D([points], colors=[color], radii=rr.Radius.ui_points(1.0)), static=True)
 
 
 def _log_gait_events(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import platform
 import time
 from collections.abc import Callable, Iterator
@@ -102,15 +103,16 @@ def disturbances(config: RunConfig, model: BipedModel) -> list[Disturbance]:
     return found
 
 
-def simulate(config: RunConfig, progress: bool = True) -> RunResult:
-    """Run the closed loop for the scenario's duration or until the robot falls."""
+def simulate(config: RunConfig, progress: bool = True, watch: Callable[[TimeSeries], object] | None = None) -> RunResult:
+    """Run the closed loop for the scenario's duration or until the robot falls; `watch` is shown
+    the series so far every half simulated second (a live stream: scenarios.live)."""
     backend_class(config.engine)  # an engine that is not installed says so before the noise calibrates on it
     scenario, model = config.scenario, BipedModel(config.robot)
     hooks = disturbances(config, model)
     with standing_backend(config, model) as backend:
         controller = make_controller(model, config.resolved_controller())
         with tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False) as bar:
-            loop = closed_loop(config, backend, controller, hooks, bar.update)
+            loop = closed_loop(config, backend, controller, hooks, bar.update, watch)
         engine = {"version": backend.version(), "settings": backend.settings()}
     ts = loop.series.frame()
     swings = controller.gait.swing_durations
@@ -147,8 +149,18 @@ def run_summary(config: RunConfig, engine: dict[str, object], loop: Loop, sim_ti
         "wall_time": loop.wall_time,
         "engine_settings": engine["settings"],
         "versions": package_versions(),
-        "machine": f"{platform.machine()} {platform.system()} {platform.release()}, {_cpu_name()}",
+        **machine(),
         "params": config.params(),
+    }
+
+
+def machine() -> dict[str, object]:
+    """Where a run was timed: timings of two runs compare only on the same CPU model, core count and OS."""
+    return {
+        "machine": f"{platform.machine()} {platform.system()} {platform.release()}, {_cpu_name()}",
+        "cpu_model": _cpu_name(),
+        "cpu_cores": os.cpu_count(),
+        "os": f"{_os_name()} ({platform.system()} {platform.release()}, {platform.machine()})",
     }
 
 
@@ -160,11 +172,12 @@ class Loop:
 
 
 def closed_loop(
-    config: RunConfig, backend: Backend, controller: Controller, hooks: list[Disturbance], progress: Callable[[float], object]
+    config: RunConfig, backend: Backend, controller: Controller, hooks: list[Disturbance], progress: Callable[[float], object],
+    watch: Callable[[TimeSeries], object] | None = None,
 ) -> Loop:
     """The closed loop of one run: per control tick, state -> (the hooks' view of it) -> controller
     -> record -> hooks, then the torque held over the tick's engine steps, the hooks before each.
-    `progress` is told the simulated seconds every half second of them."""
+    `progress` is told the simulated seconds every half second of them, and `watch` shown the series."""
     fall, truth = config.resolved_controller().fall, None  # truth: a model of its own, built when a hook alters the state
     dt, substeps = config.dt, config.substeps
     n_ticks = int(round(config.scenario.duration / config.control_period))
@@ -195,6 +208,8 @@ def closed_loop(
         engine_s = 0.0 if out.fell else engine_steps(backend, out.tau, range(step, step + substeps), hooks, clock)
         if k % report_every == report_every - 1:
             progress(report_every * substeps * dt)
+            if watch is not None:
+                watch(series)
         tick_end = clock()
         series.timing(1e6 * controller_s, 1e6 * engine_s, 1e6 * (tick_end - tick_start - controller_s - engine_s))
         tick_start = tick_end
@@ -246,6 +261,13 @@ def failed_summary(config: RunConfig, error: BaseException) -> dict[str, object]
         "versions": package_versions(),
         "params": config.params(),
     }
+
+
+def _os_name() -> str:
+    try:
+        return platform.freedesktop_os_release().get("PRETTY_NAME", platform.system())
+    except OSError:
+        return platform.system()
 
 
 def _cpu_name() -> str:

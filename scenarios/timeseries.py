@@ -92,6 +92,11 @@ class TimeSeries:
         """Where the wall time of the row just recorded went."""
         self._data[self.rows - 1, TIMING] = controller_us, engine_step_us, overhead_us
 
+    def recorded_since(self, start: int) -> pd.DataFrame:
+        """The rows recorded from row `start` on, while the run goes on: a view of the loop's memory,
+        to read before the loop goes on (stance and contacts as their codes)."""
+        return pd.DataFrame(self._data[start : self.rows], columns=list(COLUMNS), copy=False)
+
     def frame(self) -> pd.DataFrame:
         """The rows recorded as a table, called once the run has ended: over the same memory when
         the run used all of it (copying a 300 s run took half a second), a copy when it ended early,

@@ -160,12 +160,12 @@ def test_mujoco_log_goes_into_the_run_folder(tmp_path, monkeypatch):
 
     real = execute.simulate
 
-    def warn_then_simulate(config, progress=True):  # MuJoCo logs a warning for a NaN position
+    def warn_then_simulate(config, progress=True, watch=None):  # MuJoCo logs a warning for a NaN position
         model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
         data = mujoco.MjData(model)
         data.qpos[0] = float("nan")
         mujoco.mj_step(model, data)
-        return real(config, progress)
+        return real(config, progress, watch)
 
     monkeypatch.setattr(execute, "simulate", warn_then_simulate)
     monkeypatch.chdir(tmp_path)

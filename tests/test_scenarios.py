@@ -159,10 +159,10 @@ def test_recovery_is_judged_on_the_push_windows():
 def test_matrix_keeps_going_past_a_run_that_raises(tmp_path, monkeypatch):
     real = runner.simulate
 
-    def explode_on_push(config, progress=True):
+    def explode_on_push(config, progress=True, watch=None):
         if config.scenario.name == "push":
             raise RuntimeError("boom")
-        return real(config, progress)
+        return real(config, progress, watch)
 
     monkeypatch.setattr("scenarios.execute.simulate", explode_on_push)
     configs = [short("flat", duration=0.5), short("push", duration=0.5, push=Push(time=0.1))]
