@@ -38,14 +38,15 @@ test: $(STAMP)
 # Every engine x scenario at the paper's durations; flat and swing_high again with the previous
 # defaults (the report's paper section shows both); the controller comparison (TSID against the
 # compiled and the Python WBOS tick: 30 s flat, and the push); the cross-engine validation; the
-# report. A run that failed makes the exit status non-zero, after the report has said so.
+# report, checked in headless Chromium (screenshots in OUT/report/screenshots/). A run that failed
+# makes the exit status non-zero, after the report has said so.
 bench: $(STAMP)
 	status=0; $(BIN)/wbos-bench run --engine $(ENGINES) --scenario all --seed 0 --out $(OUT) || status=$$?; \
-	for scenario in flat swing_high; do $(BIN)/wbos-bench run --engine $(ENGINES) --scenario $$scenario --seed 0 --out $(OUT) $(PREVIOUS) || status=$$?; done; \
+	$(BIN)/wbos-bench run --engine $(ENGINES) --scenario flat,swing_high --seed 0 --out $(OUT) $(PREVIOUS) || status=$$?; \
 	$(BIN)/wbos-bench run --engine $(ENGINES) --scenario flat --duration 30 --controller all --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench run --engine $(ENGINES) --scenario flat --duration 30 --set controller.kernel=python --seed 0 --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench run --engine $(ENGINES) --scenario push --controller tsid --seed 0 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench validate --engine $(ENGINES) --out $(OUT) && $(BIN)/wbos-bench report --out $(OUT) && exit $$status
+	$(BIN)/wbos-bench validate --engine $(ENGINES) --out $(OUT) && $(BIN)/wbos-bench report --check --out $(OUT) && exit $$status
 
 # Where a tick's time goes, per engine in a process of its own: the engine stepping alone (a recorded
 # torque sequence replayed), the bare loop (reads, compiled tick, steps: the least a Python loop
@@ -78,7 +79,7 @@ sweep: $(STAMP)
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one
 # file with every engine overlaid (out/compare/).
 view: $(STAMP)
-	$(BIN)/python -m commands.record --compare $(OUT)
+	$(BIN)/wbos-bench record --compare $(OUT)
 	$(BIN)/rerun $(OUT)/runs/*/recording.rrd $(OUT)/compare/*.rrd
 
 clean:

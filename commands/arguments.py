@@ -7,7 +7,7 @@ from pathlib import Path
 
 from backends import ENGINES
 from core_controller.controller import LAWS
-from scenarios.definitions import SCENARIO_OWNED
+from scenarios.definitions import SCENARIO_OWNED, SCENARIOS
 from scenarios.files import clean_stale
 from scenarios.limits import SEED_MAX
 from scenarios.results import check_writable, read_results, rebuild_results
@@ -64,6 +64,15 @@ def engines(text: str) -> str:
     if unknown or not names:
         raise argparse.ArgumentTypeError(f"unknown engine {', '.join(map(repr, unknown)) or repr(text)}: one or more of {', '.join(sorted(ENGINES))}, or all")
     return ",".join(names)
+
+
+def scenarios(text: str) -> list[str]:
+    """Scenarios: one (flat), a list (flat,push) or all, in the order given, without repeats."""
+    names = list(SCENARIOS) if text.strip() == "all" else list(dict.fromkeys(part.strip() for part in text.split(",")))
+    unknown = [name for name in names if name not in SCENARIOS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown scenario {', '.join(map(repr, unknown)) or repr(text)}: one or more of {', '.join(SCENARIOS)}, or all")
+    return names
 
 
 def laws(text: str) -> list[str]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import signal
@@ -12,22 +13,27 @@ import time
 from importlib import metadata
 from pathlib import Path
 
+import rerun as rr
+
 from backends import ENGINES, EngineUnavailable, resolve_engines
 from core_controller.controller import ControllerParams
 from core_controller.kernels import ControllerUnavailable, require_controller
 from core_controller.robot import BipedDescription
 from experiments.matrix import run_matrix
+from reports.browser import BrowserUnavailable
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Scenario, get_scenario
 from scenarios.engine_settings import PREFIX, SETTINGS, engine_settings
 from scenarios.execute import execute
 from scenarios.files import write_table
+from scenarios import live
 from scenarios.limits import LIMITS, check_run
 from scenarios.parameters import describe, override
 from scenarios.results import OutputNotWritable, append_results, check_writable, complete_summary
 from scenarios.timeseries import TIMING_COLUMNS
 
-from . import arguments, sweep_cli
+from . import arguments, record, sweep_cli
+from .live_cli import live_target
 
 
 def _version() -> str:
@@ -47,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run a scenario on an engine", formatter_class=_Help)
     run.add_argument("--engine", required=True, type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
-    run.add_argument("--scenario", required=True, choices=[*SCENARIOS, "all"], help="a scenario, or all of them")
+    run.add_argument("--scenario", required=True, type=arguments.scenarios, metavar="SCENARIOS", help="a scenario, a list (flat,push) or all")
     run.add_argument("--controller", type=arguments.laws, metavar="LAWS",
                      help="control laws, one run per law: wbos, tsid, a list (wbos,tsid) or all (none: controller.law, wbos unless set)")
     run.add_argument("--duration", type=arguments.positive_float, help="simulated seconds (none: the scenario's)")
@@ -59,17 +65,31 @@ def build_parser() -> argparse.ArgumentParser:
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
         help="override a parameter (repeatable): a scenario key (push.force=3000, obstacle.height=0.05), "
         "controller.KEY, robot.KEY or engine.KEY (an engine's own setting); `wbos-bench scenarios` lists them. A disturbance's "
-        "key turns it on in a scenario without it; with --scenario all it sets it only in the scenarios that have it, and with "
+        "key turns it on in a scenario without it; with several scenarios it sets it only in the scenarios that have it, and with "
         "several engines an engine.KEY sets it only in the engines that have it",
     )
     run.add_argument("--workers", type=arguments.positive_int, help="parallel runs (none: one per core)")
     run.add_argument("--resume", action="store_true", help="skip runs whose folders are complete with the same parameters, "
                      "and add the rows of complete folders that have none (rebuilding an unreadable results table)")
     run.add_argument("--no-progress", action="store_true", help="no progress bars")
+    live.add_arguments(run.add_argument_group("live view", "stream each run to Rerun while it runs (Rerun's own flags); "
+                                              "with none of them nothing is streamed or spawned"))
     commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, range, meaning", formatter_class=_Help)
     report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md", formatter_class=_Help)
     report.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     report.add_argument("folder", type=arguments.out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)")
+    report.add_argument("--check", action="store_true", help="then open it in headless Chromium: exit status 1 on a script or console error, "
+                        "a failed request, a figure not decoded, a table without rows, a dead file link or an overflowing box; "
+                        "full-page screenshots into DIR/report/screenshots/")
+    record.add_arguments(commands.add_parser("record", help=record.HELP, formatter_class=_Help))
+    compare = commands.add_parser(
+        "compare", help="what changed between two results folders: per figure the old value, the new one, the change, flagged beyond its noise",
+        formatter_class=_Help,
+    )
+    compare.add_argument("old", type=arguments.out_folder, metavar="OLD", help="the results folder before")
+    compare.add_argument("new", type=arguments.out_folder, metavar="NEW", help="the results folder after")
+    compare.add_argument("--out", type=arguments.out_folder, help="where index.html and comparison.md go (none: NEW/comparison)")
+    compare.add_argument("--fail-on-change", action="store_true", help="exit status 1 when a change beyond its threshold is found")
     sweep_cli.register(commands, _Help)
     speed = commands.add_parser(
         "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel and the TSID law",
@@ -107,6 +127,7 @@ FIGURES = (
     *((f"{column}_{stat}", "{:.1f} us") for column in TIMING_COLUMNS for stat in ("median", "p99")),
     ("real_time_factor", "{:.2f}"),
     ("wall_time", "{:.1f} s"), ("recording_seconds", "{:.2f} s"), ("recording_share", "{:.1%} of the run's wall time"),
+    ("live_seconds", "{:.2f} s"), ("live_share", "{:.1%} of the run's wall time"),
 )
 
 
@@ -121,7 +142,7 @@ DISTURBANCES = ("push", "obstacle", "noise")
 
 
 def scenario_assignments(scenario: Scenario, assignments: dict[str, str], every_scenario: bool) -> dict[str, str]:
-    """The --set scenario keys for one scenario. In a matrix of every scenario a disturbance's key
+    """The --set scenario keys for one scenario. In a matrix of several scenarios a disturbance's key
     is for the scenarios that have that disturbance; it turns it on in none of the others."""
     if not every_scenario:
         return assignments
@@ -138,13 +159,13 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
     for each in controllers:
         require_controller(each)
     robot = override(BipedDescription(), groups["robot"])
-    names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
+    names = args.scenario
     engines = resolve_engines(args.engine, skip_missing=False)  # a run of a missing engine is a failed row
     settings = {e: engine_settings(e, groups["engine"], every_engine=len(engines) > 1) for e in engines}
     configs = []
     for name in names:
         base = get_scenario(name)
-        scenario = override(base, scenario_assignments(base, groups["scenario"], args.scenario == "all"))
+        scenario = override(base, scenario_assignments(base, groups["scenario"], len(names) > 1))
         if args.duration is not None:
             scenario = dataclasses.replace(scenario, duration=args.duration)
         configs += [
@@ -164,15 +185,20 @@ def command_run(args: argparse.Namespace) -> int:
         if done:
             print(f"resuming: {len(done)} complete run(s) kept: {', '.join(c.name for c in done)}")
         configs = [c for c in configs if c not in done]
-    started = time.perf_counter()
-    if len(configs) == 1:
-        summaries = [execute(configs[0], args.out, progress=not args.no_progress)]
-        append_results(args.out, summaries)
-    else:
-        summaries = run_matrix(configs, args.out, args.workers, progress=not args.no_progress) if configs else []
-    for summary in summaries:
-        print_summary(summary)
-    print(f"{len(summaries)} run(s) in {time.perf_counter() - started:.1f} s wall; results in {args.out / 'results.csv'}")
+    with contextlib.redirect_stdout(sys.stderr) if args.stdout else contextlib.nullcontext():  # stdout carries the stream
+        target, server = live_target(args, len(configs))
+        workers = 1 if target is not None and (target.stdout or target.save) else args.workers  # one writer: this process
+        started = time.perf_counter()
+        if len(configs) == 1:
+            summaries = [execute(configs[0], args.out, progress=not args.no_progress, live=target)]
+            append_results(args.out, summaries)
+        else:
+            summaries = run_matrix(configs, args.out, workers, progress=not args.no_progress, live=target) if configs else []
+        for summary in summaries:
+            print_summary(summary)
+        print(f"{len(summaries)} run(s) in {time.perf_counter() - started:.1f} s wall; results in {args.out / 'results.csv'}")
+        if server is not None:
+            rr.script_teardown(args)  # serves until Ctrl-C, as Rerun's scripts do
     return 0 if all(s["status"] == "ok" for s in summaries) else 1
 
 
@@ -203,8 +229,32 @@ def command_scenarios(args: argparse.Namespace) -> int:
 def command_report(args: argparse.Namespace) -> int:
     from reports.report import build_report
 
-    build_report(args.folder or args.out)  # prints both paths and its build time; ValueError if DIR is not a folder
-    return 0
+    paths = build_report(args.folder or args.out)  # prints both paths and its build time; ValueError if DIR is not a folder
+    return browser_check(paths["html"]) if args.check else 0
+
+
+def browser_check(page: Path) -> int:
+    """The page as a reader's browser shows it: 1 if anything is wrong, with what; its screenshots beside it."""
+    from reports.browser import check_page
+
+    check = check_page(page, page.parent / "screenshots")
+    for problem in check.problems:
+        print(f"{page}: {problem}", file=sys.stderr)
+    print(f"{page} in headless Chromium: {len(check.problems)} problem(s); {check.images} figure(s), {check.tables} table(s), "
+          f"{check.file_links} link(s) to files; screenshots {', '.join(map(str, check.screenshots))}")
+    return 1 if check.problems else 0
+
+
+def command_compare(args: argparse.Namespace) -> int:
+    from reports.compare import compare, summary_text, write_comparison
+
+    target = args.out or args.new / "comparison"
+    check_writable(target)
+    result = compare(args.old, args.new)  # ValueError if either is not a results folder
+    paths = write_comparison(result, target)
+    print(summary_text(result))
+    print(f"comparison: {paths['html']} and {paths['markdown']}")
+    return 1 if args.fail_on_change and result.flagged else 0
 
 
 def command_speed(args: argparse.Namespace) -> int:
@@ -249,8 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()  # only it may set handlers
     previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None  # the same orderly stop as Ctrl-C
     try:
-        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed}[args.command](args)
-    except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable) as error:
+        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed,
+                "record": record.command_record, "compare": command_compare}[args.command](args)
+    except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable, BrowserUnavailable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as interrupt:

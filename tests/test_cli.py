@@ -46,7 +46,9 @@ def test_run_writes_summary_timeseries_and_results(tmp_path, capsys):
         (["--engine", "ode", "--scenario", "flat"], "unknown engine 'ode'"),
         (["--engine", "mujoco,ode", "--scenario", "flat"], "unknown engine 'ode'"),
         (["--engine", "mujoco,", "--scenario", "flat"], "unknown engine ''"),
-        (["--engine", "mujoco", "--scenario", "moon"], "invalid choice: 'moon'"),
+        (["--engine", "mujoco", "--scenario", "moon"], "unknown scenario 'moon'"),
+        (["--engine", "mujoco", "--scenario", "flat,moon"], "unknown scenario 'moon'"),
+        (["--engine", "mujoco", "--scenario", "flat,"], "unknown scenario ''"),
         (["--engine", "mujoco", "--scenario", "flat", "--duration", "-5"], "must be > 0"),
         (["--engine", "mujoco", "--scenario", "flat", "--dt", "zero"], "not a number"),
         (["--engine", "mujoco", "--scenario", "flat", "--seed", "-1"], "must be >= 0"),
@@ -108,13 +110,31 @@ def test_python_dash_m_commands_is_the_same_command(tmp_path):
         [sys.executable, "-m", "commands", "run", "--engine", "mujoco", "--scenario", "nowhere"],
         capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1],
     )
-    assert result.returncode == 2 and "invalid choice" in result.stderr
+    assert result.returncode == 2 and "unknown scenario 'nowhere'" in result.stderr
 
 
 def test_a_list_of_engines_runs_those_engines_only(tmp_path, capsys):
     out = tmp_path / "out"
     assert run(tmp_path, "--engine", "pybullet, mujoco,pybullet", "--scenario", "flat", "--duration", "0.2", "--workers", "1", "--out", str(out)) == 0
     assert sorted(pd.read_parquet(out / "results.parquet")["engine"]) == ["mujoco", "pybullet"]
+
+
+def test_a_list_of_scenarios_runs_those_scenarios_only_and_a_disturbance_key_where_it_applies(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "slippery, flat,slippery", "--duration", "0.2", "--set", "push.force=10",
+               "--workers", "1", "--out", str(out)) == 0
+    table = pd.read_parquet(out / "results.parquet")
+    assert sorted(table["scenario"]) == ["flat", "slippery"]
+    assert not any("push" in name for name in table["run"])  # neither has a push: the key turns none on
+
+
+def test_record_overlays_a_folder_and_refuses_what_is_not_one(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert run(tmp_path, "--engine", "mujoco,pybullet", "--scenario", "flat", "--duration", "0.2", "--workers", "1", "--out", str(out)) == 0
+    assert main(["record", "--compare", str(out)]) == 0
+    assert (out / "compare" / "flat.rrd").is_file()
+    assert main(["record", "--compare", str(tmp_path / "nowhere")]) == 2
+    assert "no results folder" in capsys.readouterr().err
 
 
 def test_all_engines_keep_going_past_a_missing_engine_package(tmp_path, capsys, monkeypatch):

@@ -1,0 +1,146 @@
+"""Runs streamed live with Rerun's own flags: to a headless Rerun server that saves what it
+receives, from the worker processes of a matrix; what arrives is what each run's recording.rrd
+holds, and streaming changes nothing of the run."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import rerun_cli
+
+from commands.cli import main
+from scenarios import live
+from scenarios.config import RunConfig
+from scenarios.definitions import Push, get_scenario
+from scenarios.runner import simulate
+from scenarios.timeseries import TIMING_COLUMNS
+
+from .recording_contents import contents, recording_ids
+
+RERUN = Path(rerun_cli.__file__).parent / "rerun"
+PUSH = ["--set", "push.time=1", "--set", "push.recovery_window=1.5", "--set", "push.baseline_window=0.5"]
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class RerunServer:
+    """A headless Rerun gRPC server on this machine's loopback that saves what it receives to `file`,
+    complete once stopped."""
+
+    def __init__(self, file: Path):
+        port, self.file = free_port(), file
+        self.url = f"rerun+http://127.0.0.1:{port}/proxy"
+        self.process = subprocess.Popen([str(RERUN), "--bind", "127.0.0.1", "--port", str(port), "--save", str(file)],
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", port)) == 0:
+                    return
+            time.sleep(0.1)
+        self.stop()
+        pytest.fail("the Rerun server did not listen within 20 s")
+
+    def stop(self) -> Path:
+        if self.process.poll() is None:
+            self.process.terminate()
+            self.process.wait(timeout=20)
+        return self.file
+
+
+@pytest.fixture
+def server(tmp_path: Path):
+    running = RerunServer(tmp_path / "received.rrd")
+    try:
+        yield running
+    finally:
+        running.stop()
+
+
+def test_a_matrix_streams_each_run_as_its_recording_file_holds_it(server, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    args = ["run", "--no-progress", "--engine", "mujoco,pybullet", "--scenario", "push", "--duration", "2.5", *PUSH,
+            "--workers", "2", "--out", str(out), "--connect", "--url", server.url]
+    assert main(args) == 0
+    assert "live_share" in capsys.readouterr().out  # the cost, printed as the recording's share is
+    received = server.stop()
+    folders = sorted((out / "runs").iterdir())
+    assert len(folders) == 2
+    summaries = [json.loads((f / "summary.json").read_text()) for f in folders]
+    assert all(s["live_seconds"] > 0 and 0 < s["live_share"] for s in summaries)
+    # each engine one recording of its own, named as its file, of the scenario's application
+    assert sorted(recording_ids(received)) == sorted(f.name for f in folders)
+    for folder in folders:
+        assert contents(received, folder.name) == contents(folder / "recording.rrd")
+
+
+def test_streaming_changes_nothing_of_the_run(server, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "push", "--duration", "2.5", *PUSH,
+                 "--out", str(out), "--connect", "--url", server.url]) == 0
+    scenario = dataclasses.replace(get_scenario("push"), duration=2.5, push=Push(time=1.0, recovery_window=1.5, baseline_window=0.5))
+    quiet = simulate(RunConfig("mujoco", scenario), progress=False)
+    [folder] = (out / "runs").iterdir()
+    streamed = pd.read_parquet(folder / "timeseries.parquet")
+    pd.testing.assert_frame_equal(streamed.drop(columns=list(TIMING_COLUMNS)), quiet.timeseries.drop(columns=list(TIMING_COLUMNS)), check_exact=True)
+    summary = json.loads((folder / "summary.json").read_text())
+    for key in ("steps", "swing_time_mean", "com_z_band", "push_impulse_applied", "recovered", "slip_distance"):
+        assert summary[key] == quiet.summary[key], key
+
+
+def test_save_and_stdout_stream_the_run_from_this_process(tmp_path: Path) -> None:
+    saved = tmp_path / "live.rrd"
+    out = tmp_path / "out"
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(out), "--save", str(saved)]) == 0
+    [folder] = (out / "runs").iterdir()
+    assert contents(saved, folder.name) == contents(folder / "recording.rrd")
+    piped = tmp_path / "stdout.rrd"
+    with open(piped, "wb") as stdout:  # PyBullet prints a banner on import: it must not land in the stream
+        done = subprocess.run([*_command(), "run", "--no-progress", "--engine", "pybullet", "--scenario", "flat", "--duration", "1.2",
+                               "--out", str(tmp_path / "piped"), "--stdout"], stdout=stdout, stderr=subprocess.PIPE, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "pybullet__flat__duration=1.2: ok" in done.stderr  # the command's own output goes to stderr
+    [folder] = (tmp_path / "piped" / "runs").iterdir()
+    assert contents(piped, folder.name) == contents(folder / "recording.rrd")
+
+
+def _command() -> list[str]:
+    return [sys.executable, "-m", "commands"]
+
+
+def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypatch) -> None:
+    def refuse(*args, **kwargs):
+        raise AssertionError("a stream was set up")
+
+    monkeypatch.setattr(live.rr, "script_setup", refuse)
+    monkeypatch.setattr(live.rr, "spawn", refuse)
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--out", str(tmp_path)]) == 0
+    summary = json.loads(next((tmp_path / "runs").glob("*/summary.json")).read_text())
+    assert "live_seconds" not in summary
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--url", "rerun+http://127.0.0.1:9/proxy"], "--url URL is where --connect streams"),
+        (["--connect", "--save", "x.rrd"], "stream to one place: --connect, --save"),
+        (["--save", "x.rrd", "--seed", "0,1"], "--save PATH holds one run's stream and 2 runs"),
+    ],
+)
+def test_flags_that_cannot_be_honoured_are_refused_before_any_run(tmp_path: Path, capsys, flags: list[str], message: str) -> None:
+    out = tmp_path / "out"
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--out", str(out), *flags]) == 2
+    assert message in capsys.readouterr().err
+    assert not (out / "runs").exists()
