@@ -29,7 +29,7 @@ def execute(config: RunConfig, out: Path, progress: bool, live: LiveTarget | Non
     try:
         with engine_log(config.engine, log):
             try:
-                backend_class(config.engine)  # imported (and any banner it prints) before a stream to stdout starts
+                backend_class(config.engine)
                 stream = LiveRecording(config, live) if live is not None else None
                 result = simulate(config, progress=progress, watch=stream.update if stream else None)
                 summary, timeseries = result.summary, result.timeseries

@@ -107,7 +107,7 @@ def test_save_and_stdout_stream_the_run_from_this_process(tmp_path: Path) -> Non
     [folder] = (out / "runs").iterdir()
     assert contents(saved, folder.name) == contents(folder / "recording.rrd")
     piped = tmp_path / "stdout.rrd"
-    with open(piped, "wb") as stdout:  # PyBullet prints a banner on import: it must not land in the stream
+    with open(piped, "wb") as stdout:  # nothing but the stream on stdout: the command's and the engine's output go to stderr
         done = subprocess.run([*_command(), "run", "--no-progress", "--engine", "pybullet", "--scenario", "flat", "--duration", "1.2",
                                "--out", str(tmp_path / "piped"), "--stdout"], stdout=stdout, stderr=subprocess.PIPE, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
