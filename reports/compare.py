@@ -31,6 +31,7 @@ from scenarios.files import write_text
 from scenarios.timeseries import TIMING_COLUMNS
 
 from . import envelope
+from .paper import number
 from .document import Block, Bullets, Heading, Paragraph, Table, to_html, to_markdown
 from .folder import ResultsFolder, load
 from .report import NA, fmt
@@ -64,12 +65,13 @@ class Change:
         old, new = _number(self.old), _number(self.new)
         if old is None or new is None:
             return "" if _same(self.old, self.new) else f"{fmt(self.old)} -> {fmt(self.new)}"
-        relative = f" ({(new - old) / abs(old):+.1%})" if old != 0 and new != old else ""
+        relative = f" ({(new - old) / abs(old):+.2%})" if old != 0 and new != old else ""
         return f"{new - old:+.4g}{relative}"
 
     @property
     def run(self) -> str:
-        return self.old_run if self.old_run == self.new_run else f"{self.old_run} -> {self.new_run}"
+        """The old run's name (`matched_table` gives the new one where it differs)."""
+        return self.old_run
 
 
 @dataclass
@@ -92,13 +94,7 @@ class Comparison:
 
 
 def _number(value: object) -> float | None:
-    if isinstance(value, (bool, np.bool_)) or value is None:
-        return None
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return None
-    return None if math.isnan(number) else number
+    return number({"value": value}, "value")
 
 
 def _missing(value: object) -> bool:
@@ -329,11 +325,13 @@ def blocks(result: Comparison) -> list[Block]:
     ]
     found.append(Table(_change_table(flagged, False), "Flagged: old, new, change (new - old) and the threshold it exceeded")
                  if flagged else Paragraph("None: every figure is within its threshold."))
+    renamed = [(str(a.get("run")), str(b.get("run"))) for a, b in result.pairs if a.get("run") != b.get("run")]
+    if renamed:
+        found += [Heading("Runs matched under another name"),
+                  Table(pd.DataFrame(renamed, columns=["old run", "new run"]), "The runs above are named as in the old folder")]
     if result.parameters:
-        table = pd.DataFrame(
-            [{"run": r if r == s else f"{r} -> {s}", "parameter": k, "old": fmt(x, "{}"), "new": fmt(y, "{}")} for r, s, k, x, y in result.parameters],
-            columns=["run", "parameter", "old", "new"],
-        )
+        table = pd.DataFrame([{"run": r, "parameter": k, "old": fmt(x, "{}"), "new": fmt(y, "{}")} for r, _, k, x, y in result.parameters],
+                             columns=["run", "parameter", "old", "new"])
         found += [Heading("Parameters that differ"), Table(table, "Matched runs whose parameters are not the same")]
     if result.only_old or result.only_new:
         found += [Heading("In one folder only")]
@@ -363,7 +361,8 @@ def summary_text(result: Comparison) -> str:
     if result.flagged:
         lines.append(_change_table(result.flagged, False).to_string(index=False))
     lines += [f"only in {result.old}: {r}" for r in result.only_old] + [f"only in {result.new}: {r}" for r in result.only_new]
-    lines += [f"parameter {k} of {r if r == s else r + ' -> ' + s}: {fmt(x, '{}')} -> {fmt(y, '{}')}" for r, s, k, x, y in result.parameters]
+    lines += [f"{r}: matched with {s}" for r, s in dict.fromkeys((r, s) for r, s, *_ in result.parameters) if r != s]
+    lines += [f"{r}: parameter {k} {fmt(x, '{}')} -> {fmt(y, '{}')}" for r, _, k, x, y in result.parameters]
     return "\n".join(lines)
 
 

@@ -183,7 +183,8 @@ def environment_blocks(folder: ResultsFolder) -> list[Block]:
     engine_table = pd.DataFrame(
         [{"engine": e, "version and settings": _distinct(v)} for e, v in engines.items() if v], columns=["engine", "version and settings"]
     )
-    machines = {n: r.get("machine") for n, r in rows.items() if isinstance(r.get("machine"), str)}
+    machines = {n: r["machine"] + (f", {r['cpu_cores']:.0f} cores, {r['os']}" if paper.number(r, "cpu_cores") and isinstance(r.get("os"), str) else "")
+                for n, r in rows.items() if isinstance(r.get("machine"), str)}
     return [
         Heading("Versions and machine"),
         Table(versions, "Packages, as each run recorded them"),

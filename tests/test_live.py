@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -20,6 +22,7 @@ from commands.cli import main
 from scenarios import live
 from scenarios.config import RunConfig
 from scenarios.definitions import Push, get_scenario
+from scenarios.files import process_alive
 from scenarios.runner import simulate
 from scenarios.timeseries import TIMING_COLUMNS
 
@@ -118,6 +121,40 @@ def test_save_and_stdout_stream_the_run_from_this_process(tmp_path: Path) -> Non
 
 def _command() -> list[str]:
     return [sys.executable, "-m", "commands"]
+
+
+FAKE_VIEWER = """#!/bin/sh
+case "$*" in *--version*) exec {rerun} "$@";; esac
+echo "$*" >> {log}
+echo $$ > {pid}
+exec {rerun} --bind 127.0.0.1 --port {port} --save {file}
+"""
+
+
+def test_spawn_opens_one_viewer_that_every_run_streams_to(tmp_path: Path, monkeypatch) -> None:
+    """The viewer spawned is a stand-in on PATH (this machine has no display): Rerun's own server,
+    saving what it receives, on the port a spawned viewer listens on."""
+    port, received = 9876, tmp_path / "spawned.rrd"  # Rerun's default, where runs connect after a spawn
+    with socket.socket() as probe:
+        assert probe.connect_ex(("127.0.0.1", port)) != 0, f"port {port} is taken: a viewer already runs here"
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "rerun").write_text(FAKE_VIEWER.format(rerun=RERUN, log=tmp_path / "spawns", pid=tmp_path / "pid", port=port, file=received))
+    (bin_dir / "rerun").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
+    out = tmp_path / "out"
+    try:
+        assert main(["run", "--no-progress", "--engine", "mujoco,pybullet", "--scenario", "flat", "--duration", "1.2", "--workers", "2",
+                     "--out", str(out), "--spawn"]) == 0
+    finally:
+        pid = int((tmp_path / "pid").read_text())
+        os.kill(pid, signal.SIGTERM)
+        deadline = time.monotonic() + 20
+        while process_alive(pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+    assert len((tmp_path / "spawns").read_text().splitlines()) == 1  # one viewer, whichever process ran a run
+    for folder in (out / "runs").iterdir():
+        assert contents(received, folder.name) == contents(folder / "recording.rrd")
 
 
 def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypatch) -> None:
