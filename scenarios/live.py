@@ -71,7 +71,7 @@ class LiveRecording:
     rows wait for the next batch until streaming has taken at most `share` of the time: the
     viewer is brought up to date about once a second, not every half simulated second."""
 
-    def __init__(self, config: RunConfig, target: LiveTarget, params: RecordingParams = RecordingParams(), share: float = 0.1):
+    def __init__(self, config: RunConfig, target: LiveTarget, params: RecordingParams = RecordingParams(), share: float = 0.05):
         start = time.perf_counter()
         self.engine, self.params, self.model, self.share = config.engine, params, BipedModel(config.robot), share
         self.rec = rr.script_setup(

@@ -42,10 +42,11 @@ class RerunServer:
     """A headless Rerun gRPC server on this machine's loopback that saves what it receives to `file`,
     complete once stopped."""
 
-    def __init__(self, file: Path):
+    def __init__(self, file: Path, upstream: str | None = None):
+        """`upstream`: a server to take the stream from, as a viewer connecting to it does."""
         port, self.file = free_port(), file
         self.url = f"rerun+http://127.0.0.1:{port}/proxy"
-        self.process = subprocess.Popen([str(RERUN), "--bind", "127.0.0.1", "--port", str(port), "--save", str(file)],
+        self.process = subprocess.Popen([str(RERUN), *([upstream] if upstream else []), "--bind", "127.0.0.1", "--port", str(port), "--save", str(file)],
                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
@@ -155,6 +156,35 @@ def test_spawn_opens_one_viewer_that_every_run_streams_to(tmp_path: Path, monkey
     assert len((tmp_path / "spawns").read_text().splitlines()) == 1  # one viewer, whichever process ran a run
     for folder in (out / "runs").iterdir():
         assert contents(received, folder.name) == contents(folder / "recording.rrd")
+
+
+def test_serve_holds_the_runs_for_a_viewer_that_connects_later(tmp_path: Path) -> None:
+    port = 9876  # where --serve serves, Rerun's default
+    with socket.socket() as probe:
+        assert probe.connect_ex(("127.0.0.1", port)) != 0, f"port {port} is taken: a server already runs here"
+    out, log = tmp_path / "out", tmp_path / "serve.log"
+    with open(log, "w") as output:
+        serving = subprocess.Popen([*_command(), "run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2",
+                                    "--out", str(out), "--serve", "--headless"], stdout=output, stderr=subprocess.STDOUT)
+    viewer = None
+    try:
+        deadline = time.monotonic() + 120
+        while "run(s) in" not in log.read_text() and time.monotonic() < deadline and serving.poll() is None:
+            time.sleep(0.2)
+        assert "run(s) in" in log.read_text(), log.read_text()  # the run ended; the command goes on serving
+        assert serving.poll() is None
+        viewer = RerunServer(tmp_path / "late.rrd", upstream=f"rerun+http://127.0.0.1:{port}/proxy")
+        [folder] = (out / "runs").iterdir()
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not (viewer.file.exists() and viewer.file.stat().st_size > (folder / "recording.rrd").stat().st_size / 2):
+            time.sleep(0.2)
+        time.sleep(1.0)
+        assert contents(viewer.stop(), folder.name) == contents(folder / "recording.rrd")
+    finally:
+        if viewer is not None:
+            viewer.stop()
+        serving.terminate()  # as Ctrl-C: the server stops, the command ends
+        assert serving.wait(timeout=30) == 0
 
 
 def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypatch) -> None:
