@@ -31,7 +31,8 @@ def live_target(args: argparse.Namespace, runs: int) -> tuple[LiveTarget | None,
         print(f"streaming the runs to a gRPC server at {url} (connect a viewer: rerun {url})", file=sys.stderr)
         return LiveTarget(connect=True, url=url), server
     if sink == "spawn":
-        rr.spawn(connect=False, recording=rr.RecordingStream("wbos-bench"))  # once: each run's stream then finds it listening
+        # Once, here: each run's stream then finds it listening (spawn asks for an enabled stream, though it connects none).
+        rr.spawn(connect=False, recording=rr.RecordingStream("wbos-bench"))
         return LiveTarget(spawn=True), None
     return LiveTarget(connect=args.connect, url=args.url, save=args.save, stdout=args.stdout), None
 

@@ -11,9 +11,13 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import unquote, urlsplit
 
 from scenarios.files import atomic_write
+
+if TYPE_CHECKING:
+    from playwright.sync_api import BrowserContext
 
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable", "chrome")
 INSTALL = "apt-get install -y chromium"
@@ -125,7 +129,7 @@ def check_pages(pages: list[Path], screenshots: Path | None = None, params: Page
             context.close()
 
 
-def _check(context, page: Path, screenshots: Path | None, params: PageParams) -> PageCheck:
+def _check(context: BrowserContext, page: Path, screenshots: Path | None, params: PageParams) -> PageCheck:
     check = PageCheck(page)
     for width in params.widths:
         tab = context.new_page()

@@ -47,8 +47,8 @@ class LiveTarget:
         return argparse.Namespace(connect=self.connect, url=self.url, serve=False, save=self.save, stdout=self.stdout, headless=not self.spawn)
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Rerun's own flags, and --spawn."""
+def add_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """Rerun's own flags, and --spawn, on a parser or a group of one."""
     rr.script_add_args(parser)
     parser.add_argument("--spawn", action="store_true", help="Open a Rerun Viewer and stream to it (none of these flags: nothing is streamed)")
 

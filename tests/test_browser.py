@@ -91,5 +91,5 @@ def test_report_check_exits_non_zero_on_a_problem(out: Path, tmp_path: Path, mon
     monkeypatch.setattr(report, "to_html", lambda title, blocks: written(title, blocks).replace("</body>", "<script>figure.draw()</script></body>"))
     assert main(["report", "--check", "--out", str(copy)]) == 1
     printed = capsys.readouterr()
-    assert "1 problem(s)" not in printed.out and "script error: figure is not defined at 1280 px" in printed.err
+    assert "2 problem(s)" in printed.out and "script error: figure is not defined at 1280 px" in printed.err  # at each width
     assert (copy / "report" / "screenshots" / "index-760.png").is_file()
