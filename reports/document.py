@@ -52,7 +52,7 @@ div.table { overflow-x: auto; margin: 0.5em 0 1.5em; }
 table { border-collapse: collapse; font-size: 0.85em; }
 th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: left; vertical-align: top; }
 th { background: #f0f0f0; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
-p.caption { font-weight: 600; margin: 1em 0 0.2em; }
+p.caption { font-weight: 600; margin: 1em 0 0.2em; } p, li { overflow-wrap: anywhere; }
 figure { margin: 1em 0 2em; } figure img { max-width: 100%; } figcaption { color: #555; }
 pre { background: #f6f6f6; padding: 0.7em; white-space: pre-wrap; overflow-wrap: anywhere; }
 code { background: #f3f3f3; padding: 0 3px; overflow-wrap: anywhere; } pre code { background: none; padding: 0; }

@@ -22,6 +22,9 @@ def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("browser") / "out"
     assert main(["run", "--no-progress", "--engine", "mujoco,pybullet", "--scenario", "flat,push", "--duration", "2.5", *PUSH,
                  "--out", str(out)]) == 0
+    # a name past 64 characters, cut and hashed: no place to break it (make bench's previous defaults have such names)
+    assert main(["run", "--no-progress", "--engine", "pybullet", "--scenario", "swing_high", "--duration", "2.5", "--out", str(out),
+                 "--set", "controller.com_gains.kp=400", "--set", "controller.com_gains.kd=40", "--set", "controller.swing.step_delay=0"]) == 0
     assert main(["sweep", "dt", "--no-progress", "--engine", "mujoco", "--set", "duration=0.5", "--set", "sweep.steps=0.001,0.002",
                  "--out", str(out)]) == 0
     assert main(["report", "--out", str(out)]) == 0
@@ -37,7 +40,7 @@ def test_the_report_opens_in_chromium_without_a_problem(out: Path, checked: Page
     assert checked.problems == []
     assert checked.images >= 6  # figs. 3-6 of flat, fig. 8 of push, the dt sweep's
     assert checked.tables >= 5
-    assert checked.file_links == 3 * 4 + 2  # each run's recording, summary and time series; results.csv and the sweep's table
+    assert checked.file_links == 3 * 5 + 2  # each run's recording, summary and time series; results.csv and the sweep's table
     for shot, width in zip(checked.screenshots, (1280, 760)):
         assert shot.parent == out / "report" / "screenshots"
         with Image.open(shot) as image:
@@ -62,6 +65,7 @@ BREAKAGES = {  # name -> (text of the page, what replaces it, the problem the ch
     "request": ("</body>", "<img src='missing.png' alt='x'></body>", "request failed: file://"),
     "table": ("<tbody>", "<tbody></tbody></table><table><tbody>", "has no rows"),
     "overflow": ("white-space: pre-wrap; overflow-wrap: anywhere; }", "}", "a pre box overflows by"),
+    "long name": ("p, li { overflow-wrap: anywhere; }", "", "a li box overflows by"),  # a run name past 64 characters
 }
 
 
