@@ -12,6 +12,8 @@ from scenarios.files import clean_stale
 from scenarios.limits import SEED_MAX
 from scenarios.results import check_writable, read_results, rebuild_results
 
+MAX_SEEDS = 1000  # runs one --seed may ask for: a range is expanded into one run per seed
+
 
 def positive_float(text: str) -> float:
     try:
@@ -41,8 +43,8 @@ def positive_int(text: str) -> int:
 
 
 def seeds(text: str) -> list[int]:
-    """0, 0,3,7 or 0-9 (inclusive), or a mix: 0-4,10."""
-    seeds: list[int] = []
+    """0, 0,3,7 or 0-9 (inclusive), or a mix: 0-4,10; at most MAX_SEEDS of them."""
+    seeds: dict[int, None] = {}
     for part in text.split(","):
         if part.strip().startswith("-"):
             raise argparse.ArgumentTypeError(f"must be >= 0, got {part}")
@@ -51,8 +53,10 @@ def seeds(text: str) -> list[int]:
         last = non_negative_int(high) if dash else first
         if last < first or last > SEED_MAX:
             raise argparse.ArgumentTypeError(f"bad seed range {part!r}: LOW-HIGH with LOW <= HIGH <= {SEED_MAX}")
-        seeds += [s for s in range(first, last + 1) if s not in seeds]
-    return seeds
+        if len(seeds) + last - first + 1 > MAX_SEEDS:  # checked before the range is expanded
+            raise argparse.ArgumentTypeError(f"{text!r} asks for more than {MAX_SEEDS} seeds, one run each: at most {MAX_SEEDS} in one command")
+        seeds |= dict.fromkeys(range(first, last + 1))
+    return list(seeds)
 
 
 def engines(text: str) -> str:
@@ -82,12 +86,19 @@ def out_folder(text: str) -> Path:
 
 
 def parse_assignments(texts: list[str]) -> dict[str, dict[str, str]]:
-    """KEY=VALUE texts, grouped by what they set: the scenario, the controller, the robot or the engine."""
+    """KEY=VALUE texts, grouped by what they set: the scenario, the controller, the robot or the engine.
+    A key is given once, with no empty part between its dots."""
     groups: dict[str, dict[str, str]] = {"scenario": {}, "controller": {}, "robot": {}, "engine": {}}
+    given: dict[str, str] = {}
     for text in texts:
         key, sep, value = text.partition("=")
         if not sep or not key or not value:
             raise ValueError(f"--set takes KEY=VALUE, got {text!r}")
+        if "" in key.split("."):
+            raise ValueError(f"--set {key}: a key has no empty part (a leading, trailing or doubled dot)")
+        if key in given:
+            raise ValueError(f"--set {key} is given twice ({given[key]} and {value}): give it once")
+        given[key] = value
         head, _, rest = key.partition(".")
         if key in ("name", "description"):
             raise ValueError(f"{key!r} names a scenario; it is not a parameter")

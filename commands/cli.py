@@ -52,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="control laws, one run per law: wbos, tsid, a list (wbos,tsid) or all (none: controller.law, wbos unless set)")
     run.add_argument("--duration", type=arguments.positive_float, help="simulated seconds (none: the scenario's)")
     run.add_argument("--seed", type=arguments.seeds, default=[0], metavar="SEEDS",
-                     help="random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed")
+                     help=f"random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed, at most {arguments.MAX_SEEDS}")
     run.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]")
     run.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     run.add_argument(

@@ -99,14 +99,16 @@ def _parse(text: str, hint: Any, name: str) -> Any:
             if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
                 raise ValueError
             return text.lower() in ("true", "1", "yes")
-        if hint in (int, float, str):
+        if hint is float:
+            return _float(text)
+        if hint in (int, str):
             return hint(text)
         if typing.get_origin(hint) is tuple:
             parts = [p for p in text.replace("(", "").replace(")", "").split(",") if p.strip()]
             element = typing.get_args(hint)[0]
             if dataclasses.is_dataclass(element):
                 raise ValueError
-            values = tuple(element(p) for p in parts)
+            values = tuple(_float(p) if element is float else element(p) for p in parts)
             expected = [a for a in typing.get_args(hint) if a is not Ellipsis]
             if Ellipsis not in typing.get_args(hint) and len(values) != len(expected):
                 raise ValueError
@@ -114,6 +116,10 @@ def _parse(text: str, hint: Any, name: str) -> Any:
     except ValueError:
         raise ValueError(f"bad value {text!r} for {name!r} (expected {_type_name(hint)})") from None
     raise ValueError(f"parameter {name!r} cannot be set from the command line")
+
+
+def _float(text: str) -> float:
+    return float(text) + 0.0  # -0.0 becomes 0.0: one value, one run name
 
 
 def _type_name(hint: Any) -> str:

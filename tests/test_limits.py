@@ -3,11 +3,13 @@ and nothing written; every numeric parameter has a range."""
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 
 import pytest
 
 from backends import ENGINES
+from commands.arguments import MAX_SEEDS, seeds
 from commands.cli import main
 from experiments.sweep import KINDS
 from scenarios.config import RunConfig
@@ -39,6 +41,11 @@ BAD_RUNS = [
     (["--scenario", "push", "--set", "push.time=20.1"], "recovery window need a run of 40.1 s, not 40 s"),
     (["--scenario", "all", "--duration", "3"], "need a run of 40 s, not 3 s"),
     (["--out", ""], "must name a folder"),
+    (["--set", "push.force.=3"], "--set push.force.: a key has no empty part"),
+    (["--set", "controller.rate.=500"], "--set controller.rate.: a key has no empty part"),
+    (["--set", "controller..rate=500"], "--set controller..rate: a key has no empty part"),
+    (["--set", "push.force=3000", "--set", "push.force=4000"], "--set push.force is given twice (3000 and 4000)"),
+    (["--seed", "0-4294967295"], "asks for more than 1000 seeds"),
 ]
 
 
@@ -55,6 +62,21 @@ def test_a_bad_run_value_is_refused_with_exit_2_and_nothing_written(tmp_path, ca
     assert code == 2
     assert message in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_seed_range_beyond_the_cap_is_refused_before_it_is_expanded():
+    assert seeds("0-999") == list(range(1000)) and seeds("3,1-2,3") == [3, 1, 2]
+    for text in ("0-1000", "0-500,600-1100", "0-4294967295"):
+        with pytest.raises(argparse.ArgumentTypeError, match=f"more than {MAX_SEEDS} seeds"):
+            seeds(text)
+
+
+def test_minus_zero_is_zero_one_run_one_folder(tmp_path):
+    out = tmp_path / "out"
+    for value in ("-0.0", "0", "-0"):
+        assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(out),
+                     "--set", f"controller.planner.position_gain={value}", "--set", f"walk_velocity={value},0"]) == 0
+    assert [p.name for p in (out / "runs").iterdir()] == ["mujoco__flat__controller.planner.position_gain=0,duration=1.2"]
 
 
 BAD_SWEEPS = [
