@@ -57,11 +57,23 @@ DQ = _span(f"dq_{ACTUATED_JOINTS[0]}", len(ACTUATED_JOINTS))
 PUSH, TIMING = _span(PUSH_COLUMNS[0], 3), _span(TIMING_COLUMNS[0], 3)
 
 
+GROWTH_ROWS = 65_536  # rows added at a time: a run's memory follows its simulated time, not its requested duration
+
+
 class TimeSeries:
     def __init__(self, capacity: int):
-        self._data = np.full((capacity, len(COLUMNS)), np.nan)
-        self._data[:, PUSH] = 0.0  # no push unless `push` says otherwise
+        self.capacity = capacity  # the rows of the whole run
+        self._data = np.empty((0, len(COLUMNS)))
         self.rows = 0
+
+    def _grow(self) -> None:
+        """Double the rows held, up to the whole run's (which then needs no copy at the end, `frame`).
+        In place: no view of the buffer outlives a `record` call, and a large block is extended by
+        the allocator without a copy or a second buffer."""
+        held = len(self._data)
+        self._data.resize((min(self.capacity, max(GROWTH_ROWS, 2 * held)), len(COLUMNS)), refcheck=False)
+        self._data[held:] = np.nan
+        self._data[held:, PUSH] = 0.0  # no push unless `push` says otherwise
 
     def record(
         self,
@@ -73,6 +85,8 @@ class TimeSeries:
         com: tuple[np.ndarray, np.ndarray],
     ) -> None:
         """Start a row; q, v and com (position, velocity) are the true state, not what the controller saw."""
+        if self.rows == len(self._data):
+            self._grow()
         row = self._data[self.rows]
         row[T], row[COM_AZ], row[STANCE] = t, out.com_acc_cmd, STANCE_CODE[out.stance]
         row[COM_POS], row[COM_VEL] = com

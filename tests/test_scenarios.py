@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -22,6 +25,7 @@ from scenarios.parameters import override
 from scenarios.runner import simulate
 from scenarios.timeseries import TIMING_COLUMNS
 
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def short(name: str, **changes) -> RunConfig:
@@ -198,3 +202,15 @@ def test_push_at_a_swing_phase_starts_inside_the_first_swing_after_its_time():
     touchdowns = ts["t"].to_numpy()[1:][(ts["stance"].to_numpy()[1:] != ts["stance"].to_numpy()[:-1])]
     last = touchdowns[touchdowns < start].max()
     assert 0.3 * s["swing_time_mean"] < start - last < 0.7 * s["swing_time_mean"]
+
+
+def test_a_run_holds_the_memory_of_its_simulated_time_not_of_its_requested_duration(tmp_path):
+    """An hour asked for, a fall at once: the time series grows with the ticks run (2 GB if it were
+    allocated for the hour). A process of its own measures its child alone."""
+    run = [sys.executable, "-m", "commands", "run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "3600",
+           "--set", "controller.fall.min_com_height=1.2", "--out", str(tmp_path)]
+    measure = f"import resource, subprocess, sys; subprocess.run({run!r}, check=True, capture_output=True); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    peak_kib = int(subprocess.run([sys.executable, "-c", measure], capture_output=True, text=True, check=True, cwd=ROOT).stdout)
+    summary = pd.read_parquet(tmp_path / "results.parquet").iloc[0]
+    assert summary["fell"] and summary["fall_time"] == 0.0
+    assert peak_kib < 1024 * 1024, f"peak {peak_kib // 1024} MB"
