@@ -20,11 +20,10 @@ from experiments.matrix import run_matrix
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Scenario, get_scenario
 from scenarios.engine_settings import PREFIX, SETTINGS, engine_settings
-from scenarios.execute import execute
 from scenarios.files import write_table
 from scenarios.limits import LIMITS, check_run
 from scenarios.parameters import describe, override
-from scenarios.results import OutputNotWritable, append_results, check_writable, complete_summary
+from scenarios.results import OutputNotWritable, check_writable, complete_summary
 from scenarios.timeseries import TIMING_COLUMNS
 
 from . import arguments, sweep_cli
@@ -165,11 +164,7 @@ def command_run(args: argparse.Namespace) -> int:
             print(f"resuming: {len(done)} complete run(s) kept: {', '.join(c.name for c in done)}")
         configs = [c for c in configs if c not in done]
     started = time.perf_counter()
-    if len(configs) == 1:
-        summaries = [execute(configs[0], args.out, progress=not args.no_progress)]
-        append_results(args.out, summaries)
-    else:
-        summaries = run_matrix(configs, args.out, args.workers, progress=not args.no_progress) if configs else []
+    summaries = run_matrix(configs, args.out, args.workers, progress=not args.no_progress) if configs else []
     for summary in summaries:
         print_summary(summary)
     print(f"{len(summaries)} run(s) in {time.perf_counter() - started:.1f} s wall; results in {args.out / 'results.csv'}")

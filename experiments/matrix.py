@@ -12,7 +12,7 @@ from tqdm import tqdm
 
 from scenarios.config import RunConfig
 from scenarios.execute import execute
-from scenarios.results import ResultsAppender
+from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary
 
 from .executors import LocalExecutor
 
@@ -25,7 +25,12 @@ def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, 
     if workers == 1:
         with ResultsAppender(out) as results:
             for config in tqdm(configs, desc="runs", unit="run", disable=not progress or len(configs) == 1):
-                summaries.append(execute(config, out, progress=progress))
+                try:
+                    summaries.append(execute(config, out, progress=progress))
+                except OutputNotWritable:  # its failed folder, if it could be written, gets its row
+                    if (ended := ended_summary(out, config)) is not None:
+                        results.add(ended)
+                    raise
                 results.add(summaries[-1])
         return summaries
     with ResultsAppender(out) as results, LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, STANDARD_GRAVITY, BipedDescription
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
+from scenarios.results import summary_or_problem
 from scenarios.runner import failed_summary, simulate
 
 REFERENCE = "pinocchio"  # ABA with semi-implicit Euler: the model's own trajectory
@@ -141,11 +141,13 @@ CLOSED_LOOP_FIGURES = (
 
 def closed_loop(engine: str, p: ValidationParams, out: Path | None = None) -> dict[str, object]:
     """The flat scenario, same controller, this engine: how it walks. Taken from the flat run in
-    `out` when there is one (the benchmark's own), else from a run of closed_loop_duration."""
-    existing = out / "runs" / f"{engine}__flat" / "summary.json" if out else None
-    if existing and existing.exists():
-        summary = json.loads(existing.read_text())
-    else:
+    `out` when there is one (the benchmark's own), else (or when its summary is not one, which is
+    said) from a run of closed_loop_duration."""
+    existing = out / "runs" / f"{engine}__flat" if out else None
+    summary, problem = summary_or_problem(existing) if existing and (existing / "summary.json").exists() else (None, None)
+    if problem:
+        print(f"{problem}: a {p.closed_loop_duration:g} s flat run of {engine} instead")
+    if summary is None:
         config = RunConfig(engine, dataclasses.replace(get_scenario("flat"), duration=p.closed_loop_duration), seed=p.seed, dt=p.dt)
         try:
             summary = simulate(config, progress=False).summary

@@ -29,9 +29,23 @@ LEVELS = {  # level column -> axis label, factor from the table's unit to the ax
 }
 
 
-def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
+LADDER_COLUMNS = ("engine", "survived", "status", "fell", "fall_time")
+REQUIRED: dict[str, tuple[str, ...]] = {  # kind -> the columns its figures and tables read
+    "push": ("engine", "direction_deg", "moment", "largest_recovered_impulse", "censored"),
+    "obstacle": (*LADDER_COLUMNS, "obstacle_height"),
+    "walk-obstacle": (*LADDER_COLUMNS, "obstacle_height"),
+    "speed": (*LADDER_COLUMNS, "walk_speed"),
+    "noise": (*LADDER_COLUMNS, "noise_scale"),
+    "dt": ("engine", "dt", "dt_ms", "status", "fell", "real_time_factor", "com_rms_divergence", "reference_dt"),
+    "settings": ("engine", "setting", "flat_duration", "swing_time_mean", "com_z_band", "landing_force_peak", "recovered_impulse", "real_time_factor"),
+}
+
+
+def sweep_tables(out: Path, notes: list[str] | None = None) -> dict[str, list[tuple[str, pd.DataFrame]]]:
     """Every sweep table in DIR/sweeps by kind (push, obstacle, noise, dt), oldest first: kind ->
-    [(sweep id, table)]. A kind is told by its sweep id's prefix; an empty or unreadable table is left out."""
+    [(sweep id, table)]. A kind is told by its sweep id's prefix; an empty table is left out, and
+    one that is unreadable or lacks a column its figures read is left out with a note in `notes`."""
+    notes = [] if notes is None else notes
     found: dict[str, list[tuple[float, str]]] = {}
     for path in (out / SWEEPS).glob("*.parquet"):
         for kind, sweep in KINDS.items():
@@ -42,9 +56,13 @@ def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
         for _, sweep_id in sorted(stems):
             try:
                 table = pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")
-            except Exception:  # truncated or not Parquet: a sweep table the report cannot show
+            except Exception as error:  # truncated or not Parquet: pyarrow raises several kinds
+                notes.append(f"{SWEEPS}/{sweep_id}.parquet is unreadable ({type(error).__name__}): not shown.")
                 continue
-            if not table.empty and {"engine"} <= set(table.columns):
+            missing = [c for c in REQUIRED[kind] if c not in table.columns]
+            if missing:
+                notes.append(f"{SWEEPS}/{sweep_id}.parquet lacks the column(s) {', '.join(missing)} of a {kind} sweep table: not shown.")
+            elif not table.empty:
                 tables.setdefault(kind, []).append((sweep_id, table))
     return tables
 
@@ -245,6 +263,6 @@ def speed_accuracy(table: pd.DataFrame) -> Figure:
 
 
 __all__ = [
-    "sweep_tables", "controller_variant", "envelope_comparison", "push_envelope", "envelope_table",
+    "REQUIRED", "sweep_tables", "controller_variant", "envelope_comparison", "push_envelope", "envelope_table",
     "survival_curve", "survival_limits", "speed_accuracy",
 ]

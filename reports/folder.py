@@ -13,7 +13,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from backends import ENGINES
-from scenarios.results import RESULTS_PARQUET, ResultsUnreadable, read_results, read_summary, result_row
+from scenarios.results import RESULTS_PARQUET, ResultsUnreadable, read_results, read_summary, result_row, summary_or_problem
 
 from . import controllers, paper
 
@@ -138,9 +138,9 @@ def _read_table(out: Path, notes: list[str]) -> pd.DataFrame:
         notes.append(f"{RESULTS_PARQUET} is unreadable ({error.reason}): the tables are rebuilt from runs/*/summary.json.")
     rows = []
     for summary_path in sorted((out / "runs").glob("*/summary.json")):
-        summary = read_summary(summary_path.parent)
+        summary, problem = summary_or_problem(summary_path.parent)
         if summary is None:
-            notes.append(f"{summary_path.relative_to(out)} is unreadable or not a run's summary.")
+            notes.append(f"{problem}: left out of the tables.")
         else:
             rows.append(result_row(summary))
     return pd.DataFrame(rows)

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from scenarios.files import write_text
+from scenarios.results import check_writable
 
 from . import controllers, envelope, paper, plots, settings
 from .seeds import seed_table
@@ -256,10 +257,11 @@ def attention_blocks(folder: ResultsFolder) -> list[Block]:
     return [Heading("Status: failed, fallen or missing runs"), Bullets(tuple(items))]
 
 
-def sweep_blocks(out: Path, params: plots.PlotParams) -> list[Block]:
+def sweep_blocks(out: Path, params: plots.PlotParams, notes: list[str] | None = None) -> list[Block]:
     """The sweeps in DIR/sweeps (`wbos-bench sweep`): figures and tables, each push sweep named by
-    the controller options it ran with, and the push sweeps side by side."""
-    sweeps = envelope.sweep_tables(out)
+    the controller options it ran with, and the push sweeps side by side; a sweep table the
+    report cannot show is a sentence in `notes`."""
+    sweeps = envelope.sweep_tables(out, notes)
     if not sweeps:
         return []
     blocks: list[Block] = [Heading("Sweeps: where the controller stops coping")]
@@ -351,6 +353,7 @@ def seed_blocks(folder: ResultsFolder) -> list[Block]:
 
 
 def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
+    sweeps = sweep_blocks(folder.out, params, folder.notes)  # before the status, which lists what it could not show
     blocks: list[Block] = [
         Paragraph(
             f"Results folder `{folder.out}`, {len(folder.table)} runs, engines {', '.join(folder.engines())}, "
@@ -372,7 +375,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         Table(paper_table(folder), "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance (n/a: no such run, or a figure the run does not have)"),
         *previous_default_blocks(folder),
         *figure_blocks(folder, params),
-        *sweep_blocks(folder.out, params),
+        *sweeps,
         Heading("Speed"),
         Table(run_table(folder, SPEED_COLUMNS), "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor"),
         *controller_blocks(folder),
@@ -403,18 +406,19 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
 
 def build_report(out: Path, params: plots.PlotParams = plots.PlotParams()) -> dict[str, Path]:
     """Write out/report/index.html and out/report/report.md; prints and embeds the build time.
-    Raises ValueError only when `out` is not a folder; anything missing inside it is reported."""
+    Raises ValueError when `out` is not a folder and OutputNotWritable when the report cannot be
+    written there; anything missing or broken inside it is reported."""
     start = time.perf_counter()
     out = Path(out)
     if not out.is_dir():
         raise ValueError(f"no results folder {str(out)!r}")
+    target = out / "report"
+    check_writable(target)  # a read-only folder is said before the report is built
     folder = load(out, plots.COLUMNS)
     blocks = build_blocks(folder, params)
-    target = out / "report"
-    target.mkdir(parents=True, exist_ok=True)
     blocks.append(Paragraph(f"Report built in {time.perf_counter() - start:.1f} s."))
     paths = {"html": target / "index.html", "markdown": target / "report.md"}
-    write_text(paths["html"], to_html(TITLE, blocks))
+    write_text(paths["html"], to_html(TITLE, blocks))  # OutputNotWritable (a full disk, say), the earlier report left whole
     write_text(paths["markdown"], to_markdown(TITLE, blocks))
     print(f"report: {paths['html']} and {paths['markdown']} in {time.perf_counter() - start:.1f} s")
     return paths

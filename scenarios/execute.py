@@ -3,6 +3,7 @@ the engine's log atomically (scenarios.results); the unit that a matrix or a swe
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -12,7 +13,7 @@ from backends import backend_class
 from .blueprint import write_blueprint
 from .config import RunConfig
 from .engine_log import LOG_FILES, engine_log
-from .files import temporary_name
+from .files import OutputNotWritable, temporary_name, writing
 from .recording import write_recording
 from .results import write_run
 from .runner import failed_summary, simulate
@@ -20,9 +21,10 @@ from .runner import failed_summary, simulate
 
 def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
     """Simulate one run and write its folder (with its Rerun recording and the engine's log);
-    never raises for a failure of the run itself."""
+    never raises for a failure of the run itself, only OutputNotWritable for the output's."""
     runs = out / "runs"
-    runs.mkdir(parents=True, exist_ok=True)
+    with writing(runs):
+        runs.mkdir(parents=True, exist_ok=True)
     log = temporary_name(runs / config.name)  # moved into the folder once the run has one
     try:
         with engine_log(config.engine, log):
@@ -39,7 +41,13 @@ def execute(config: RunConfig, out: Path, progress: bool) -> dict[str, object]:
             if timeseries is not None and config.recording:
                 record(summary, timeseries, config, folder)
 
-        if write_run(out, summary, timeseries, extras) is None:
+        try:
+            written = write_run(out, summary, timeseries, extras)
+        except OutputNotWritable as error:  # a full disk, say: a failed run if even that fits, and the caller stops
+            with contextlib.suppress(OutputNotWritable):
+                write_run(out, failed_summary(config, error), None)
+            raise
+        if written is None:
             print(f"{config.name}: {summary['error']}; the complete earlier run of these parameters is kept", file=sys.stderr)
     finally:
         log.unlink(missing_ok=True)

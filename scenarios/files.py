@@ -27,22 +27,38 @@ TEMPORARY = re.compile(r"^\..+\.(?P<host>[^.]+)-(?P<pid>\d+)-[0-9a-f]{8}\.tmp$")
 STALE_AFTER = 24 * 3600.0  # [s] a temporary of another host is taken as abandoned after this long
 
 
+class OutputNotWritable(OSError):
+    """The output folder cannot be created or written: permission, a read-only filesystem, a full disk."""
+
+
+@contextmanager
+def writing(path: Path) -> Iterator[None]:
+    """Any OSError of the block as OutputNotWritable, naming `path`."""
+    try:
+        yield
+    except OutputNotWritable:
+        raise
+    except OSError as error:
+        raise OutputNotWritable(f"cannot write {path}: {error.strerror or error}") from error
+
+
 def temporary_name(path: Path) -> Path:
     """A hidden sibling of `path`, unique to this process and call."""
     return path.with_name(f".{path.name}.{HOST}-{os.getpid()}-{secrets.token_hex(4)}.tmp")
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """`write(tmp)` fills a temporary file, which then replaces `path`."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """`write(tmp)` fills a temporary file, which then replaces `path`; OutputNotWritable if it cannot."""
     tmp = temporary_name(path)
-    os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))  # the umask decides the mode
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with writing(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))  # the umask decides the mode
+        try:
+            write(tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
     return path
 
 
@@ -75,20 +91,22 @@ def write_json(path: Path, value: object) -> Path:
 
 
 def write_table(table: pd.DataFrame, stem: Path) -> None:
-    """`stem`.parquet for tools and `stem`.csv for people, each written atomically."""
-    atomic_write(stem.with_suffix(".parquet"), lambda tmp: table.to_parquet(tmp, index=False))
-    atomic_write(stem.with_suffix(".csv"), lambda tmp: table.to_csv(tmp, index=False))
+    """`stem`.parquet for tools and `stem`.csv for people, each written atomically (a dot in the
+    stem's name is kept: it is not a suffix)."""
+    atomic_write(stem.with_name(f"{stem.name}.parquet"), lambda tmp: table.to_parquet(tmp, index=False))
+    atomic_write(stem.with_name(f"{stem.name}.csv"), lambda tmp: table.to_csv(tmp, index=False))
 
 
 @contextmanager
 def staging_folder(final: Path) -> Iterator[Path]:
-    """A temporary folder beside `final` to fill; removed if the block raises. The caller
-    publishes it (`publish`) or not."""
-    final.parent.mkdir(parents=True, exist_ok=True)
+    """A temporary folder beside `final` to fill; removed if the block raises (an OSError as
+    OutputNotWritable). The caller publishes it (`publish`) or not."""
     staging = temporary_name(final)
-    staging.mkdir(0o777)  # the umask decides the mode
     try:
-        yield staging
+        with writing(final):
+            final.parent.mkdir(parents=True, exist_ok=True)
+            staging.mkdir(0o777)  # the umask decides the mode
+            yield staging
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # nothing left once published
 
@@ -136,6 +154,6 @@ def process_alive(pid: int) -> bool:
 
 
 __all__ = [
-    "atomic_write", "clean_stale", "json_text", "process_alive", "publish", "staging_folder", "strict", "temporary_name",
-    "write_json", "write_table", "write_text",
+    "OutputNotWritable", "atomic_write", "clean_stale", "json_text", "process_alive", "publish", "staging_folder", "strict", "temporary_name",
+    "write_json", "write_table", "write_text", "writing",
 ]

@@ -12,7 +12,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -20,16 +22,12 @@ import pandas as pd
 import pyarrow.parquet as pq
 from filelock import FileLock
 
-from .files import publish, staging_folder, strict, write_json, write_table
+from .files import OutputNotWritable, publish, staging_folder, strict, write_json, write_table, writing
+from .summary_check import summary_problem
 
 RESULTS_PARQUET, RESULTS_CSV = "results.parquet", "results.csv"
 NESTED = ("params", "versions", "engine_settings")
 LOCK = ".results.lock"
-RECORDING_MAGIC = b"RRF2"  # the first bytes of a Rerun .rrd file
-
-
-class OutputNotWritable(OSError):
-    """The output folder cannot be created or written."""
 
 
 class ResultsUnreadable(ValueError):
@@ -47,38 +45,68 @@ def check_writable(out: Path) -> None:
     while not target.exists() and target != target.parent:
         target = target.parent
     if not target.is_dir() or not os.access(target, os.W_OK | os.X_OK):
-        reason = "not a folder" if not target.is_dir() else "permission denied"
+        reason = "not a folder" if not target.is_dir() else "a read-only filesystem" if os.statvfs(target).f_flag & os.ST_RDONLY else "permission denied"
         raise OutputNotWritable(f"cannot write to output folder {str(out)!r}: {reason} ({str(target)!r})")
 
 
-def read_summary(folder: Path) -> dict[str, object] | None:
-    """The folder's summary.json if it is a run's summary (an object with a run name and a
-    status), else None."""
+def summary_or_problem(folder: Path) -> tuple[dict[str, object] | None, str | None]:
+    """The folder's summary.json if it is a run's summary a reader can trust
+    (scenarios.summary_check), else None and why not."""
+    path = folder / "summary.json"
     try:
-        summary = json.loads((folder / "summary.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return summary if isinstance(summary, dict) and isinstance(summary.get("run"), str) and "status" in summary else None
+        summary = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None, f"{path} is missing"
+    except (OSError, ValueError) as error:
+        return None, f"{path} is unreadable ({type(error).__name__}: {error})"
+    problem = summary_problem(summary)
+    return (summary, None) if problem is None else (None, f"{path} is not a run's summary: {problem}")
+
+
+def read_summary(folder: Path) -> dict[str, object] | None:
+    return summary_or_problem(folder)[0]
+
+
+def recording_complete(path: Path) -> bool:
+    """A Rerun recording whole to its footer (the manifest its writer ends it with): rerun's reader
+    warns of a file without one and cannot open its store."""
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            RrdReader(path).store()
+        except Exception:  # missing, truncated, not a recording: rerun raises several kinds
+            return False
+    return True
+
+
+def record_or_problem(folder: Path) -> tuple[dict[str, object] | None, str | None]:
+    """The summary of a folder that holds a whole record, else None and why not: a run's summary,
+    and for a successful run every file it names readable to its end (a truncated time series or
+    recording is not a run)."""
+    summary, problem = summary_or_problem(folder)
+    if summary is None or summary["status"] != "ok":
+        return summary, problem
+    try:
+        pq.read_table(folder / "timeseries.parquet")
+    except Exception as error:  # missing, truncated, not Parquet: pyarrow raises several kinds
+        return None, f"{folder / 'timeseries.parquet'} is missing or unreadable ({type(error).__name__})"
+    if "recording_seconds" in summary and not recording_complete(folder / "recording.rrd"):
+        return None, f"{folder / 'recording.rrd'} is missing or not whole (no Rerun footer)"
+    return summary, None
 
 
 def verified_summary(folder: Path) -> dict[str, object] | None:
-    """The summary of a folder that holds a whole record: a run's summary, and for a successful
-    run every file it names readable to its end (a truncated time series is not a run)."""
-    summary = read_summary(folder)
-    if summary is None or summary["status"] != "ok":
-        return summary
-    try:
-        pq.read_table(folder / "timeseries.parquet")
-    except Exception:  # missing, truncated, not Parquet: pyarrow raises several kinds
-        return None
-    if "recording_seconds" in summary:
-        try:
-            with open(folder / "recording.rrd", "rb") as f:
-                if f.read(len(RECORDING_MAGIC)) != RECORDING_MAGIC:
-                    return None
-        except OSError:
-            return None
-    return summary
+    return record_or_problem(folder)[0]
+
+
+def same_run(params: object, config) -> bool:
+    """Whether recorded `params` are `config`'s: every parameter (the sweep that made the run is none)."""
+    def runs(p: object) -> object:
+        return {k: v for k, v in p.items() if k != "sweep_id"} if isinstance(p, dict) else p
+
+    return runs(params) == runs(strict(config.params()))
 
 
 def complete_summary(out: Path, config) -> dict[str, object] | None:
@@ -86,7 +114,13 @@ def complete_summary(out: Path, config) -> dict[str, object] | None:
     summary = verified_summary(out / "runs" / config.name)
     if summary is None or summary["status"] != "ok":
         return None
-    return summary if summary.get("params") == strict(config.params()) else None
+    return summary if same_run(summary.get("params"), config) else None
+
+
+def ended_summary(out: Path, config) -> dict[str, object] | None:
+    """The summary of `config`'s run if its folder holds one of exactly its parameters, whole or failed."""
+    summary = verified_summary(out / "runs" / config.name)
+    return summary if summary is not None and same_run(summary.get("params"), config) else None
 
 
 def write_run(
@@ -106,7 +140,8 @@ def write_run(
             # Dictionary encoding only where values repeat: tried on every float column it took
             # two thirds of the writing time, for a larger file.
             categorical = [c for c in timeseries.columns if isinstance(timeseries[c].dtype, pd.CategoricalDtype)]
-            timeseries.to_parquet(staging / "timeseries.parquet", index=False, use_dictionary=categorical)
+            with writing(final / "timeseries.parquet"):
+                timeseries.to_parquet(staging / "timeseries.parquet", index=False, use_dictionary=categorical)
         if extras is not None:
             extras(staging)
         write_json(staging / "summary.json", summary)
@@ -157,38 +192,84 @@ def append_results(out: Path, summaries: list[dict[str, object]]) -> pd.DataFram
         return _write_results(out, table, [result_row(s) for s in kept])
 
 
+MAX_ROW_WAIT = 0.5  # [s] the longest a row waits for the next write: it is in the table within a second of its run's end
+
+
 class ResultsAppender:
     """The rows of a matrix's or a sweep's runs into DIR/results as they end. The table is read and
     rewritten whole under the lock, which takes longer the more rows it holds (a third of a second
     at 800 rows): row by row, a sweep of thousands of runs spent more time writing it than running
-    some engines. So rows that end soon after a write wait for the next one, and writing takes at
-    most `share` of the time. Leaving the block, on an error or an interrupt too, writes what
-    waits; a process killed outright loses the rows of its last seconds, not their runs'
-    folders, which --resume adds back to the table."""
+    some engines. So rows that end soon after a write wait for the next one, so that writing takes
+    at most `share` of the time, but never longer than `max_wait`: a thread of its own writes them
+    then, whether another row comes or not. Leaving the block, on an error or an interrupt too,
+    writes what waits; a process killed outright loses the rows of its last second, not their
+    runs' folders, which --resume adds back to the table."""
 
-    def __init__(self, out: Path, share: float = 0.1):
-        self.out, self.share = out, share
+    def __init__(self, out: Path, share: float = 0.1, max_wait: float = MAX_ROW_WAIT):
+        self.out, self.share, self.max_wait = out, share, max_wait
         self._waiting: list[dict[str, object]] = []
         self._next_write = -math.inf  # [s] perf_counter from which a row is written at once
+        self._rows = threading.Condition()  # guards the waiting rows and the next write's time
+        self._writing = threading.Lock()  # one write at a time, in order
+        self._error: OutputNotWritable | None = None  # of the thread's last write, raised in the caller's
+        self._open = True
+        self._writer = threading.Thread(target=self._write_when_due, name="results-writer", daemon=True)
+        self._writer.start()
 
     def add(self, summary: dict[str, object]) -> None:
-        self._waiting.append(summary)
-        if time.perf_counter() >= self._next_write:
+        if self._error is not None:
+            raise self._error
+        with self._rows:
+            self._waiting.append(summary)
+            due = time.perf_counter() >= self._next_write
+            self._rows.notify()
+        if due:
             self.flush()
 
     def flush(self) -> None:
-        if not self._waiting:
-            return
-        start = time.perf_counter()
-        append_results(self.out, self._waiting)
-        self._waiting = []
-        end = time.perf_counter()
-        self._next_write = end + (end - start) * (1 - self.share) / self.share
+        with self._writing:
+            with self._rows:
+                rows, self._waiting = self._waiting, []
+            if not rows:
+                return
+            start = time.perf_counter()
+            try:
+                append_results(self.out, rows)
+            except BaseException:
+                with self._rows:
+                    self._waiting[:0] = rows  # still waiting: the next write, or the caller, has them
+                raise
+            end = time.perf_counter()
+            with self._rows:
+                self._next_write = end + min(self.max_wait, (end - start) * (1 - self.share) / self.share)
+
+    def _write_when_due(self) -> None:
+        with self._rows:
+            while self._open:
+                if not self._waiting:
+                    self._rows.wait()
+                    continue
+                wait = self._next_write - time.perf_counter()
+                if wait > 0:
+                    self._rows.wait(wait)
+                    continue
+                self._rows.release()
+                try:
+                    self.flush()
+                except OutputNotWritable as error:
+                    self._error = error
+                    return
+                finally:
+                    self._rows.acquire()
 
     def __enter__(self) -> ResultsAppender:
         return self
 
     def __exit__(self, *exception: object) -> None:
+        with self._rows:
+            self._open = False
+            self._rows.notify()
+        self._writer.join()
         self.flush()
 
 
@@ -215,13 +296,20 @@ def rebuild_results(out: Path) -> list[str]:
             table = read_results(out)
         present = set(table["run"])
         folders = sorted(p for p in (out / "runs").iterdir() if p.is_dir() and not p.name.startswith(".")) if (out / "runs").is_dir() else []
-        rows = [result_row(s) for p in folders if p.name not in present and (s := verified_summary(p)) is not None and s["run"] == p.name]
+        rows = []
+        for folder in (p for p in folders if p.name not in present):
+            summary, problem = record_or_problem(folder)
+            if summary is not None and summary["run"] == folder.name:
+                rows.append(result_row(summary))
+            else:  # folders are published whole: this one is damaged or not a run's
+                print(f"left out of the table: {problem or f'{folder} holds the summary of another run'}")
         if rows:
             _write_results(out, table, rows)
         return [str(r["run"]) for r in rows]
 
 
 __all__ = [
-    "OutputNotWritable", "RESULTS_CSV", "RESULTS_PARQUET", "ResultsAppender", "ResultsUnreadable", "append_results", "check_writable",
-    "complete_summary", "read_results", "read_summary", "rebuild_results", "result_row", "verified_summary", "write_run",
+    "MAX_ROW_WAIT", "OutputNotWritable", "RESULTS_CSV", "RESULTS_PARQUET", "ResultsAppender", "ResultsUnreadable", "append_results", "check_writable",
+    "complete_summary", "ended_summary", "read_results", "read_summary", "rebuild_results", "record_or_problem", "recording_complete", "result_row",
+    "same_run", "summary_or_problem", "verified_summary", "write_run",
 ]

@@ -6,8 +6,10 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -43,7 +45,7 @@ def test_many_parallel_writers_lose_no_row(tmp_path):
 
 def test_rows_that_wait_for_the_next_write_are_written_on_leaving_even_by_an_error(tmp_path):
     table = lambda: sorted(pd.read_parquet(tmp_path / "results.parquet")["run"])  # noqa: E731
-    with pytest.raises(KeyboardInterrupt), ResultsAppender(tmp_path, share=1e-6) as results:  # a write, then a long wait
+    with pytest.raises(KeyboardInterrupt), ResultsAppender(tmp_path, share=1e-6, max_wait=60) as results:  # a write, then a long wait
         results.add(_summary("first"))
         assert table() == ["first"]  # the first row is written at once
         results.add(_summary("second"))
@@ -56,8 +58,19 @@ def test_rows_that_wait_for_the_next_write_are_written_on_leaving_even_by_an_err
         assert table() == ["first", "fourth", "second", "third"]
 
 
+def test_a_row_reaches_the_table_within_a_second_of_its_run_whatever_comes_next(tmp_path):
+    table = lambda: sorted(pd.read_parquet(tmp_path / "results.parquet")["run"])  # noqa: E731
+    with ResultsAppender(tmp_path, share=1e-6) as results:  # so small a share of the time for writing that the next write would wait hours
+        results.add(_summary("first"))
+        results.add(_summary("second"))  # and no row after it
+        deadline = time.monotonic() + 1.0
+        while table() != ["first", "second"] and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert table() == ["first", "second"]
+
+
 def run(out: Path, *args: str) -> int:
-    return main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--out", str(out), *args])
+    return main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--set", "settle_time=0", "--out", str(out), *args])
 
 
 @pytest.fixture
@@ -81,12 +94,14 @@ def test_resume_adds_the_rows_of_complete_folders_and_rebuilds_a_deleted_table(d
     assert list(pd.read_parquet(done / "results.parquet")["run"]) == [only_folder(done).name]
 
 
-@pytest.mark.parametrize("damage", ["truncate timeseries", "summary []", "summary null", "summary not json"])
+@pytest.mark.parametrize("damage", ["truncate timeseries", "truncate recording", "summary []", "summary null", "summary not json", "summary fell 'no'"])
 def test_a_damaged_folder_is_not_complete_and_is_run_again(done, capsys, damage):
     folder = only_folder(done)
-    if damage == "truncate timeseries":
-        path = folder / "timeseries.parquet"
-        path.write_bytes(path.read_bytes()[:1000])
+    if damage.startswith("truncate"):
+        path = folder / ("timeseries.parquet" if damage == "truncate timeseries" else "recording.rrd")
+        path.write_bytes(path.read_bytes()[:-100])  # its end lost: the recording's footer with it
+    elif damage == "summary fell 'no'":
+        (folder / "summary.json").write_text(json.dumps({**json.loads((folder / "summary.json").read_text()), "fell": "no"}))
     else:
         (folder / "summary.json").write_text({"summary []": "[]", "summary null": "null", "summary not json": "{"}[damage])
     assert run(done, "--resume") == 0
@@ -94,6 +109,18 @@ def test_a_damaged_folder_is_not_complete_and_is_run_again(done, capsys, damage)
     assert json.loads((folder / "summary.json").read_text())["status"] == "ok"
     compare = subprocess.run([sys.executable, "-m", "commands.record", "--compare", str(done)], capture_output=True, text=True, cwd=ROOT)
     assert compare.returncode == 0 and "Traceback" not in compare.stderr
+
+
+def test_a_summary_of_a_wrong_type_is_named_and_the_rest_of_the_table_rebuilt(done, capsys):
+    good = only_folder(done)
+    bad = good.with_name("mujoco__flat__seed=7")
+    shutil.copytree(good, bad)
+    (bad / "summary.json").write_text(json.dumps({**json.loads((good / "summary.json").read_text()), "run": bad.name, "seed": "one"}))
+    (done / "results.parquet").unlink()
+    assert run(done, "--resume", "--seed", "2") == 0  # another run: the rebuild is on the way
+    printed = capsys.readouterr().out
+    assert f"left out of the table: {bad / 'summary.json'} is not a run's summary: seed is 'one'" in printed
+    assert set(pd.read_parquet(done / "results.parquet")["run"]) == {good.name, f"{good.name},seed=2"}
 
 
 @pytest.mark.parametrize("damage", ["truncated", "no run column"])
