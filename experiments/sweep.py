@@ -212,8 +212,9 @@ class PushSearch(Search):
         return [self.config(impulse)]
 
     def record(self, summary: Summary) -> None:
-        valid = summary["status"] == "ok" and bool(summary.get("push_impulse_applied"))
-        probe = Probe(self.waiting, valid and bool(summary.get("recovered")), valid, bool(summary["fell"]))
+        # applied in full, and judged: a push cut short or never applied proves nothing
+        valid = summary["status"] == "ok" and summary.get("push_complete") is True and summary.get("recovered") is not None
+        probe = Probe(self.waiting, valid and summary["recovered"] is True, valid, bool(summary["fell"]))
         self.probes.append(probe)
         self.bisection.record(probe.impulse, probe.recovered)  # an invalid probe counts as not recovered
         self.waiting = None
@@ -251,9 +252,16 @@ def survived(summary: Summary) -> bool:
     return summary["status"] == "ok" and summary["fell"] is False
 
 
+def happened(summary: Summary) -> bool:
+    """Whether the run's disturbance happened in full (a box placed and reached, a push applied):
+    where it did not, the run says nothing of the level, survived or fallen."""
+    return summary["status"] != "ok" or summary.get("disturbance_missed") is None
+
+
 @dataclass
 class Ladder(Search):
-    """Ascending levels of one engine, one run at a time, up to the first that does not survive."""
+    """Ascending levels of one engine, one run at a time, up to the first that does not survive (a
+    level whose disturbance did not happen stops it too, neither survived nor fallen: `survived` None)."""
 
     level_name: str
     levels: list[tuple[float, RunConfig]]
@@ -279,9 +287,10 @@ class Ladder(Search):
             "engine": config.engine,
             **self.labels,
             self.level_name: level,
-            "survived": survived(summary) and self.took_place(level, summary),
+            "survived": (survived(summary) and self.took_place(level, summary)) if happened(summary) else None,
             "status": summary["status"],
             "fell": summary["fell"],
+            "disturbance_missed": summary.get("disturbance_missed"),
             "fall_time": summary.get("fall_time"),
             "steps": summary.get("steps"),
             **{key: summary.get(key) for key in self.extras},
@@ -516,14 +525,11 @@ def obstacle_searches(base: RunConfig, params: ObstacleSweep) -> list[Search]:
         place = f"_x{100 * offset:+g}cm" if offset and height > 0 else ""
         return dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, obstacle=moved), tag=f"obstacle_h{100 * height:g}cm{place}")
 
-    def placed(height: float, summary: Summary) -> bool:  # a box higher than the swing foot rises is never placed
-        return height <= 0 or summary.get("obstacle_placed_at") is not None
-
     searches: list[Search] = []
     for i, offset in enumerate(params.offsets):
         heights = sorted(h for h in params.heights if h > 0 or i == 0)  # no box is one run, whatever the box's place
         levels = [(h, at(h, offset)) for h in heights]
-        searches.append(Ladder("obstacle_height", levels, ("obstacle_touchdowns", "obstacle_placed_at"), placed, labels={"obstacle_offset": offset}))
+        searches.append(Ladder("obstacle_height", levels, ("obstacle_touchdowns", "obstacle_placed_at"), labels={"obstacle_offset": offset}))
     return searches
 
 

@@ -160,8 +160,9 @@ def envelope_table(table: pd.DataFrame, moment: str | None = None) -> pd.DataFra
 def survival_curve(table: pd.DataFrame, level: str) -> Figure:
     """Obstacle height, noise level or walking speed (`level`: a key of LEVELS) against survival, one
     row per engine (and box place): a filled dot survived, a cross fell (at the time written beside
-    it), a ring did not survive without a fall (a box never placed, a speed not kept), grey a run
-    that failed; levels above the first not survived were not run."""
+    it), a ring did not survive without a fall (a speed not kept), a dashed ring and "?" a level whose
+    disturbance did not happen (a box never placed or reached: neither survived nor fallen), grey a
+    run that failed; levels above the first not survived were not run."""
     label, scale = LEVELS[level]
     ladders = _ladders(table)
     fig = Figure(layout="constrained", figsize=(7.5, 1.0 + 0.7 * len(ladders)))
@@ -170,16 +171,20 @@ def survival_curve(table: pd.DataFrame, level: str) -> Figure:
         runs = runs.sort_values(level)
         x = runs[level].to_numpy(float) * scale
         color = engine_color_hex(engine)
-        ok = runs["survived"].astype(bool).to_numpy()
+        ok = (runs["survived"] == True).to_numpy()  # noqa: E712 (None where the disturbance did not happen)
         crashed = (runs["status"] != "ok").to_numpy()
-        fell = ~ok & ~crashed & (runs["fell"] == True).to_numpy()  # noqa: E712 (None for a crashed run)
-        missed = ~ok & ~crashed & ~fell
+        absent = ~crashed & runs["survived"].isna().to_numpy()
+        fell = ~ok & ~crashed & ~absent & (runs["fell"] == True).to_numpy()  # noqa: E712 (None for a crashed run)
+        missed = ~ok & ~crashed & ~absent & ~fell
         if ok.any():
             ax.plot([x[0], x[ok].max()], [row, row], color=color, lw=2, alpha=0.5)
         ax.scatter(x[ok], np.full(ok.sum(), row), color=color, s=40, zorder=3)
         ax.scatter(x[fell], np.full(fell.sum(), row), color=color, marker="x", s=70, zorder=3)
         ax.scatter(x[missed], np.full(missed.sum(), row), facecolors="none", edgecolors=color, s=60, zorder=3)
         ax.scatter(x[crashed], np.full(crashed.sum(), row), color="0.6", marker="s", s=40, zorder=3)
+        ax.scatter(x[absent], np.full(absent.sum(), row), facecolors="none", edgecolors=color, linestyles="dashed", s=60, zorder=3)
+        for xi in x[absent]:
+            ax.annotate("? did not happen", (xi, row), textcoords="offset points", xytext=(6, -10), fontsize="small")
         for xi, t in zip(x[fell], runs["fall_time"].to_numpy()[fell]):
             ax.annotate(f"fell at {float(t):.1f} s", (xi, row), textcoords="offset points", xytext=(6, 6), fontsize="small")
     names = [engine if offset is None else f"{engine}, box {100 * offset:+g} cm" for engine, offset in (name for name, _ in ladders)]
@@ -202,17 +207,22 @@ def _ladders(table: pd.DataFrame) -> list[tuple[tuple[str, float | None], pd.Dat
 
 
 def survival_limits(table: pd.DataFrame, level: str) -> pd.DataFrame:
-    """Per engine: the highest level survived and the first level not survived (None: none failed).
-    With several box positions, a level counts as survived where it was at every position, and the
+    """Per engine: the highest level survived and the first level not survived (None: none failed),
+    and the first whose disturbance did not happen (neither: a box never placed or reached). With
+    several box positions, a level counts as survived where it was at every position, and the
     highest survived at any one of them and the positions tried are given beside it."""
     rows = []
     for engine, runs in table.groupby("engine", sort=True):
-        survived = runs["survived"].astype(bool)
+        survived = runs["survived"] == True  # noqa: E712 (None where the disturbance did not happen)
+        failed = runs["survived"] == False  # noqa: E712
+        absent = runs["survived"].isna()
         positions = box_places(runs)
         # a level survived at every position; level 0 (no box) is one run, whatever the box's place
-        everywhere = [h for h, at in runs.groupby(level) if at["survived"].astype(bool).all() and (len(at) == positions or h == 0)]
+        everywhere = [h for h, at in runs.groupby(level) if (at["survived"] == True).all() and (len(at) == positions or h == 0)]  # noqa: E712
         row = {"engine": engine, f"highest_{level}_survived": max(everywhere) if everywhere else None,
-               f"first_{level}_failed": runs[~survived][level].min() if (~survived).any() else None}
+               f"first_{level}_failed": runs[failed][level].min() if failed.any() else None}
+        if absent.any():
+            row[f"first_{level}_not_happened"] = runs[absent][level].min()
         if positions > 1:
             row[f"highest_{level}_survived_somewhere"] = runs[survived][level].max() if survived.any() else None
             row["box_positions"] = positions

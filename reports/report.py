@@ -46,11 +46,14 @@ def fmt(value: object, spec: str = "{:.4g}") -> str:
 
 
 def outcome(row: Row) -> str:
+    """ok, FELL or failed, and what of its disturbance did not happen (its figures are not of one)."""
     if row.get("status") not in (None, "ok"):
         return f"{row.get('status')}: {row.get('error') or 'no error recorded'}"
+    missed = row.get("disturbance_missed")
+    missed = f" ({missed}: NOT the scenario's disturbance)" if isinstance(missed, str) else ""
     if paper.flag(row, "fell"):
-        return f"FELL at {fmt(row.get('fall_time'), '{:.2f}')} s"
-    return "ok" if row.get("status") == "ok" else NA
+        return f"FELL at {fmt(row.get('fall_time'), '{:.2f}')} s{missed}"
+    return f"ok{missed}" if row.get("status") == "ok" else NA
 
 
 Column = tuple[str, Callable[[Row], object], str]
@@ -68,8 +71,11 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("GRF eq. (13) pulling", lambda r: r.get("grf_model_pulling_fraction"), "{:.2%}"),
     ("GRF eq. (13) outside friction cone", lambda r: r.get("grf_model_outside_cone_fraction"), "{:.2%}"),
     ("tasks slowed by the unilateral guard", lambda r: r.get("guarded_fraction"), "{:.3%}"),
+    ("push applied in full", lambda r: r.get("push_complete"), "{}"),
     ("push recovered", lambda r: r.get("recovered"), "{}"),
     ("steps to recover", lambda r: r.get("steps_to_recover"), "{:.0f}"),
+    ("obstacle placed, reached", lambda r: None if paper.flag(r, "obstacle_placed") is None else
+     f"{fmt(paper.flag(r, 'obstacle_placed'))}, {fmt(paper.flag(r, 'obstacle_reached'))}", "{}"),
     ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),
     ("slip per step [mm]", lambda r: None if paper.number(r, "slip_per_step_mean") is None else 1000 * paper.number(r, "slip_per_step_mean"), "{:.2f}"),
     ("slip total [m]", lambda r: r.get("slip_distance"), "{:.3f}"),

@@ -48,6 +48,10 @@ class Disturbance:
         """The disturbance's own figures for the run's summary."""
         return {}
 
+    def missed(self) -> str | None:
+        """What of the disturbance did not happen, in a sentence (None: all of it did)."""
+        return None
+
 
 class PushSchedule(Disturbance):
     """A constant force for a whole number of engine steps (engines clear forces each step), from
@@ -60,17 +64,26 @@ class PushSchedule(Disturbance):
         self.steps = max(1, int(round(push.duration / dt)))
         self.force = np.array(push.force_vector())
         self.point = np.array(push.point)
-        self.impulse_applied = float(np.linalg.norm(self.force)) * self.steps * dt
+        self.applied_steps = 0  # engine steps the engine was given the force at: a run may end or fall before the last
         self.momentum: dict[str, np.ndarray] = {}  # the robot's linear momentum "before" and "after" the push
 
     @property
     def start_time(self) -> float | None:
         return None if self.first is None else self.first * self.dt
 
+    @property
+    def impulse_applied(self) -> float:
+        """[N*s] what the engine received."""
+        return float(np.linalg.norm(self.force)) * self.applied_steps * self.dt
+
+    @property
+    def complete(self) -> bool:
+        return self.applied_steps == self.steps
+
     def after_control(self, tick: Tick, backend: Backend, series: TimeSeries) -> None:
         self.arm(tick.step, tick.t, tick.gait)
         self.observe(tick.step, tick.substeps, tick.com_velocity)
-        if (force := self.tick_force(tick.step, tick.substeps)) is not None:
+        if not tick.out.fell and (force := self.tick_force(tick.step, tick.substeps)) is not None:  # a fallen tick steps no engine
             series.push(force)
 
     def arm(self, step: int, t: float, gait: GaitState) -> None:
@@ -101,9 +114,18 @@ class PushSchedule(Disturbance):
     def before_step(self, step: int, backend: Backend) -> None:
         if self.first is not None and self.first <= step < self.first + self.steps:
             backend.apply_force(self.push.body, self.force, self.point)
+            self.applied_steps += 1
 
     def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
         return push_figures(ts, self, fall_time)
+
+    def missed(self) -> str | None:
+        if self.first is None:
+            return "push never applied (the run ended before its swing phase came)"
+        if not self.complete:
+            planned = float(np.linalg.norm(self.force)) * self.steps * self.dt
+            return f"push cut short by the run's end or a fall: {self.impulse_applied:.3g} of {planned:.3g} N*s applied"
+        return None
 
 
 class ObstaclePlacer(Disturbance):
@@ -116,9 +138,14 @@ class ObstaclePlacer(Disturbance):
         self.obstacle, self.foot_radius = obstacle, foot_radius
         self.center: tuple[float, float, float] | None = None if obstacle.at_next_landing else obstacle.box(obstacle.x, obstacle.y).center
         self.placed_at: float | None = None if obstacle.at_next_landing else 0.0
+        self.reached_at: float | None = None  # when a foot first came over the box's footprint
 
     def after_control(self, tick: Tick, backend: Backend, series: TimeSeries) -> None:
-        if self.placed_at is not None or tick.t < self.obstacle.time:
+        if self.placed_at is not None:
+            if self.reached_at is None and any(self.over_box(foot) for foot in tick.out.feet_pos.values()):
+                self.reached_at = tick.t
+            return
+        if tick.t < self.obstacle.time:
             return
         if tick.out.swing_pos[2] - self.foot_radius <= self.obstacle.height:  # the foot's lowest point
             return
@@ -126,8 +153,20 @@ class ObstaclePlacer(Disturbance):
         backend.move_box(0, np.array(box.center))
         self.center, self.placed_at = box.center, tick.t
 
+    def over_box(self, foot: np.ndarray) -> bool:
+        """The foot's sphere over the box's footprint (on it, above it or against a side)."""
+        cx, cy, _ = self.center
+        return abs(foot[0] - cx) <= self.obstacle.length / 2 + self.foot_radius and abs(foot[1] - cy) <= self.obstacle.width / 2 + self.foot_radius
+
     def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
         return obstacle_figures(ts, self, swing_durations, self.foot_radius)
+
+    def missed(self) -> str | None:
+        if self.placed_at is None:
+            return "obstacle never placed (the swing foot never rose clear above the box before the run ended)"
+        if self.reached_at is None:
+            return "box never reached (no foot came over it)"
+        return None
 
 
 class JointNoise(Disturbance):

@@ -170,6 +170,14 @@ def check_run(config: RunConfig) -> None:
         raise ValueError(f"robot.name names the URDF robot: letters, digits and '_' only, got {robot.name!r}")
     if scenario.noise and scenario.noise.calibration_duration < period:
         raise ValueError(f"noise.calibration_duration {scenario.noise.calibration_duration:g} s is shorter than one control period ({period:g} s)")
+    if scenario.settle_time >= scenario.duration:
+        raise ValueError(
+            f"settle_time {scenario.settle_time:g} s is at or past the end of the {scenario.duration:g} s run: the z_CoM band and CoM "
+            "bounds, taken after it, would have no window; set a shorter settle_time (--set settle_time=0) or a longer duration"
+        )
+    obstacle = scenario.obstacle
+    if obstacle and obstacle.at_next_landing and obstacle.time >= scenario.duration:
+        raise ValueError(f"obstacle.time {obstacle.time:g} s is at or past the end of the {scenario.duration:g} s run: the box would never be placed")
     if scenario.push:
         _check_push(config)
 
@@ -181,10 +189,12 @@ def _check_push(config: RunConfig) -> None:
         raise ValueError(f"push.body {push.body!r} is not a link of the robot; links: {', '.join(links)}")
     # with a swing phase the push waits for a swing after push.time: up to two nominal swings
     wait = 2 * config.resolved_controller().swing.nominal_duration if push.swing_phase is not None else 0.0
-    needed = push.time + wait + push.recovery_window
+    if push.swing_phase is None and push.time < config.control_period:
+        raise ValueError(f"a push at {push.time:g} s has no time before it for the pre-push band that recovery is judged against: push.time >= {config.control_period:g} s")
+    needed = push.time + wait + max(push.recovery_window, push.duration)
     if needed > duration + 1e-9:
         raise ValueError(
-            f"the push at {push.time:g} s{' (plus up to %.2f s to its swing phase)' % wait if wait else ''} and its "
+            f"the push at {push.time:g} s{' (plus up to %.2f s to its swing phase)' % wait if wait else ''}, its {push.duration:g} s of force and its "
             f"{push.recovery_window:g} s recovery window need a run of {needed:g} s, not {duration:g} s: "
             "set push.time, push.recovery_window or the duration"
         )

@@ -18,9 +18,7 @@ def summarize(
 ) -> dict[str, object]:
     """Figures of one run. The z_CoM band and CoM bounds are taken after `settle_time` (the start
     from a standing pose is not stepping yet)."""
-    settled = ts[ts["t"] >= settle_time]
-    if settled.empty:
-        settled = ts
+    settled = ts[ts["t"] >= settle_time]  # empty for a run that fell before it: those figures are NaN, not the whole run's
     start_xy = ts[["com_x", "com_y"]].iloc[0].to_numpy()
     excursion = np.hypot(settled["com_x"] - start_xy[0], settled["com_y"] - start_xy[1])
     swings = np.asarray(swing_durations, dtype=float)
@@ -161,19 +159,22 @@ def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[st
     CoM sways only millimetres, and a station shifted by 3 mm is still the same limit cycle."""
     push = schedule.push
     if schedule.start_time is None:
-        return {"push_impulse": push.impulse, "push_impulse_applied": 0.0, "recovered": False, "steps_to_recover": None}
+        return {"push_impulse": push.impulse, "push_impulse_applied": 0.0, "push_complete": False, "recovered": False, "steps_to_recover": None}
     t_push = schedule.start_time
     t_end = t_push + push.recovery_window
     before = ts[(ts["t"] >= t_push - push.baseline_window) & (ts["t"] < t_push)]
     window = ts[(ts["t"] >= t_push) & (ts["t"] <= t_end)]
-    figures: dict[str, object] = {"push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied, "push_start": t_push}
+    figures: dict[str, object] = {
+        "push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied, "push_complete": schedule.complete, "push_start": t_push,
+        "push_baseline_complete": t_push >= push.baseline_window - 1e-9,  # else the band is of a shorter window, from the start
+    }
     direction = np.asarray(push.direction, float) / np.linalg.norm(push.direction)
     momentum = schedule.momentum
     if "before" in momentum and "after" in momentum:
         change = momentum["after"] - momentum["before"]
         figures |= {"momentum_change": change.tolist(), "momentum_change_along_push": float(change @ direction)}
-    if before.empty or window.empty:
-        return figures | {"recovered": False, "steps_to_recover": None}
+    if before.empty or window.empty:  # no band to return to, or no tick after the push: recovery is not judged
+        return figures | {"recovered": None, "steps_to_recover": None}
     start = window.iloc[0]
     figures["push_peak_excursion"] = float(np.hypot(window["com_x"] - start["com_x"], window["com_y"] - start["com_y"]).max())
     figures["push_peak_velocity"] = float(np.hypot(window["com_vx"], window["com_vy"]).max())
@@ -196,7 +197,10 @@ def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[st
 
 def obstacle_figures(ts: pd.DataFrame, placer, swing_durations: list[float], foot_radius: float) -> dict[str, object]:
     """Touchdowns on the box and the swing time of each step, on it and off it."""
-    figures: dict[str, object] = {"obstacle_placed_at": placer.placed_at, "obstacle_center": placer.center}
+    figures: dict[str, object] = {
+        "obstacle_placed": placer.placed_at is not None, "obstacle_placed_at": placer.placed_at, "obstacle_center": placer.center,
+        "obstacle_reached": placer.reached_at is not None,
+    }
     if placer.center is None:
         return figures | {"obstacle_touchdowns": 0}
     o = placer.obstacle

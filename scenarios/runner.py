@@ -120,6 +120,7 @@ def simulate(config: RunConfig, progress: bool = True) -> RunResult:
     figures |= walk_figures(ts, scenario.walk_velocity, scenario.settle_time)
     for hook in hooks:
         figures |= hook.figures(ts, loop.fall_time, swings)
+    figures["disturbance_missed"] = "; ".join(m for hook in hooks if (m := hook.missed())) or None  # what the sweeps and the report read
     return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
 
 

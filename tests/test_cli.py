@@ -22,20 +22,20 @@ def run(tmp_path: Path, *args: str) -> int:
 
 def test_run_writes_summary_timeseries_and_results(tmp_path, capsys):
     out = tmp_path / "out"
-    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--seed", "3", "--out", str(out)) == 0
-    run_dir = out / "runs" / "mujoco__flat__duration=1,seed=3"  # what differs from the scenario's defaults
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1.5", "--seed", "3", "--out", str(out)) == 0
+    run_dir = out / "runs" / "mujoco__flat__duration=1.5,seed=3"  # what differs from the scenario's defaults
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["seed"] == 3 and summary["duration"] == 1.0 and summary["status"] == "ok"
+    assert summary["seed"] == 3 and summary["duration"] == 1.5 and summary["status"] == "ok"
     assert summary["params"]["controller"]["com_height"] == 0.9
     ts = pd.read_parquet(run_dir / "timeseries.parquet")
-    assert len(ts) == 1000
+    assert len(ts) == 1500
     for table in (pd.read_parquet(out / "results.parquet"), pd.read_csv(out / "results.csv")):
         assert list(table["run"]) == [run_dir.name]
         assert int(table["steps"].iloc[0]) == summary["steps"]
     printed = capsys.readouterr().out
     assert "engine_step_us_median" in printed and "real_time_factor" in printed
     # the same parameters again replace their row, they do not add one
-    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--seed", "3", "--out", str(out)) == 0
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1.5", "--seed", "3", "--out", str(out)) == 0
     assert len(pd.read_parquet(out / "results.parquet")) == 1
     assert sorted(p.name for p in (out / "runs").iterdir()) == [run_dir.name]
 
@@ -64,7 +64,7 @@ def test_bad_arguments_exit_nonzero_with_a_message(tmp_path, capsys, args, messa
 def test_unwritable_output_folder_is_an_error_and_writes_nothing(tmp_path, capsys):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
-    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1", "--out", str(blocker / "out")) == 2
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "flat", "--duration", "1.5", "--out", str(blocker / "out")) == 2
     assert "cannot write to output folder" in capsys.readouterr().err
     assert blocker.read_text() == "not a folder"
 
@@ -113,7 +113,7 @@ def test_python_dash_m_commands_is_the_same_command(tmp_path):
 
 def test_a_list_of_engines_runs_those_engines_only(tmp_path, capsys):
     out = tmp_path / "out"
-    assert run(tmp_path, "--engine", "pybullet, mujoco,pybullet", "--scenario", "flat", "--duration", "0.2", "--workers", "1", "--out", str(out)) == 0
+    assert run(tmp_path, "--engine", "pybullet, mujoco,pybullet", "--scenario", "flat", "--duration", "1.2", "--workers", "1", "--out", str(out)) == 0
     assert sorted(pd.read_parquet(out / "results.parquet")["engine"]) == ["mujoco", "pybullet"]
 
 
@@ -123,7 +123,7 @@ def test_all_engines_keep_going_past_a_missing_engine_package(tmp_path, capsys, 
 
     monkeypatch.setattr(cli, "ENGINES", backends.ENGINES)
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", "all", "--scenario", "flat", "--duration", "0.5", "--workers", "1", "--out", str(out)]) == 1
+    assert main(["run", "--no-progress", "--engine", "all", "--scenario", "flat", "--duration", "1.2", "--workers", "1", "--out", str(out)]) == 1
     table = pd.read_parquet(out / "results.parquet").set_index("engine")
     assert table.loc["mujoco", "status"] == "ok"
     assert table.loc["ghost", "status"] == "failed"

@@ -26,20 +26,20 @@ FLAT = dataclasses.replace(get_scenario("flat"), duration=0.5)
 @pytest.fixture(scope="module")
 def out(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("laws") / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--controller", "all",
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--controller", "all",
                  "--workers", "1", "--out", str(out)]) == 0
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5",
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2",
                  "--set", "controller.kernel=python", "--out", str(out)]) == 0
     return out
 
 
 def test_each_law_has_its_run_named_after_it(out):
     runs = sorted(p.name for p in (out / "runs").iterdir())
-    assert runs == ["mujoco__flat__controller.kernel=python,duration=0.5", "mujoco__flat__duration=0.5", "mujoco__flat__tsid__duration=0.5"]
+    assert runs == ["mujoco__flat__controller.kernel=python,duration=1.2", "mujoco__flat__duration=1.2", "mujoco__flat__tsid__duration=1.2"]
     table = pd.read_parquet(out / "results.parquet").set_index("run")
-    assert table.loc["mujoco__flat__tsid__duration=0.5", ["controller_law", "controller_kernel"]].tolist() == ["tsid", "python"]
-    assert table.loc["mujoco__flat__duration=0.5", ["controller_law", "controller_kernel"]].tolist() == ["wbos", "compiled"]
-    params = json.loads((out / "runs" / "mujoco__flat__tsid__duration=0.5" / "summary.json").read_text())["params"]["controller"]
+    assert table.loc["mujoco__flat__tsid__duration=1.2", ["controller_law", "controller_kernel"]].tolist() == ["tsid", "python"]
+    assert table.loc["mujoco__flat__duration=1.2", ["controller_law", "controller_kernel"]].tolist() == ["wbos", "compiled"]
+    params = json.loads((out / "runs" / "mujoco__flat__tsid__duration=1.2" / "summary.json").read_text())["params"]["controller"]
     assert params["law"] == "tsid" and params["kernel"] == "python"  # the kernel that ran it, said in its params
 
 
@@ -74,7 +74,7 @@ def test_without_tsid_its_law_is_refused_before_anything_runs_and_wbos_still_run
     code = main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--controller", "all", "--out", str(target)])
     assert code == 2 and "the TSID law needs the tsid package" in capsys.readouterr().err
     assert not target.exists()
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.2", "--out", str(target)]) == 0
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(target)]) == 0
 
 
 def test_the_report_compares_the_laws_run_by_run(out):
@@ -84,11 +84,11 @@ def test_the_report_compares_the_laws_run_by_run(out):
     rows = {(row[2], row[3]): row for row in table_rows(markdown, caption)}
     assert set(rows) == {("wbos", "compiled"), ("wbos", "python"), ("tsid", "python")}
     ticks = pd.read_parquet(out / "results.parquet").set_index("run")["controller_us_median"]
-    ratio = ticks["mujoco__flat__tsid__duration=0.5"] / ticks["mujoco__flat__duration=0.5"]
+    ratio = ticks["mujoco__flat__tsid__duration=1.2"] / ticks["mujoco__flat__duration=1.2"]
     assert rows[("tsid", "python")][-2] == f"{ratio:.2f}" and rows[("wbos", "compiled")][-2] == "1.00"
     assert controllers.CLAIM in markdown and "x the Python WBOS tick" in markdown
     assert sorted(row[2] for row in table_rows(markdown, RUNS)) == ["tsid (python)", "wbos (compiled)", "wbos (python)"]  # runs told apart
-    assert "wbos-bench run --engine mujoco --scenario flat --controller tsid --duration 0.5 --out DIR" in markdown  # reproduced as run
+    assert "wbos-bench run --engine mujoco --scenario flat --controller tsid --duration 1.2 --out DIR" in markdown  # reproduced as run
 
 
 def test_runs_of_other_parameters_are_not_compared():

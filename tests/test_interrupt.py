@@ -17,7 +17,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 MATRIX = ["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--seed", "0-3", "--duration", "5", "--workers", "2"]
 SWEEP = ["sweep", "obstacle", "--engine", "mujoco", "--no-progress", "--workers", "1", "--sweep-id", "stop",
-         "--set", "duration=1.5", "--set", "sweep.heights=0,0.01,0.02,0.03,0.04"]
+         "--set", "duration=1.5", "--set", "obstacle.time=0.5", "--set", "sweep.heights=0,0.01,0.02,0.03,0.04"]
 
 
 def bench(*args: str, out: Path) -> subprocess.CompletedProcess:

@@ -178,7 +178,7 @@ def test_matrix_keeps_going_past_a_run_that_raises(tmp_path, monkeypatch):
 
 
 def test_resume_skips_complete_runs_with_the_same_parameters(tmp_path, capsys):
-    args = ["run", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.5", "--out", str(tmp_path), "--no-progress", "--resume"]
+    args = ["run", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(tmp_path), "--no-progress", "--resume"]
     assert main(args) == 0
     [folder] = (tmp_path / "runs").iterdir()
     first = (folder / "summary.json").stat().st_mtime_ns

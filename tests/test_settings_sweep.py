@@ -46,7 +46,7 @@ def summaries_of(search: SettingSearch, figures: dict[str, float], threshold: fl
         for config in proposals:
             impulse = config.scenario.push.impulse if config.scenario.push else 0.0
             search.record({
-                "run": config.name, "status": "ok", "fell": False, "recovered": impulse <= threshold, "push_impulse_applied": impulse,
+                "run": config.name, "status": "ok", "fell": False, "recovered": impulse <= threshold, "push_impulse_applied": impulse, "push_complete": True,
                 "grf_left_z_peak": figures["peak"], "grf_right_z_peak": figures["peak"] / 2, **figures,
             })
 

@@ -29,7 +29,7 @@ TINY_PUSH = [
     "--set", "sweep.directions=90", "--set", "sweep.phases=0.5", "--set", "sweep.tolerance=2", "--set", "sweep.cap=8",
     "--set", "push.time=0.8", "--set", "push.recovery_window=0.4", "--set", "sweep.swing_allowance=0.4",
 ]
-TINY_DT = ["--set", "duration=0.5", "--set", "sweep.steps=0.001,0.002"]
+TINY_DT = ["--set", "duration=0.5", "--set", "settle_time=0", "--set", "sweep.steps=0.001,0.002"]
 TIMING = ("real_time_factor", "controller_us_median", "engine_step_us_median", "overhead_us_median")  # sweep-table figures that differ between identical runs
 KEY_FIGURES = [  # of a run's row: all but timing, versions and paths are deterministic given the config
     "run", "sweep_id", "tag", "status", "fell", "fall_time", "steps", "swing_time_mean", "com_z_min", "com_z_max",
@@ -95,13 +95,15 @@ def test_walk_obstacle_sweep_tries_the_box_at_several_places():
 
 
 def test_the_report_shows_every_ladder_sweep_whatever_ended_it(tmp_path):
-    """Real ladder rows of each kind the report shows, ended by a fall, a box never placed, a speed
-    not kept and a crash: the report's sweep section has a figure and a table for each."""
+    """Real ladder rows of each kind the report shows, ended by a fall, a box never placed (neither
+    survived nor fallen), a speed not kept and a crash: the report's sweep section has a figure
+    and a table for each."""
     from reports.plots import PlotParams
     from reports.report import sweep_blocks
 
     endings = {  # kind, --set, the summaries its levels get
-        "obstacle": (["sweep.heights=0.02,0.2"], [{"fell": False, "obstacle_placed_at": 5.0}, {"fell": False, "obstacle_placed_at": None}]),
+        "obstacle": (["sweep.heights=0.02,0.2"], [{"fell": False, "obstacle_placed_at": 5.0},
+                                                  {"fell": False, "obstacle_placed_at": None, "disturbance_missed": "obstacle never placed"}]),
         "walk-obstacle": (["sweep.heights=0.02,0.03", "sweep.offsets=0,0.01"], [{"fell": False, "obstacle_placed_at": 0.0}, {"fell": True, "fall_time": 7.1}]),
         "speed": (["sweep.speeds=0.3,0.6"], [{"fell": False, "walk_speed_error": 0.0}, {"fell": False, "walk_speed_error": -0.3}]),
         "noise": (["sweep.scales=0,2"], [{"fell": False}, {"status": "failed", "fell": None}]),
@@ -135,11 +137,11 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
     assert [c.tag for c in seen] == ["obstacle_h0cm", "obstacle_h2cm", "obstacle_h4cm"]
     assert all(c.sweep_id == "obstacle-height-x" for c in seen)
     assert [r["survived"] for r in obstacle.rows(Path())] == [True, True, False]
-    _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0.02,0.2"]), sweep_id="y")
-    for placed in (5.0, None):  # a box too high for the swing foot to clear is never placed: not survived
+    _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0.02,0.2,0.22"]), sweep_id="y")
+    for missed in (None, "obstacle never placed"):  # a box too high for the swing foot to clear is never placed: neither survived nor fallen
         (config,) = obstacle.proposals()
-        obstacle.record({"run": config.name, "status": "ok", "fell": False, "obstacle_placed_at": placed})
-    assert [r["survived"] for r in obstacle.rows(Path())] == [True, False]
+        obstacle.record({"run": config.name, "status": "ok", "fell": False, "disturbance_missed": missed})
+    assert [r["survived"] for r in obstacle.rows(Path())] == [True, None] and obstacle.proposals() == []  # and the ladder ends there
     _, (speed,) = plan("speed", ["pybullet"], parse_assignments(["sweep.speeds=0,0.3,0.6,0.9"]), sweep_id="x")
     for error in (None, -0.02, -0.15):  # 0.6 m/s walked, but 15 % slow: not sustained
         (config,) = speed.proposals()
@@ -200,16 +202,17 @@ def test_a_dying_worker_loses_only_its_run(tmp_path, kind):
     one to the same worker after a death and charge the second death to both (DaskExecutor)."""
     out = tmp_path / "out"
     task = functools.partial(crash, markers=tmp_path)
-    sweep_id, searches = plan("dt", ["mujoco"], parse_assignments(["duration=0.3", "sweep.steps=0.001,0.002,0.004"]), sweep_id="crash")
+    sweep_id, searches = plan("dt", ["mujoco"], parse_assignments(["duration=0.3", "settle_time=0", "sweep.steps=0.001,0.002,0.004"]), sweep_id="crash")
+    names = {config.tag: config.name for config in searches[0].configs}
     executor = LocalExecutor(out, 2, task) if kind == "local" else DaskExecutor(out, workers=1, task=task)
     with executor:
         outcome = run_sweep(sweep_id, searches, executor, out, progress=False)
     status = dict(zip(outcome.table["dt_ms"], outcome.table["status"]))
     assert status == {1.0: "ok", 2.0: "ok", 4.0: "failed"}  # the 2 ms run was retried; 4 ms died twice
-    assert (tmp_path / f"mujoco__flat__{sweep_id}__dt_2ms").exists()
+    assert (tmp_path / names["dt_2ms"]).exists()
     rows = pd.read_parquet(out / "results.parquet").set_index("run")
-    assert rows.loc[f"mujoco__flat__{sweep_id}__dt_4ms", "error"].startswith("BrokenProcessPool" if kind == "local" else "KilledWorker")
-    assert (out / "runs" / f"mujoco__flat__{sweep_id}__dt_4ms" / "summary.json").exists()
+    assert rows.loc[names["dt_4ms"], "error"].startswith("BrokenProcessPool" if kind == "local" else "KilledWorker")
+    assert (out / "runs" / names["dt_4ms"] / "summary.json").exists()
     if kind == "local":
         assert executor.retries >= 2  # 2 ms and 4 ms, and 1 ms if it was running beside 2 ms
 
