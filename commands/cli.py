@@ -242,7 +242,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()  # only it may set handlers
-    previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None  # the same orderly stop as Ctrl-C
+    stops = (signal.SIGTERM, signal.SIGHUP)  # the same orderly stop as Ctrl-C: kill, or the terminal closed
+    previous = {signum: signal.signal(signum, _terminated) for signum in stops} if main_thread else {}
     try:
         return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed}[args.command](args)
     except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable) as error:
@@ -256,8 +257,8 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
         return 0
     finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":

@@ -12,16 +12,21 @@ the rest of the sweep goes on. Both hold submitted runs back until a worker is f
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import signal
+import socket
+import struct
 import threading
 import time
 import uuid
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
@@ -30,7 +35,7 @@ import psutil
 
 from scenarios.config import RunConfig
 from scenarios.execute import execute
-from scenarios.results import write_run
+from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary, write_run
 from scenarios.runner import failed_summary
 
 if TYPE_CHECKING:
@@ -54,6 +59,7 @@ class Executor(ABC):
     def __init__(self, out: Path, task: Task):
         self.out, self.task = out, task
         self._waiting: deque[RunConfig] = deque()  # submitted, not yet handed to a worker
+        self._closed = False
 
     @property
     @abstractmethod
@@ -70,7 +76,19 @@ class Executor(ABC):
 
     @abstractmethod
     def close(self, abort: bool = False) -> None:
-        """Release the workers; `abort` (the caller was interrupted): stop the runs in flight too."""
+        """Release the workers; `abort` (the caller was interrupted): stop the runs in flight too.
+        A second call does nothing."""
+
+    @abstractmethod
+    def in_flight(self) -> list[RunConfig]:
+        """The runs handed to workers whose summaries `completed` has not yet given."""
+
+    def stop(self) -> list[RunConfig]:
+        """Stop every run in flight (the caller was interrupted); the runs that were in flight, some
+        of which may have written their folders meanwhile."""
+        running = self.in_flight()
+        self.close(abort=True)
+        return running
 
     def __enter__(self) -> Executor:
         return self
@@ -82,6 +100,20 @@ class Executor(ABC):
         summary = failed_summary(config, error)
         write_run(self.out, summary, None)
         return summary
+
+
+@contextmanager
+def rows_of_stopped_runs(executor: Executor, results: ResultsAppender, out: Path) -> Iterator[None]:
+    """The block drives `executor`. If it raises (an interrupt, a full disk), the runs in flight
+    are stopped first, and those that ended meanwhile (their folder whole or failed, of their
+    parameters) get their rows: every folder a stopped matrix or sweep leaves has its row."""
+    try:
+        yield
+    except BaseException:
+        for config in executor.stop():
+            if (summary := ended_summary(out, config)) is not None:
+                results.add(summary)
+        raise
 
 
 class LocalExecutor(Executor):
@@ -111,6 +143,7 @@ class LocalExecutor(Executor):
         # that imports the run code once; every worker, first or replacement, is a fork of it.
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(["scenarios.execute"])
+        start_helpers(forkserver=True)
         return ProcessPoolExecutor(self.workers, mp_context=context, initializer=_serve, initargs=(os.getpid(),))
 
     def _next(self) -> tuple[RunConfig, bool] | None:
@@ -146,8 +179,10 @@ class LocalExecutor(Executor):
                 done = set(self._running)
                 self._renew()
             for future in done:
-                config, alone = self._running.pop(future)
                 error = future.exception()
+                if isinstance(error, OutputNotWritable):
+                    raise error  # the output takes no more: the caller stops, this run still in flight
+                config, alone = self._running.pop(future)
                 if isinstance(error, BrokenProcessPool) and self._retry(config, alone):
                     continue
                 yield config, (future.result() if error is None else self._lost(config, error))
@@ -163,7 +198,13 @@ class LocalExecutor(Executor):
         self.retries += 1
         return True
 
+    def in_flight(self) -> list[RunConfig]:
+        return [config for config, _ in self._running.values()]
+
     def close(self, abort: bool = False) -> None:
+        if self._closed:
+            return
+        self._closed = True
         if abort:  # the pool has no public way to stop a running task; its processes are its own
             for process in list((self._pool._processes or {}).values()):
                 process.kill()
@@ -175,12 +216,42 @@ class LocalExecutor(Executor):
 WATCH_PERIOD = 0.5  # [s] how often a pool worker checks that the process that started it is there
 
 
+GROUP_SIGNALS = (signal.SIGINT, signal.SIGHUP)  # what a terminal sends to every process of its foreground group
+
+
+def ignore_group_signals() -> None:
+    """Ctrl-C, or the terminal closing, reaches every process of the group: the parent handles it
+    (it stops its workers and keeps the rows of the runs that ended), a worker ignores it."""
+    for signum in GROUP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+
+
+def start_helpers(forkserver: bool) -> None:
+    """multiprocessing's resource tracker (and fork server) that the workers use, started with the
+    terminal's hang-up ignored, which they then keep: started later, on demand, they would die of
+    it with the group and print tracebacks, as they already ignore Ctrl-C. Only the main thread
+    may change a signal's handler; elsewhere they start on demand."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        resource_tracker.ensure_running()
+        if forkserver:
+            multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+
+
+def dask_setup(worker: object) -> None:
+    """A LocalCluster worker's set-up: this module is its Dask preload (`local_cluster`)."""
+    ignore_group_signals()
+
+
 def _serve(parent: int) -> None:
-    """A pool worker's set-up. Ctrl-C reaches the whole process group: the parent handles it (it
-    stops the pool), the worker ignores it. And the worker ends when the parent is gone, even
-    killed by SIGKILL: otherwise it (and through it the fork server and the resource tracker,
-    which live as long as a worker holds their pipes) would wait for work forever."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """A pool worker's set-up: it ignores the group's signals, and it ends when the parent is
+    gone, even killed by SIGKILL: otherwise it (and through it the fork server and the resource
+    tracker, which live as long as a worker holds their pipes) would wait for work forever."""
+    ignore_group_signals()
     watched = psutil.Process(parent)  # its start time too: a reused pid is not the parent
 
     def exit_with_parent() -> None:
@@ -201,13 +272,60 @@ def check_scheduler_address(address: str) -> None:
         raise ValueError(f"bad scheduler address {address!r}: expected tcp://HOST:PORT")
 
 
+HANDSHAKE_LIMIT = 1 << 20  # [bytes] a scheduler's handshake is a small mapping; a peer announcing more is not one
+
+
+def await_scheduler(address: str, timeout: float) -> None:
+    """That a Dask scheduler answers at tcp://HOST:PORT within `timeout` seconds, all of it:
+    distributed's connect bounds reaching the port, not the handshake after it, which a peer that
+    is not a scheduler never sends (a silent listener: a wait without end) or sends as something
+    else (an http server's reply read as a frame length: a MemoryError). A scheduler sends its
+    handshake first: a length, then as many bytes of frames holding a mapping."""
+    from distributed.protocol import loads
+    from distributed.protocol.utils import unpack_frames
+
+    parts = urlsplit(address)
+    deadline = time.monotonic() + timeout
+
+    def receive(connection: socket.socket, size: int) -> bytes:
+        data = b""
+        while len(data) < size:
+            connection.settimeout(max(deadline - time.monotonic(), 1e-3))
+            chunk = connection.recv(size - len(data))
+            if not chunk:
+                raise ExecutorUnavailable(f"the peer at {address} closed the connection: not a Dask scheduler")
+            data += chunk
+        return data
+
+    try:
+        with socket.create_connection((parts.hostname, parts.port), timeout=timeout) as connection:
+            (size,) = struct.unpack("Q", receive(connection, 8))
+            if not 0 < size <= HANDSHAKE_LIMIT:
+                raise ExecutorUnavailable(f"the peer at {address} does not speak Dask's protocol: not a Dask scheduler")
+            handshake = loads(unpack_frames(receive(connection, size)), deserialize=False)
+    except TimeoutError:
+        raise ExecutorUnavailable(f"the peer at {address} accepted but did not answer as a Dask scheduler within {timeout:g} s (--connect-timeout)") from None
+    except OSError as error:
+        raise ExecutorUnavailable(f"cannot reach the Dask scheduler at {address}: {error}") from error
+    except ExecutorUnavailable:
+        raise
+    except Exception as error:  # frames that are not Dask's: msgpack and distributed raise several kinds
+        raise ExecutorUnavailable(f"the peer at {address} does not speak Dask's protocol ({type(error).__name__}): not a Dask scheduler") from None
+    if not isinstance(handshake, dict) or "compression" not in handshake:
+        raise ExecutorUnavailable(f"the peer at {address} answered, but not with a Dask handshake: not a Dask scheduler")
+
+
 def local_cluster(workers: int) -> LocalCluster:
     """A loopback LocalCluster of `workers` single-threaded processes whose scheduler reschedules a
-    run whose worker died once, then fails it with KilledWorker (allowed-failures = 1)."""
+    run whose worker died once, then fails it with KilledWorker (allowed-failures = 1), and whose
+    workers ignore the group's signals (`dask_setup`)."""
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):  # read when the in-process scheduler starts
+    # read when the in-process scheduler and the nannies start; a nanny gives a restarted worker the same preload
+    settings = {"distributed.scheduler.allowed-failures": 1, "distributed.worker.preload": [__name__]}
+    start_helpers(forkserver=False)
+    with dask.config.set(settings):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None)
 
 
@@ -237,8 +355,10 @@ class DaskExecutor(Executor):
             if workers:
                 raise ValueError("--workers sizes a LocalCluster; a running scheduler has its own workers")
             check_scheduler_address(scheduler)
+            deadline = time.monotonic() + connect_timeout
+            await_scheduler(scheduler, connect_timeout)
             try:
-                self.client = Client(scheduler, timeout=connect_timeout)
+                self.client = Client(scheduler, timeout=max(deadline - time.monotonic(), 0.1))
             except OSError as error:
                 raise ExecutorUnavailable(f"cannot reach the Dask scheduler at {scheduler}: {error}") from error
         else:
@@ -268,19 +388,27 @@ class DaskExecutor(Executor):
     def completed(self) -> Iterator[tuple[RunConfig, Summary]]:
         self._start()
         for future in self._futures:
-            config = self._configs.pop(future.key)
             try:
                 summary = future.result()
+            except OutputNotWritable:
+                raise  # the output takes no more: the caller stops, this run still in flight
             except Exception as error:  # KilledWorker: its workers died on every allowed attempt
-                summary = self._lost(config, error)
+                summary = self._lost(self._configs[future.key], error)
+            config = self._configs.pop(future.key)
             future.release()
             yield config, summary
             self._start()  # with what the caller submitted meanwhile
 
+    def in_flight(self) -> list[RunConfig]:
+        return list(self._configs.values())
+
     def close(self, abort: bool = False) -> None:
+        if self._closed:
+            return
+        self._closed = True
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
 
 
-__all__ = ["Executor", "ExecutorUnavailable", "LocalExecutor", "DaskExecutor", "check_scheduler_address", "local_cluster", "run_quietly"]
+__all__ = ["Executor", "ExecutorUnavailable", "LocalExecutor", "DaskExecutor", "await_scheduler", "check_scheduler_address", "local_cluster", "rows_of_stopped_runs", "run_quietly"]

@@ -14,7 +14,7 @@ from scenarios.config import RunConfig
 from scenarios.execute import execute
 from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary
 
-from .executors import LocalExecutor
+from .executors import LocalExecutor, rows_of_stopped_runs
 
 
 def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, progress: bool = True) -> list[dict[str, object]]:
@@ -34,13 +34,14 @@ def run_matrix(configs: list[RunConfig], out: Path, workers: int | None = None, 
                 results.add(summaries[-1])
         return summaries
     with ResultsAppender(out) as results, LocalExecutor(out, workers) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
-        for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
-            pool.submit(config)
-        for config, summary in pool.completed():
-            summaries.append(summary)
-            results.add(summary)
-            bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
-            bar.update()
+        with rows_of_stopped_runs(pool, results, out):
+            for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
+                pool.submit(config)
+            for config, summary in pool.completed():
+                summaries.append(summary)
+                results.add(summary)
+                bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
+                bar.update()
     return summaries
 
 

@@ -58,7 +58,7 @@ from scenarios.parameters import override, param
 from scenarios.results import ResultsAppender, complete_summary, read_results
 from scenarios.timeseries import TIMING_COLUMNS
 
-from .executors import Executor, Summary
+from .executors import Executor, Summary, rows_of_stopped_runs
 
 PAPER_IMPULSE = Push().impulse  # [N*s] 2100 N for 2 ms, on the right side of the torso
 MOMENTS = {0.2: "early", 0.5: "mid", 0.8: "late"}  # swing phase -> name in tags and tables
@@ -703,17 +703,18 @@ def run_sweep(
 
     started = time.perf_counter()
     with ResultsAppender(out) as results, tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar:
-        for search in searches:
-            launch(search)
-        for config, summary in executor.completed():
-            search = owners.pop(config.name)
-            search.record(summary)
-            launch(search)  # before the row: the worker that is free takes the next probe at once
-            results.add(summary)
-            summaries.append(summary)
-            bar.total = bar.n + 1 + sum(s.runs_left() for s in searches)
-            bar.set_postfix_str(f"{60 * len(summaries) / (time.perf_counter() - started):.1f} runs/min", refresh=False)
-            bar.update()
+        with rows_of_stopped_runs(executor, results, out):
+            for search in searches:
+                launch(search)
+            for config, summary in executor.completed():
+                search = owners.pop(config.name)
+                search.record(summary)
+                launch(search)  # before the row: the worker that is free takes the next probe at once
+                results.add(summary)
+                summaries.append(summary)
+                bar.total = bar.n + 1 + sum(s.runs_left() for s in searches)
+                bar.set_postfix_str(f"{60 * len(summaries) / (time.perf_counter() - started):.1f} runs/min", refresh=False)
+                bar.update()
     wall_time = time.perf_counter() - started
     table = pd.DataFrame([row for s in searches for row in s.rows(out)])
     table.insert(0, "sweep_id", sweep_id)

@@ -4,6 +4,7 @@ the uninterrupted sweep's."""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -24,13 +25,14 @@ def bench(*args: str, out: Path) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "commands", *args, "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=120)
 
 
-def interrupt_after_first_run(args: list[str], out: Path, signum: int) -> tuple[int, list[psutil.Process], str]:
-    """Start the command, send `signum` to it once a run has ended; its exit code, the processes it
-    had started that are still alive 3 s later, and its stderr."""
+def interrupt_after_first_run(args: list[str], out: Path, signum: int, group: bool = False) -> tuple[int, list[psutil.Process], str]:
+    """Start the command, send `signum` to it (`group`: to its whole process group, as a terminal
+    sends Ctrl-C and the hang-up of its closing) once a run has ended; its exit code, the processes
+    it had started that are still alive 3 s later, and its stderr."""
     # SIGINT as a terminal sends it, whatever this test inherited: a job started in the background
     # by a shell without job control has it ignored, and Python then installs no handler for it.
     process = subprocess.Popen([sys.executable, "-m", "commands", *args, "--out", str(out)], cwd=ROOT,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, process_group=0 if group else None,
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     family: set[psutil.Process] = set()
     deadline = time.monotonic() + 60
@@ -38,7 +40,7 @@ def interrupt_after_first_run(args: list[str], out: Path, signum: int) -> tuple[
         family |= set(psutil.Process(process.pid).children(recursive=True))
         time.sleep(0.05)
     family |= set(psutil.Process(process.pid).children(recursive=True))
-    process.send_signal(signum)
+    os.killpg(process.pid, signum) if group else process.send_signal(signum)
     _, err = process.communicate(timeout=30)
     time.sleep(3.0)  # a worker checks every 0.5 s that its parent is there
     alive = [p for p in family if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
@@ -47,7 +49,7 @@ def interrupt_after_first_run(args: list[str], out: Path, signum: int) -> tuple[
     return process.returncode, alive, err
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGKILL"])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
 def test_an_interrupted_matrix_leaves_no_process_and_resume_completes_it(tmp_path, signum):
     out = tmp_path / "out"
     code, alive, err = interrupt_after_first_run(MATRIX, out, signum)
@@ -76,3 +78,19 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_table(tmp_path):
     expected, got = (pd.read_parquet(d / "sweeps" / "obstacle-height-stop.parquet") for d in (tmp_path / "whole", out))
     pd.testing.assert_frame_equal(got, expected)
     assert sorted(pd.read_parquet(out / "results.parquet")["run"]) == sorted(pd.read_parquet(tmp_path / "whole" / "results.parquet")["run"])
+
+
+@pytest.mark.parametrize("executor", ["local", "dask"])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGHUP], ids=["Ctrl-C", "hang-up"])
+def test_a_sweep_stopped_from_its_terminal_keeps_a_row_for_every_folder_and_prints_no_worker_traceback(tmp_path, executor, signum):
+    """The signal reaches every process of the group, the workers too: they ignore it, the sweep
+    stops them, and every run folder left has its row (the dt sweep has all its runs out at once)."""
+    out = tmp_path / "out"
+    args = ["sweep", "dt", "--engine", "mujoco", "--no-progress", "--workers", "2", "--executor", executor, "--sweep-id", "stop",
+            "--set", "duration=2", "--set", "sweep.steps=0.00025,0.0005,0.001,0.002,0.004"]
+    code, alive, err = interrupt_after_first_run(args, out, signum, group=True)
+    assert code == 130 and alive == []
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "the runs that ended are kept, with their rows" in err
+    folders = {p.name for p in (out / "runs").iterdir() if not p.name.startswith(".")}
+    assert folders and folders == set(pd.read_parquet(out / "results.parquet")["run"])

@@ -5,10 +5,16 @@ from __future__ import annotations
 
 import argparse
 import functools
+import http.server
 import io
 import math
 import os
 import socket
+import socketserver
+import subprocess
+import sys
+import threading
+import time
 from pathlib import Path
 
 import dask
@@ -250,6 +256,38 @@ def test_unreachable_scheduler_is_exit_code_2(tmp_path, capsys):
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         assert sweep("dt", "--engine", "mujoco", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path)) == 2
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
+
+
+class Silent(socketserver.BaseRequestHandler):
+    def handle(self) -> None:
+        time.sleep(120)  # accepts, never answers
+
+
+class Talker(socketserver.BaseRequestHandler):
+    def handle(self) -> None:
+        self.request.sendall(b"SSH-2.0-OpenSSH_9.6\r\n" + bytes(range(256)) * 64)  # another protocol's greeting, then bytes
+        time.sleep(120)
+
+
+@pytest.mark.parametrize("peer", ["silent", "http", "other"])
+def test_connect_timeout_bounds_the_whole_handshake_with_a_peer_that_is_not_a_scheduler(tmp_path, peer):
+    handler = {"silent": Silent, "http": http.server.SimpleHTTPRequestHandler, "other": Talker}[peer]
+    server = socketserver.ThreadingTCPServer(("127.0.0.1", 0), handler)
+    server.daemon_threads = True
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    command = [sys.executable, "-m", "commands", "sweep", "dt", "--engine", "mujoco", "--scheduler", f"tcp://127.0.0.1:{server.server_address[1]}",
+               "--connect-timeout", "1", "--out", str(tmp_path / "out")]
+    try:
+        started = time.monotonic()
+        result = subprocess.run(command, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1], timeout=60)
+        took = time.monotonic() - started
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert "not a Dask scheduler" in result.stderr or "did not answer as a Dask scheduler within 1 s" in result.stderr
+    assert took < 30  # the command's start-up (imports) and the 1 s, not Dask's own waits
+    assert not (tmp_path / "out").exists()
 
 
 def _png(fig) -> bytes:
