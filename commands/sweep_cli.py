@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -11,7 +12,8 @@ from backends import EngineUnavailable, resolve_engines
 from core_controller.kernels import ControllerUnavailable
 
 from experiments.executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
-from experiments.sweep import KINDS, latest_sweep, plan, run_sweep, sweep_table_stem
+from experiments.sweep import KINDS, identity, plan, run_sweep, starts, sweep_table_stem
+from experiments.sweep_record import SweepRecord, claim, to_resume
 from scenarios.results import RESULTS_CSV, OutputNotWritable
 
 from . import arguments
@@ -32,8 +34,11 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
     sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a running Dask scheduler (else a LocalCluster is started); DIR must be shared with its workers")
     sweep.add_argument("--workers", type=arguments.positive_int, help="processes of the local pool or LocalCluster (default: one per core)")
-    sweep.add_argument("--sweep-id", help="names the sweep: <kind prefix>-ID (none: a timestamp; with --resume: the newest sweep of this kind in DIR)")
+    sweep.add_argument("--sweep-id", help="names the sweep: <kind prefix>-ID, one sweep per id: an id of a sweep with other parameters "
+                       "is refused (none: a new unique id; with --resume: the newest sweep in DIR with the same parameters)")
     sweep.add_argument("--resume", action="store_true", help="continue an interrupted sweep: its complete runs are not made again, the table is the same")
+    sweep.add_argument("--keep-apart", action="store_true", help="an --sweep-id that names a sweep with other parameters is not refused: "
+                       "this sweep gets <kind prefix>-ID-<hash of its parameters> instead")
     sweep.add_argument("--connect-timeout", type=arguments.positive_float, default=5.0, help="[s] to reach a Dask scheduler")
     sweep.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
@@ -60,6 +65,26 @@ def _executor(kind: str, args: argparse.Namespace) -> Executor:
     return DaskExecutor(args.out, args.scheduler, args.workers, connect_timeout=args.connect_timeout)
 
 
+def _take_id(args: argparse.Namespace, sweep: SweepRecord) -> str:
+    """The id this sweep runs under, recorded (experiments.sweep_record); with --resume, what it resumes."""
+    looked_for = args.resume and args.sweep_id is None
+    if looked_for:
+        found = to_resume(args.out, sweep)
+        if found is None:
+            print(f"nothing to resume: no sweep in {args.out} has these parameters; starting sweep {sweep.sweep_id}")
+            looked_for = False
+        else:
+            sweep = dataclasses.replace(sweep, sweep_id=found.sweep_id)
+    taken, before = claim(args.out, sweep, keep_apart=args.keep_apart)
+    if taken.sweep_id != sweep.sweep_id:
+        print(f"sweep id {sweep.sweep_id} names another sweep: this one is kept apart as {taken.sweep_id}")
+    if before and (args.resume or looked_for):
+        print(f"resuming sweep {taken.sweep_id}, the same parameters (engines it has: {', '.join(sorted(taken.engines))})")
+    elif args.resume and args.sweep_id is not None:
+        print(f"nothing to resume: sweep {taken.sweep_id} is not in {args.out}; starting it")
+    return taken.sweep_id
+
+
 def _sweep(args: argparse.Namespace) -> int:
     if args.sweep_id is not None and (not args.sweep_id or not all(c.isalnum() or c in "-_." for c in args.sweep_id)):
         raise ValueError(f"--sweep-id names files: letters, digits, '-', '_', '.' only, got {args.sweep_id!r}")
@@ -69,15 +94,13 @@ def _sweep(args: argparse.Namespace) -> int:
         check_scheduler_address(args.scheduler)
     kind = args.executor or ("dask" if args.scheduler else "local")
     engines, groups = resolve_engines(args.engine, skip_missing=True), arguments.parse_assignments(args.assignments)
-    sweep_id, searches = plan(args.kind, engines, groups, args.seed, args.dt, args.sweep_id)  # every value checked: nothing written yet
+    sweep_id, _ = plan(args.kind, engines, groups, args.seed, args.dt, args.sweep_id)  # every value checked: nothing written yet
     arguments.prepare_output(args.out, args.resume)
-    if args.resume and args.sweep_id is None and (latest := latest_sweep(args.out, args.kind)) is not None:
-        sweep_id, searches = plan(args.kind, engines, groups, args.seed, args.dt, latest)
     setup = time.perf_counter()
-    with _executor(kind, args) as executor:
+    with _executor(kind, args) as executor:  # a scheduler that does not answer: nothing written yet
         setup = time.perf_counter() - setup
-        if args.resume:
-            print(f"resuming sweep {sweep_id}")
+        sweep_id = _take_id(args, identity(args.kind, *starts(args.kind, engines, groups, args.seed, args.dt), sweep_id))
+        _, searches = plan(args.kind, engines, groups, args.seed, args.dt, sweep_id.removeprefix(f"{KINDS[args.kind].prefix}-"))
         outcome = run_sweep(sweep_id, searches, executor, args.out, progress=not args.no_progress, resume=args.resume)
         description = executor.description
         retries = executor.retries

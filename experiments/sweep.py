@@ -1,9 +1,11 @@
 """`wbos-bench sweep`: families of ordinary runs that map where the controller stops coping.
 
 Every point of a sweep is a normal run (`execute()`: its own folder, a row in DIR/results, keyed by
-its name), told apart by RunConfig.tag and grouped by RunConfig.sweep_id. A sweep is a list of
-searches, each deciding its next run from the results of its previous ones; the figures derived
-from them land in DIR/sweeps/<sweep_id>.{parquet,csv}.
+its name, which its parameters make), its RunConfig.tag saying what the point is and its
+RunConfig.sweep_id the sweep that made it. A sweep is a list of searches, each deciding its next
+run from the results of its previous ones; the figures derived from them land in
+DIR/sweeps/<sweep_id>.{parquet,csv}, beside the sweep's record (experiments.sweep_record,
+docs/design.md §9). A point whose disturbance did not happen is neither survived nor fallen.
 
 - push: per engine, horizontal direction and moment of the gait, the largest impulse recovered,
   by bisection. The force acts where the line through the torso's CoM along the push direction
@@ -52,18 +54,17 @@ from scenarios import control_rate
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Push, Scenario
 from scenarios.engine_settings import PREFIX, engine_settings
-from scenarios.files import write_table
 from scenarios.limits import check_run, check_values, run_parameters
 from scenarios.parameters import override, param
-from scenarios.results import ResultsAppender, complete_summary, read_results
+from scenarios.results import ResultsAppender, complete_summary
 from scenarios.timeseries import TIMING_COLUMNS
 
 from .executors import Executor, Summary, rows_of_stopped_runs
+from .sweep_record import SWEEPS, SweepRecord, record, table_stem, unique_id, write_sweep_table
 
 PAPER_IMPULSE = Push().impulse  # [N*s] 2100 N for 2 ms, on the right side of the torso
 MOMENTS = {0.2: "early", 0.5: "mid", 0.8: "late"}  # swing phase -> name in tags and tables
 COM = ("com_x", "com_y", "com_z")
-SWEEPS = "sweeps"  # DIR/sweeps/<sweep id>.{parquet,csv}
 
 
 def halvings(width: float, tolerance: float) -> int:
@@ -517,8 +518,6 @@ def obstacle_searches(base: RunConfig, params: ObstacleSweep) -> list[Search]:
     obstacle = base.scenario.obstacle
     if obstacle.at_next_landing and any(params.offsets):
         raise ValueError("sweep.offsets move a box that stands at a fixed place (walk-obstacle); this sweep's box is placed under the next landing")
-    if len(set(params.offsets)) != len(params.offsets):
-        raise ValueError(f"sweep.offsets must differ from each other, got {params.offsets}")
 
     def at(height: float, offset: float) -> RunConfig:
         moved = dataclasses.replace(obstacle, height=height, x=round(obstacle.x + offset, 12)) if height > 0 else None
@@ -601,17 +600,10 @@ KINDS: dict[str, SweepKind] = {
 }
 
 
-def plan(
-    kind: str,
-    engines: list[str],
-    groups: dict[str, dict[str, str]],
-    seed: int = 0,
-    dt: float | None = None,
-    sweep_id: str | None = None,
-) -> tuple[str, list[Search]]:
-    """The sweep id and the searches of a sweep. `groups` are --set assignments as
-    commands.arguments.parse_assignments groups them; scenario keys `sweep.KEY` set the sweep's own
-    parameters."""
+def starts(kind: str, engines: list[str], groups: dict[str, dict[str, str]], seed: int = 0, dt: float | None = None) -> tuple[Any, list[RunConfig]]:
+    """The sweep's own parameters and, per engine, the run its searches start from (no sweep id
+    yet), every value checked. `groups` are --set assignments as commands.arguments.parse_assignments
+    groups them; scenario keys `sweep.KEY` set the sweep's own parameters."""
     if kind not in KINDS:
         raise ValueError(f"unknown sweep {kind!r}; choose from {', '.join(KINDS)}")
     sweep = KINDS[kind]
@@ -629,17 +621,50 @@ def plan(
     setting_keys = groups.get("engine", {})
     if kind == "settings" and setting_keys:
         raise ValueError(f"the settings sweep sets the engines' settings itself ({', '.join(PREFIX + k for k in setting_keys)})")
-    check_values({f"sweep.{key}": value for key, value in dataclasses.asdict(params).items()})
-    sweep_id = f"{sweep.prefix}-{sweep_id or time.strftime('%Y%m%dT%H%M%S')}"
-    searches = []
+    check_sweep_values(params)
+    bases = []
     for engine in engines:
         # sweeps make hundreds of runs: their recordings (5-50 MB each) are left out
         base = RunConfig(
             engine, scenario, seed=seed, dt=dt or 0.001, controller=controller, robot=robot,
-            settings=engine_settings(engine, setting_keys, every_engine=len(engines) > 1), sweep_id=sweep_id, recording=False,
+            settings=engine_settings(engine, setting_keys, every_engine=len(engines) > 1), recording=False,
         )
         check_values(run_parameters(base))  # before the searches compute from them
-        searches += sweep.searches(base, params)
+        bases.append(base)
+    return params, bases
+
+
+def check_sweep_values(params: Any) -> None:
+    """Every value of the sweep's own inside its range, and no level, place or direction given
+    twice (two of them would be one run twice: 90 and 450 degrees are one direction)."""
+    values = {f"sweep.{key}": value for key, value in dataclasses.asdict(params).items()}
+    check_values(values)
+    for key, value in values.items():
+        same = [round(v % 360.0, 9) for v in value] if key == "sweep.directions" else value
+        if isinstance(value, tuple) and len(set(same)) != len(same):
+            raise ValueError(f"{key} must differ from each other, got {','.join(f'{v:g}' for v in value)}")
+
+
+def identity(kind: str, params: Any, bases: list[RunConfig], sweep_id: str) -> SweepRecord:
+    """What the sweep is, for its record: its parameters but the engine's, and each engine's settings."""
+    common = {k: v for k, v in bases[0].params().items() if k not in ("engine", "engine_settings", "sweep_id", "tag")} if bases else {}
+    return record(sweep_id, kind, {"sweep": dataclasses.asdict(params), "run": common}, {b.engine: dataclasses.asdict(b.settings) for b in bases})
+
+
+def plan(
+    kind: str,
+    engines: list[str],
+    groups: dict[str, dict[str, str]],
+    seed: int = 0,
+    dt: float | None = None,
+    sweep_id: str | None = None,
+) -> tuple[str, list[Search]]:
+    """The sweep id (<kind prefix>-ID, a new unique one without `sweep_id`) and the searches of a
+    sweep, every run they may propose checked (`starts`)."""
+    params, bases = starts(kind, engines, groups, seed, dt)
+    prefix = KINDS[kind].prefix
+    sweep_id = f"{prefix}-{sweep_id}" if sweep_id else unique_id(prefix)
+    searches = [search for base in bases for search in KINDS[kind].searches(dataclasses.replace(base, sweep_id=sweep_id), params)]
     for search in searches:
         for config in search.extremes():
             check_run(config)
@@ -660,19 +685,7 @@ class SweepOutcome:
 
 
 def sweep_table_stem(out: Path, sweep_id: str) -> Path:
-    return out / SWEEPS / sweep_id
-
-
-def latest_sweep(out: Path, kind: str) -> str | None:
-    """The id (without its kind's prefix) of the sweep of this kind whose runs DIR has the newest of."""
-    prefix = f"{KINDS[kind].prefix}-"
-    table = read_results(out)
-    if "sweep_id" not in table:
-        return None
-    runs = table[table["sweep_id"].fillna("").str.startswith(prefix)]
-    folders = [(out / "runs" / run, sweep) for run, sweep in zip(runs["run"], runs["sweep_id"])]
-    dated = [(f.stat().st_mtime, sweep) for f, sweep in folders if f.exists()]
-    return max(dated)[1].removeprefix(prefix) if dated else None
+    return table_stem(out, sweep_id)
 
 
 def run_sweep(
@@ -718,8 +731,8 @@ def run_sweep(
     wall_time = time.perf_counter() - started
     table = pd.DataFrame([row for s in searches for row in s.rows(out)])
     table.insert(0, "sweep_id", sweep_id)
-    write_table(table, sweep_table_stem(out, sweep_id))
-    return SweepOutcome(sweep_id, table, summaries, wall_time, kept)
+    whole = write_sweep_table(out, sweep_id, table)
+    return SweepOutcome(sweep_id, whole, summaries, wall_time, kept)
 
 
-__all__ = ["Bisection", "KINDS", "latest_sweep", "PAPER_IMPULSE", "SWEEPS", "SweepOutcome", "far_side_point", "plan", "run_sweep", "sweep_table_stem"]
+__all__ = ["Bisection", "KINDS", "PAPER_IMPULSE", "SWEEPS", "SweepOutcome", "far_side_point", "identity", "plan", "run_sweep", "starts", "sweep_table_stem"]

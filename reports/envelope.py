@@ -16,6 +16,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 
 from core_controller.controller import ControllerParams
 from experiments.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
+from experiments.sweep_record import read_record
 from scenarios.definitions import SCENARIO_OWNED
 from scenarios.engine_settings import PREFIX, default_settings
 from scenarios.parameters import flatten
@@ -69,8 +70,15 @@ def sweep_tables(out: Path, notes: list[str] | None = None) -> dict[str, list[tu
 
 def controller_variant(out: Path, sweep_id: str) -> str:
     """The controller options and engine settings a sweep ran with, as `--set` keys that differ from
-    the defaults (the paper's configuration, each engine's own): read from the sweep's rows in
-    DIR/results.parquet. Keys this version does not know (results of an older one) are listed too."""
+    the defaults (the paper's configuration, each engine's own): read from the sweep's record
+    (experiments.sweep_record), or for a sweep without one from its rows in DIR/results.parquet.
+    Keys this version does not know (results of an older one) are listed too."""
+    try:
+        sweep = read_record(out, sweep_id)
+    except ValueError:
+        sweep = None
+    if sweep is not None:
+        return _variant(dict(sweep.parameters.get("run", {})).get("controller") or {}, sweep.engines)
     try:
         rows = pd.read_parquet(out / "results.parquet", columns=["sweep_id", "params_json"])
     except (OSError, ValueError, KeyError):
@@ -78,13 +86,18 @@ def controller_variant(out: Path, sweep_id: str) -> str:
     rows = rows[rows["sweep_id"] == sweep_id]
     if rows.empty:
         return "unknown"
-    used = _leaves(json.loads(rows["params_json"].iloc[0]).get("controller") or {})
+    runs = list(map(json.loads, dict.fromkeys(rows["params_json"])))
+    return _variant(runs[0].get("controller") or {}, {p.get("engine"): p.get("engine_settings") or {} for p in runs})
+
+
+def _variant(controller: dict, engines: dict) -> str:
+    used = _leaves(controller)
     defaults = _leaves(dataclasses.asdict(ControllerParams()))
     changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and f"controller.{k}" not in SCENARIO_OWNED]
-    for params in map(json.loads, dict.fromkeys(rows["params_json"])):
-        engine, own = params.get("engine"), default_settings(params.get("engine"))
+    for engine, settings in engines.items():
+        own = default_settings(engine)
         own = _leaves(dataclasses.asdict(own)) if own is not None else {}
-        changed += [f"{PREFIX}{k}={v} ({engine})" for k, v in _leaves(params.get("engine_settings") or {}).items() if own.get(k) != v]
+        changed += [f"{PREFIX}{k}={v} ({engine})" for k, v in _leaves(settings).items() if own.get(k) != v]
     return ", ".join(dict.fromkeys(changed)) or "reference (the paper's configuration)"
 
 

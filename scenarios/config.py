@@ -28,7 +28,7 @@ class RunConfig:
     robot: BipedDescription = field(default_factory=BipedDescription)
     settings: Any = None  # the engine's own settings (scenarios.engine_settings); None: its defaults
     tag: str = ""  # tells apart runs of one engine and scenario (sweep points); part of the name
-    sweep_id: str | None = None  # part of the name too: two sweeps never share a run folder
+    sweep_id: str | None = None  # the sweep that made the run: not a parameter, not in the name (scenarios.naming)
     recording: bool = True  # write recording.rrd (an output choice, not a parameter of the run)
 
     def __post_init__(self) -> None:
@@ -55,8 +55,7 @@ class RunConfig:
     @property
     def name(self) -> str:
         """Unique per parameter set, readable (scenarios.naming)."""
-        changes = {} if self.sweep_id else differences(self.params(), self.defaults() or {})
-        return run_name(self.engine, self.scenario.name, self.sweep_id, self.tag, changes, self.controller.law)
+        return run_name(self.engine, self.scenario.name, self.tag, differences(self.params(), self.defaults() or {}), self.controller.law)
 
     def defaults(self) -> dict[str, object] | None:
         """The parameters of this engine, scenario and control law at their defaults (None: a scenario

@@ -1,8 +1,9 @@
-"""Run names, unique per parameter set: <engine>__<scenario>, then for a sweep point its sweep id
-and tag (the sweep id names the sweep's parameters, the tag the point), and for any other run what
-differs from its scenario's defaults, readable: `mujoco__noise__seed=3`,
+"""Run names, unique per parameter set: <engine>__<scenario>, then its tag (a sweep point's: what
+the point is) and what differs from its scenario's defaults, readable: `mujoco__noise__seed=3`,
 `dart__push__push.force=3000,push.time=10`. A long difference is cut and completed by a hash of
-all of it, so that two parameter sets never share a folder."""
+all of it, so that two parameter sets never share a folder. The sweep id is not in the name: a
+sweep point is named by its parameters as any other run, so that no sweep id, reused or not, can
+put two parameter sets in one folder."""
 
 from __future__ import annotations
 
@@ -56,10 +57,10 @@ def difference_text(changes: Mapping[str, Any]) -> str:
     return f"{text[:MAX_DIFFERENCE - 10]}~{hashlib.sha1(text.encode()).hexdigest()[:8]}"
 
 
-def run_name(engine: str, scenario: str, sweep_id: str | None, tag: str, changes: Mapping[str, Any], law: str = DEFAULT_LAW) -> str:
-    """A sweep point by its sweep and tag; any other run by its tag and its differences from the
-    defaults; either after the control law when it is not WBOS (`mujoco__flat__tsid`)."""
-    parts = [engine, scenario, law if law != DEFAULT_LAW else "", *([sweep_id, tag] if sweep_id else [tag, difference_text(changes)])]
+def run_name(engine: str, scenario: str, tag: str, changes: Mapping[str, Any], law: str = DEFAULT_LAW) -> str:
+    """A run by its tag and its differences from the defaults, after the control law when it is
+    not WBOS (`mujoco__flat__tsid`)."""
+    parts = [engine, scenario, law if law != DEFAULT_LAW else "", tag, difference_text(changes)]
     return "__".join(part for part in parts if part)
 
 

@@ -188,7 +188,8 @@ def test_local_pool_and_dask_give_the_same_rows(tmp_path):
     assert dt["controller_at_step_rate"].to_dict() == {0.001: False, 0.002: True}
     rows = results["local"]
     assert set(rows["sweep_id"]) == {"push-envelope-same", "dt-accuracy-same"}
-    assert "mujoco__push__push-envelope-same__push_dir090_mid_imp4.20" in set(rows["run"])  # the sweep id is in the name
+    verify = next(r for r in set(rows["run"]) if r.startswith("mujoco__push__push_dir090_mid_imp4.20__duration=1.6,"))  # named by the point and its parameters
+    assert rows.set_index("run").loc[verify, "sweep_id"] == "push-envelope-same"
     assert len(rows) == push["runs"] + 2
 
 
