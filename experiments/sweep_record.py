@@ -188,6 +188,8 @@ def write_sweep_table(out: Path, sweep_id: str, table: pd.DataFrame) -> pd.DataF
             earlier = table.iloc[:0]
         kept = earlier[~earlier["engine"].isin(engines)] if "engine" in earlier else earlier.iloc[:0]
         whole = pd.concat([kept, table], ignore_index=True) if len(kept) else table
+        order = list(dict.fromkeys([*earlier.get("engine", []), *table["engine"]]))
+        whole = whole.sort_values("engine", key=lambda engine: engine.map(order.index), kind="stable", ignore_index=True)  # engines where they were
         write_table(whole, stem)
         there = read_record(out, sweep_id)
         if there is not None:

@@ -70,6 +70,9 @@ def test_engines_run_one_after_the_other_under_one_id_append_to_its_table(tmp_pa
     assert sweep(out, *[a if a != "mujoco" else "pybullet" for a in OBSTACLE], "--sweep-id", "two") == 0
     engines = table(out, "obstacle-height-two")["engine"].tolist()
     assert engines == ["mujoco", "mujoco", "pybullet", "pybullet"]
+    before = table(out, "obstacle-height-two")
+    assert sweep(out, *OBSTACLE, "--sweep-id", "two", "--resume") == 0  # an engine run again replaces its own rows, where they were
+    pd.testing.assert_frame_equal(table(out, "obstacle-height-two"), before)
 
 
 def test_an_id_with_dots_keeps_its_own_table(tmp_path, capsys):
