@@ -11,6 +11,8 @@ the rest of the sweep goes on. Both hold submitted runs back until a worker is f
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import multiprocessing
 import multiprocessing.forkserver
 import os
@@ -23,7 +25,6 @@ import uuid
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import resource_tracker
@@ -102,7 +103,7 @@ class Executor(ABC):
         return summary
 
 
-@contextmanager
+@contextlib.contextmanager
 def rows_of_stopped_runs(executor: Executor, results: ResultsAppender, out: Path) -> Iterator[None]:
     """The block drives `executor`. If it raises (an interrupt, a full disk), the runs in flight
     are stopped first, and those that ended meanwhile (their folder whole or failed, of their
@@ -240,6 +241,11 @@ def start_helpers(forkserver: bool) -> None:
             multiprocessing.forkserver.ensure_running()
     finally:
         signal.signal(signal.SIGHUP, previous)
+
+
+def quiet_dask() -> None:
+    """Only distributed's critical messages from here on, in this process."""
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 def dask_setup(worker: object) -> None:
@@ -406,6 +412,12 @@ class DaskExecutor(Executor):
         if self._closed:
             return
         self._closed = True
+        if abort and self.cluster is not None:
+            # Torn down with runs executing, our own cluster's workers and scheduler log the runs
+            # cancelled and the heartbeats cut off, with tracebacks: noise of the stop, not news.
+            with contextlib.suppress(Exception):
+                self.client.run(quiet_dask)
+            quiet_dask()
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()

@@ -71,7 +71,7 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_table(tmp_path):
     assert whole.returncode == 0, whole.stderr
     out = tmp_path / "stopped"
     code, alive, _ = interrupt_after_first_run(SWEEP, out, signal.SIGINT)
-    assert code == 130 and alive == [] and not (out / "sweeps").exists()
+    assert code == 130 and alive == [] and not (out / "sweeps" / "obstacle-height-stop.parquet").exists()  # its record, not its table
     resumed = bench(*SWEEP, "--resume", out=out)
     assert resumed.returncode == 0, resumed.stderr
     assert "kept from before" in resumed.stdout
