@@ -24,12 +24,11 @@ from reports.browser import BrowserUnavailable
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Scenario, get_scenario
 from scenarios.engine_settings import PREFIX, SETTINGS, engine_settings
-from scenarios.execute import execute
 from scenarios.files import write_table
 from scenarios import live
 from scenarios.limits import LIMITS, check_run
 from scenarios.parameters import describe, override
-from scenarios.results import OutputNotWritable, append_results, check_writable, complete_summary
+from scenarios.results import OutputNotWritable, check_writable, complete_summary
 from scenarios.timeseries import TIMING_COLUMNS
 
 from . import accuracy_cli, arguments, record, sweep_cli
@@ -58,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="control laws, one run per law: wbos, tsid, a list (wbos,tsid) or all (none: controller.law, wbos unless set)")
     run.add_argument("--duration", type=arguments.positive_float, help="simulated seconds (none: the scenario's)")
     run.add_argument("--seed", type=arguments.seeds, default=[0], metavar="SEEDS",
-                     help="random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed")
+                     help=f"random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed, at most {arguments.MAX_SEEDS}")
     run.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]")
     run.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     run.add_argument(
@@ -190,11 +189,7 @@ def command_run(args: argparse.Namespace) -> int:
         target, server = live_target(args, len(configs))
         workers = 1 if target is not None and (target.stdout or target.save) else args.workers  # one writer: this process
         started = time.perf_counter()
-        if len(configs) == 1:
-            summaries = [execute(configs[0], args.out, progress=not args.no_progress, live=target)]
-            append_results(args.out, summaries)
-        else:
-            summaries = run_matrix(configs, args.out, workers, progress=not args.no_progress, live=target) if configs else []
+        summaries = run_matrix(configs, args.out, workers, progress=not args.no_progress, live=target) if configs else []
         for summary in summaries:
             print_summary(summary)
         print(f"{len(summaries)} run(s) in {time.perf_counter() - started:.1f} s wall; results in {args.out / 'results.csv'}")
@@ -298,7 +293,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()  # only it may set handlers
-    previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None  # the same orderly stop as Ctrl-C
+    stops = (signal.SIGTERM, signal.SIGHUP)  # the same orderly stop as Ctrl-C: kill, or the terminal closed
+    previous = {signum: signal.signal(signum, _terminated) for signum in stops} if main_thread else {}
     try:
         return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed,
                 "accuracy": accuracy_cli.command_accuracy, "record": record.command_record, "compare": command_compare}[args.command](args)
@@ -313,8 +309,8 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
         return 0
     finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":

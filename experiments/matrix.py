@@ -14,9 +14,9 @@ from tqdm import tqdm
 from scenarios.config import RunConfig
 from scenarios.execute import execute
 from scenarios.live import LiveTarget
-from scenarios.results import ResultsAppender
+from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary
 
-from .executors import LocalExecutor, run_quietly
+from .executors import LocalExecutor, rows_of_stopped_runs, run_quietly
 
 
 def run_matrix(
@@ -30,18 +30,24 @@ def run_matrix(
     if workers == 1:
         with ResultsAppender(out) as results:
             for config in tqdm(configs, desc="runs", unit="run", disable=not progress or len(configs) == 1):
-                summaries.append(execute(config, out, progress=progress, live=live))
+                try:
+                    summaries.append(execute(config, out, progress=progress, live=live))
+                except OutputNotWritable:  # its failed folder, if it could be written, gets its row
+                    if (ended := ended_summary(out, config)) is not None:
+                        results.add(ended)
+                    raise
                 results.add(summaries[-1])
         return summaries
     task = run_quietly if live is None else functools.partial(run_streamed, live=live)
     with ResultsAppender(out) as results, LocalExecutor(out, workers, task) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
-        for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
-            pool.submit(config)
-        for config, summary in pool.completed():
-            summaries.append(summary)
-            results.add(summary)
-            bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
-            bar.update()
+        with rows_of_stopped_runs(pool, results, out):
+            for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
+                pool.submit(config)
+            for config, summary in pool.completed():
+                summaries.append(summary)
+                results.add(summary)
+                bar.set_postfix_str(f"{config.name}: {_outcome(summary)}")
+                bar.update()
     return summaries
 
 

@@ -16,6 +16,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 
 from core_controller.controller import ControllerParams
 from experiments.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
+from experiments.sweep_record import read_record
 from scenarios.definitions import SCENARIO_OWNED
 from scenarios.engine_settings import PREFIX, default_settings
 from scenarios.parameters import flatten
@@ -29,9 +30,23 @@ LEVELS = {  # level column -> axis label, factor from the table's unit to the ax
 }
 
 
-def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
+LADDER_COLUMNS = ("engine", "survived", "status", "fell", "fall_time")
+REQUIRED: dict[str, tuple[str, ...]] = {  # kind -> the columns its figures and tables read
+    "push": ("engine", "direction_deg", "moment", "largest_recovered_impulse", "censored"),
+    "obstacle": (*LADDER_COLUMNS, "obstacle_height"),
+    "walk-obstacle": (*LADDER_COLUMNS, "obstacle_height"),
+    "speed": (*LADDER_COLUMNS, "walk_speed"),
+    "noise": (*LADDER_COLUMNS, "noise_scale"),
+    "dt": ("engine", "dt", "dt_ms", "status", "fell", "real_time_factor", "com_rms_divergence", "reference_dt"),
+    "settings": ("engine", "setting", "flat_duration", "swing_time_mean", "com_z_band", "landing_force_peak", "recovered_impulse", "real_time_factor"),
+}
+
+
+def sweep_tables(out: Path, notes: list[str] | None = None) -> dict[str, list[tuple[str, pd.DataFrame]]]:
     """Every sweep table in DIR/sweeps by kind (push, obstacle, noise, dt), oldest first: kind ->
-    [(sweep id, table)]. A kind is told by its sweep id's prefix; an empty or unreadable table is left out."""
+    [(sweep id, table)]. A kind is told by its sweep id's prefix; an empty table is left out, and
+    one that is unreadable or lacks a column its figures read is left out with a note in `notes`."""
+    notes = [] if notes is None else notes
     found: dict[str, list[tuple[float, str]]] = {}
     for path in (out / SWEEPS).glob("*.parquet"):
         for kind, sweep in KINDS.items():
@@ -42,17 +57,28 @@ def sweep_tables(out: Path) -> dict[str, list[tuple[str, pd.DataFrame]]]:
         for _, sweep_id in sorted(stems):
             try:
                 table = pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")
-            except Exception:  # truncated or not Parquet: a sweep table the report cannot show
+            except Exception as error:  # truncated or not Parquet: pyarrow raises several kinds
+                notes.append(f"{SWEEPS}/{sweep_id}.parquet is unreadable ({type(error).__name__}): not shown.")
                 continue
-            if not table.empty and {"engine"} <= set(table.columns):
+            missing = [c for c in REQUIRED[kind] if c not in table.columns]
+            if missing:
+                notes.append(f"{SWEEPS}/{sweep_id}.parquet lacks the column(s) {', '.join(missing)} of a {kind} sweep table: not shown.")
+            elif not table.empty:
                 tables.setdefault(kind, []).append((sweep_id, table))
     return tables
 
 
 def controller_variant(out: Path, sweep_id: str) -> str:
     """The controller options and engine settings a sweep ran with, as `--set` keys that differ from
-    the defaults (the paper's configuration, each engine's own): read from the sweep's rows in
-    DIR/results.parquet. Keys this version does not know (results of an older one) are listed too."""
+    the defaults (the paper's configuration, each engine's own): read from the sweep's record
+    (experiments.sweep_record), or for a sweep without one from its rows in DIR/results.parquet.
+    Keys this version does not know (results of an older one) are listed too."""
+    try:
+        sweep = read_record(out, sweep_id)
+    except ValueError:
+        sweep = None
+    if sweep is not None:
+        return _variant(dict(sweep.parameters.get("run", {})).get("controller") or {}, sweep.engines)
     try:
         rows = pd.read_parquet(out / "results.parquet", columns=["sweep_id", "params_json"])
     except (OSError, ValueError, KeyError):
@@ -60,13 +86,18 @@ def controller_variant(out: Path, sweep_id: str) -> str:
     rows = rows[rows["sweep_id"] == sweep_id]
     if rows.empty:
         return "unknown"
-    used = _leaves(json.loads(rows["params_json"].iloc[0]).get("controller") or {})
+    runs = list(map(json.loads, dict.fromkeys(rows["params_json"])))
+    return _variant(runs[0].get("controller") or {}, {p.get("engine"): p.get("engine_settings") or {} for p in runs})
+
+
+def _variant(controller: dict, engines: dict) -> str:
+    used = _leaves(controller)
     defaults = _leaves(dataclasses.asdict(ControllerParams()))
     changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and f"controller.{k}" not in SCENARIO_OWNED]
-    for params in map(json.loads, dict.fromkeys(rows["params_json"])):
-        engine, own = params.get("engine"), default_settings(params.get("engine"))
+    for engine, settings in engines.items():
+        own = default_settings(engine)
         own = _leaves(dataclasses.asdict(own)) if own is not None else {}
-        changed += [f"{PREFIX}{k}={v} ({engine})" for k, v in _leaves(params.get("engine_settings") or {}).items() if own.get(k) != v]
+        changed += [f"{PREFIX}{k}={v} ({engine})" for k, v in _leaves(settings).items() if own.get(k) != v]
     return ", ".join(dict.fromkeys(changed)) or "reference (the paper's configuration)"
 
 
@@ -142,8 +173,9 @@ def envelope_table(table: pd.DataFrame, moment: str | None = None) -> pd.DataFra
 def survival_curve(table: pd.DataFrame, level: str) -> Figure:
     """Obstacle height, noise level or walking speed (`level`: a key of LEVELS) against survival, one
     row per engine (and box place): a filled dot survived, a cross fell (at the time written beside
-    it), a ring did not survive without a fall (a box never placed, a speed not kept), grey a run
-    that failed; levels above the first not survived were not run."""
+    it), a ring did not survive without a fall (a speed not kept), a dashed ring and "?" a level whose
+    disturbance did not happen (a box never placed or reached: neither survived nor fallen), grey a
+    run that failed; levels above the first not survived were not run."""
     label, scale = LEVELS[level]
     ladders = _ladders(table)
     fig = Figure(layout="constrained", figsize=(7.5, 1.0 + 0.7 * len(ladders)))
@@ -152,16 +184,20 @@ def survival_curve(table: pd.DataFrame, level: str) -> Figure:
         runs = runs.sort_values(level)
         x = runs[level].to_numpy(float) * scale
         color = engine_color_hex(engine)
-        ok = runs["survived"].astype(bool).to_numpy()
+        ok = (runs["survived"] == True).to_numpy()  # noqa: E712 (None where the disturbance did not happen)
         crashed = (runs["status"] != "ok").to_numpy()
-        fell = ~ok & ~crashed & (runs["fell"] == True).to_numpy()  # noqa: E712 (None for a crashed run)
-        missed = ~ok & ~crashed & ~fell
+        absent = ~crashed & runs["survived"].isna().to_numpy()
+        fell = ~ok & ~crashed & ~absent & (runs["fell"] == True).to_numpy()  # noqa: E712 (None for a crashed run)
+        missed = ~ok & ~crashed & ~absent & ~fell
         if ok.any():
             ax.plot([x[0], x[ok].max()], [row, row], color=color, lw=2, alpha=0.5)
         ax.scatter(x[ok], np.full(ok.sum(), row), color=color, s=40, zorder=3)
         ax.scatter(x[fell], np.full(fell.sum(), row), color=color, marker="x", s=70, zorder=3)
         ax.scatter(x[missed], np.full(missed.sum(), row), facecolors="none", edgecolors=color, s=60, zorder=3)
         ax.scatter(x[crashed], np.full(crashed.sum(), row), color="0.6", marker="s", s=40, zorder=3)
+        ax.scatter(x[absent], np.full(absent.sum(), row), facecolors="none", edgecolors=color, linestyles="dashed", s=60, zorder=3)
+        for xi in x[absent]:
+            ax.annotate("? did not happen", (xi, row), textcoords="offset points", xytext=(6, -10), fontsize="small")
         for xi, t in zip(x[fell], runs["fall_time"].to_numpy()[fell]):
             ax.annotate(f"fell at {float(t):.1f} s", (xi, row), textcoords="offset points", xytext=(6, 6), fontsize="small")
     names = [engine if offset is None else f"{engine}, box {100 * offset:+g} cm" for engine, offset in (name for name, _ in ladders)]
@@ -184,17 +220,22 @@ def _ladders(table: pd.DataFrame) -> list[tuple[tuple[str, float | None], pd.Dat
 
 
 def survival_limits(table: pd.DataFrame, level: str) -> pd.DataFrame:
-    """Per engine: the highest level survived and the first level not survived (None: none failed).
-    With several box positions, a level counts as survived where it was at every position, and the
+    """Per engine: the highest level survived and the first level not survived (None: none failed),
+    and the first whose disturbance did not happen (neither: a box never placed or reached). With
+    several box positions, a level counts as survived where it was at every position, and the
     highest survived at any one of them and the positions tried are given beside it."""
     rows = []
     for engine, runs in table.groupby("engine", sort=True):
-        survived = runs["survived"].astype(bool)
+        survived = runs["survived"] == True  # noqa: E712 (None where the disturbance did not happen)
+        failed = runs["survived"] == False  # noqa: E712
+        absent = runs["survived"].isna()
         positions = box_places(runs)
         # a level survived at every position; level 0 (no box) is one run, whatever the box's place
-        everywhere = [h for h, at in runs.groupby(level) if at["survived"].astype(bool).all() and (len(at) == positions or h == 0)]
+        everywhere = [h for h, at in runs.groupby(level) if (at["survived"] == True).all() and (len(at) == positions or h == 0)]  # noqa: E712
         row = {"engine": engine, f"highest_{level}_survived": max(everywhere) if everywhere else None,
-               f"first_{level}_failed": runs[~survived][level].min() if (~survived).any() else None}
+               f"first_{level}_failed": runs[failed][level].min() if failed.any() else None}
+        if absent.any():
+            row[f"first_{level}_not_happened"] = runs[absent][level].min()
         if positions > 1:
             row[f"highest_{level}_survived_somewhere"] = runs[survived][level].max() if survived.any() else None
             row["box_positions"] = positions
@@ -245,6 +286,6 @@ def speed_accuracy(table: pd.DataFrame) -> Figure:
 
 
 __all__ = [
-    "sweep_tables", "controller_variant", "envelope_comparison", "push_envelope", "envelope_table",
+    "REQUIRED", "sweep_tables", "controller_variant", "envelope_comparison", "push_envelope", "envelope_table",
     "survival_curve", "survival_limits", "speed_accuracy",
 ]

@@ -3,6 +3,7 @@ the engine's log atomically (scenarios.results); the unit that a matrix or a swe
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -12,7 +13,7 @@ from backends import backend_class
 from .blueprint import write_blueprint
 from .config import RunConfig
 from .engine_log import LOG_FILES, engine_log
-from .files import temporary_name
+from .files import OutputNotWritable, temporary_name, writing
 from .live import LiveRecording, LiveTarget
 from .recording import write_recording
 from .results import write_run
@@ -21,9 +22,11 @@ from .runner import failed_summary, simulate
 
 def execute(config: RunConfig, out: Path, progress: bool, live: LiveTarget | None = None) -> dict[str, object]:
     """Simulate one run and write its folder (with its Rerun recording and the engine's log),
-    streaming it to `live` as it runs; never raises for a failure of the run itself."""
+    streaming it to `live` as it runs; never raises for a failure of the run itself, only
+    OutputNotWritable for the output's."""
     runs = out / "runs"
-    runs.mkdir(parents=True, exist_ok=True)
+    with writing(runs):
+        runs.mkdir(parents=True, exist_ok=True)
     log = temporary_name(runs / config.name)  # moved into the folder once the run has one
     stream = None
     try:
@@ -44,7 +47,13 @@ def execute(config: RunConfig, out: Path, progress: bool, live: LiveTarget | Non
             if stream is not None and timeseries is not None:
                 finish_stream(stream, summary, timeseries, config)
 
-        if write_run(out, summary, timeseries, extras) is None:
+        try:
+            written = write_run(out, summary, timeseries, extras)
+        except OutputNotWritable as error:  # a full disk, say: a failed run if even that fits, and the caller stops
+            with contextlib.suppress(OutputNotWritable):
+                write_run(out, failed_summary(config, error), None)
+            raise
+        if written is None:
             print(f"{config.name}: {summary['error']}; the complete earlier run of these parameters is kept", file=sys.stderr)
     finally:
         log.unlink(missing_ok=True)

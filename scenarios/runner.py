@@ -127,6 +127,7 @@ def simulate(config: RunConfig, progress: bool = True, watch: Callable[[TimeSeri
     for hook in hooks:
         figures |= hook.figures(ts, loop.fall_time, swings)
     figures |= run_validity(ts)
+    figures["disturbance_missed"] = "; ".join(m for hook in hooks if (m := hook.missed())) or None  # what the sweeps and the report read
     return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
 
 
