@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from commands.cli import main
+from scenarios.summary_check import summary_problem
 
 
 @pytest.fixture(scope="module")
@@ -64,3 +65,9 @@ def test_validate_names_a_summary_that_is_not_one_and_runs_the_flat_run_itself(f
     assert f"{folder / 'summary.json'} is not a run's summary: a list, not a mapping: a 1.5 s flat run of mujoco instead" in capsys.readouterr().out
     closed = pd.read_parquet(out / "validation" / "closed_loop.parquet")
     assert closed["status"].tolist() == ["ok"] and closed["duration"].tolist() == [1.5]
+
+
+def test_every_summary_the_runner_writes_passes_the_check(flat_run: Path) -> None:
+    """What the runner writes is what the readers trust: a field added to summaries is declared."""
+    summary = json.loads((flat_run / "summary.json").read_text())
+    assert summary_problem(summary) is None
