@@ -25,7 +25,7 @@ def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
     # a name past 64 characters, cut and hashed: no place to break it (make bench's previous defaults have such names)
     assert main(["run", "--no-progress", "--engine", "pybullet", "--scenario", "swing_high", "--duration", "2.5", "--out", str(out),
                  "--set", "controller.com_gains.kp=400", "--set", "controller.com_gains.kd=40", "--set", "controller.swing.step_delay=0"]) == 0
-    assert main(["sweep", "dt", "--no-progress", "--engine", "mujoco", "--set", "duration=0.5", "--set", "sweep.steps=0.001,0.002",
+    assert main(["sweep", "dt", "--no-progress", "--engine", "mujoco", "--set", "duration=0.5", "--set", "settle_time=0", "--set", "sweep.steps=0.001,0.002",
                  "--out", str(out)]) == 0
     assert main(["report", "--out", str(out)]) == 0
     return out

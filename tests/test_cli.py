@@ -121,7 +121,7 @@ def test_a_list_of_engines_runs_those_engines_only(tmp_path, capsys):
 
 def test_a_list_of_scenarios_runs_those_scenarios_only_and_a_disturbance_key_where_it_applies(tmp_path, capsys):
     out = tmp_path / "out"
-    assert run(tmp_path, "--engine", "mujoco", "--scenario", "slippery, flat,slippery", "--duration", "0.2", "--set", "push.force=10",
+    assert run(tmp_path, "--engine", "mujoco", "--scenario", "slippery, flat,slippery", "--duration", "0.2", "--set", "settle_time=0", "--set", "push.force=10",
                "--workers", "1", "--out", str(out)) == 0
     table = pd.read_parquet(out / "results.parquet")
     assert sorted(table["scenario"]) == ["flat", "slippery"]
@@ -130,7 +130,7 @@ def test_a_list_of_scenarios_runs_those_scenarios_only_and_a_disturbance_key_whe
 
 def test_record_overlays_a_folder_and_refuses_what_is_not_one(tmp_path, capsys):
     out = tmp_path / "out"
-    assert run(tmp_path, "--engine", "mujoco,pybullet", "--scenario", "flat", "--duration", "0.2", "--workers", "1", "--out", str(out)) == 0
+    assert run(tmp_path, "--engine", "mujoco,pybullet", "--scenario", "flat", "--duration", "0.2", "--set", "settle_time=0", "--workers", "1", "--out", str(out)) == 0
     assert main(["record", "--compare", str(out)]) == 0
     assert (out / "compare" / "flat.rrd").is_file()
     assert main(["record", "--compare", str(tmp_path / "nowhere")]) == 2

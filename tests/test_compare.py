@@ -24,7 +24,7 @@ def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     assert main([*RUN, "--out", str(made["old"])]) == 0
     assert main([*RUN, "--out", str(made["again"])]) == 0  # the same runs once more
     assert main([*RUN, "--out", str(made["gain"]), "--set", "controller.com_gains.kp=900", "--set", "controller.com_gains.kd=60"]) == 0
-    assert main(["run", "--no-progress", "--engine", "dart", "--scenario", "flat", "--duration", "0.5", "--out", str(made["gain"])]) == 0
+    assert main(["run", "--no-progress", "--engine", "dart", "--scenario", "flat", "--duration", "0.5", "--set", "settle_time=0", "--out", str(made["gain"])]) == 0
     return made
 
 
@@ -45,7 +45,7 @@ def test_a_changed_gain_is_matched_run_by_run_and_its_changes_flagged(folders: d
     assert {(key, old, new) for _, _, key, old, new in result.parameters} == {
         ("controller.com_gains.kp", 1600.0, 900.0), ("controller.com_gains.kd", 80.0, 60.0)
     }
-    assert result.only_new == ["dart__flat__duration=0.5"] and result.only_old == []
+    assert result.only_new == ["dart__flat__duration=0.5,settle_time=0"] and result.only_old == []
     flagged = {(c.new_run.split("__")[0], c.figure) for c in result.flagged}
     assert ("mujoco", "com_z_band") in flagged and ("pybullet", "com_z_band") in flagged
     band = next(c for c in result.changes if c.figure == "com_z_band" and c.new_run.startswith("mujoco"))

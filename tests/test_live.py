@@ -193,7 +193,7 @@ def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypat
 
     monkeypatch.setattr(live.rr, "script_setup", refuse)
     monkeypatch.setattr(live.rr, "spawn", refuse)
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--out", str(tmp_path)]) == 0
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--set", "settle_time=0", "--out", str(tmp_path)]) == 0
     summary = json.loads(next((tmp_path / "runs").glob("*/summary.json")).read_text())
     assert "live_seconds" not in summary
 
@@ -208,6 +208,6 @@ def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypat
 )
 def test_flags_that_cannot_be_honoured_are_refused_before_any_run(tmp_path: Path, capsys, flags: list[str], message: str) -> None:
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--out", str(out), *flags]) == 2
+    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--set", "settle_time=0", "--out", str(out), *flags]) == 2
     assert message in capsys.readouterr().err
     assert not (out / "runs").exists()
