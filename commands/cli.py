@@ -99,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     speed.add_argument("--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     speed.add_argument("--duration", type=arguments.positive_float, default=10.0, help="simulated seconds per measurement")
     speed.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]; the controller runs at 1 kHz")
+    speed.add_argument("--flat-duration", type=arguments.positive_float, default=300.0,
+                       help="[s] of the compiled closed loop whose real-time factor MuJoCo and PyBullet are checked against (the flat scenario's)")
     validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop", formatter_class=_Help)
     validate.add_argument("--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     validate.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder (writes DIR/validation/)")
@@ -254,19 +256,20 @@ def command_compare(args: argparse.Namespace) -> int:
 
 
 def command_speed(args: argparse.Namespace) -> int:
-    from experiments.speed import config, measure_apart, report
+    from experiments.speed import checks, config, measure_apart, report
 
     engines = resolve_engines(args.engine, skip_missing=True)
     config(engines[0] if engines else sorted(ENGINES)[0], args.duration, args.dt)  # a bad dt stops here
     failed = 0
     for engine in engines:
         try:
-            loops = measure_apart(engine, args.duration, args.dt)
+            loops = measure_apart(engine, args.duration, args.dt, args.flat_duration)
         except Exception as error:  # that engine's measurement, not the others'
             print(f"{engine}: failed: {type(error).__name__}: {error}\n")
             failed += 1
             continue
         print(report(engine, args.duration, args.dt, loops) + "\n")
+        failed += not all(check.passed for check in checks(engine, loops))
     return 1 if failed else 0
 
 

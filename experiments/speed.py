@@ -44,6 +44,7 @@ class Loop:
     real_time_factor: float | None = None
     engine_step_us: float | None = None  # medians per tick; the replay's is its wall time per tick
     controller_us: float | None = None
+    controller_p99_us: float | None = None
     overhead_us: float | None = None
     engine_share: float | None = None  # of the wall time
     note: str = ""  # why there is no figure, or how the replay followed the closed loop
@@ -69,6 +70,7 @@ def time_closed_loop(run: RunConfig) -> tuple[Loop, pd.DataFrame]:
         real_time_factor=float(s["real_time_factor"]),
         engine_step_us=float(s["engine_step_us_median"]),
         controller_us=float(s["controller_us_median"]),
+        controller_p99_us=float(s["controller_us_p99"]),
         overhead_us=float(s["overhead_us_median"]),
         engine_share=float(spent[:, 1].sum() / spent.sum()),
     )
@@ -124,23 +126,70 @@ def time_bare_loop(run: RunConfig) -> Loop:
         real_time_factor=len(spent) * run.control_period / wall,
         engine_step_us=float(engine_us),
         controller_us=float(controller_us),
+        controller_p99_us=float(np.percentile(1e6 * spent[:, 1], 99)),
         overhead_us=float(reads_us),
         engine_share=float(spent[:, 2].sum() / wall),
         note="bare loop: the robot fell" if out.fell else "",
     )
 
 
-def measure(engine: str, duration: float, dt: float) -> list[Loop]:
+FLAT = get_scenario("flat").duration
+FULL_FLAT = f"closed loop, compiled kernel, flat {FLAT:g} s"
+
+
+def measure(engine: str, duration: float, dt: float, flat_duration: float = FLAT) -> list[Loop]:
     """The five loops of one engine, in this process: the Python kernel's closed loop first (the
     replay takes its torques), then the replay, then the bare loop and the compiled kernel's closed
-    loop, or why not, then the TSID law's."""
+    loop, or why not, then the TSID law's; and for an engine with a real-time target at dt = 1 ms
+    (REAL_TIME), the compiled closed loop over the flat scenario (`flat_duration`: its own 300 s)."""
     python, ts = time_closed_loop(config(engine, duration, dt))
     alone = time_engine_alone(config(engine, duration, dt), ts)
     compiled = config(engine, duration, dt, kernel="compiled")
     bare = if_available(compiled, BARE_LOOP, time_bare_loop)
     closed = if_available(compiled, loop_name(compiled), lambda run: time_closed_loop(run)[0])
     baseline = config(engine, duration, dt, law="tsid")
-    return [alone, bare, closed, python, if_available(baseline, loop_name(baseline), lambda run: time_closed_loop(run)[0])]
+    loops = [alone, bare, closed, python, if_available(baseline, loop_name(baseline), lambda run: time_closed_loop(run)[0])]
+    if engine in REAL_TIME and dt == 0.001 and flat_duration > 0:
+        full = config(engine, flat_duration, dt, kernel="compiled")
+        loops.append(if_available(full, FULL_FLAT, lambda run: dataclasses.replace(time_closed_loop(run)[0], name=FULL_FLAT, note=(
+            "" if flat_duration == FLAT else f"{FULL_FLAT} run for {flat_duration:g} s only"))))
+    return loops
+
+
+# Regression checks of `make speed` (docs/design.md §8): the compiled tick, the closed loop against
+# the bare loop (the same machine's floor, so a ratio), and the real-time factor of two engines.
+TICK_MEDIAN_US, TICK_P99_US, OVER_BARE = 30.0, 100.0, 1.35
+REAL_TIME = {"mujoco": 20.0, "pybullet": 10.0}  # flat, whole scenario, compiled kernel, dt = 1 ms
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    value: float | None  # None: not measured
+    limit: float
+    at_most: bool  # the value passes at or below the limit (else at or above)
+
+    @property
+    def passed(self) -> bool:
+        return self.value is not None and (self.value <= self.limit if self.at_most else self.value >= self.limit)
+
+    def line(self) -> str:
+        shown = "not measured" if self.value is None else f"{self.value:.3g}"
+        return f"  {'PASS' if self.passed else 'FAIL'}  {self.name}: {shown} ({'<=' if self.at_most else '>='} {self.limit:g})"
+
+
+def checks(engine: str, loops: list[Loop]) -> list[Check]:
+    named = {loop.name: loop for loop in loops}
+    closed, bare = named.get(loop_name(config(engine, 1.0, 0.001, kernel="compiled"))), named.get(BARE_LOOP)
+    ratio = closed.us_per_tick / bare.us_per_tick if closed and bare and closed.us_per_tick and bare.us_per_tick else None
+    found = [
+        Check("compiled tick, median [us]", closed.controller_us if closed else None, TICK_MEDIAN_US, True),
+        Check("compiled tick, p99 [us]", closed.controller_p99_us if closed else None, TICK_P99_US, True),
+        Check("closed loop per tick / bare loop per tick", ratio, OVER_BARE, True),
+    ]
+    if engine in REAL_TIME and FULL_FLAT in named:
+        found.append(Check(f"real-time factor, {FULL_FLAT}", named[FULL_FLAT].real_time_factor, REAL_TIME[engine], False))
+    return found
 
 
 def if_available(run: RunConfig, name: str, timed: Callable[[RunConfig], Loop]) -> Loop:
@@ -152,10 +201,10 @@ def if_available(run: RunConfig, name: str, timed: Callable[[RunConfig], Loop]) 
     return timed(run)
 
 
-def measure_apart(engine: str, duration: float, dt: float) -> list[Loop]:
+def measure_apart(engine: str, duration: float, dt: float, flat_duration: float = FLAT) -> list[Loop]:
     """`measure` in a fresh process of its own."""
     with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as process:
-        return process.submit(measure, engine, duration, dt).result()
+        return process.submit(measure, engine, duration, dt, flat_duration).result()
 
 
 def table(loops: list[Loop]) -> pd.DataFrame:
@@ -187,7 +236,8 @@ def report(engine: str, duration: float, dt: float, loops: list[Loop]) -> str:
         "(engine, controller, overhead: medians per control tick)",
         table(loops).to_string(index=False),
     ]
-    return "\n".join(lines + [f"  {loop.note}" for loop in loops if loop.note])
+    found = checks(engine, loops)
+    return "\n".join(lines + [f"  {loop.note}" for loop in loops if loop.note] + ["regression checks:"] + [c.line() for c in found])
 
 
-__all__ = ["Loop", "config", "measure", "measure_apart", "report", "table"]
+__all__ = ["Check", "Loop", "checks", "config", "measure", "measure_apart", "report", "table"]
