@@ -7,7 +7,7 @@ import os
 import platform
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from importlib import metadata
 from typing import Protocol
@@ -93,42 +93,85 @@ def standing_backend(config: RunConfig, model: BipedModel) -> Iterator[Backend]:
         backend.close()
 
 
+DISTURBANCES = ("push", "obstacle", "noise")  # the scenario's fields, in the order their figures appear in the summary
+
+
+def disturbance(kind: str, config: RunConfig, model: BipedModel) -> Disturbance:
+    scenario = config.scenario
+    if kind == "push":
+        return PushSchedule(scenario.push, config.dt, model.mass, config.resolved_controller().swing.nominal_duration)
+    if kind == "obstacle":
+        return ObstaclePlacer(scenario.obstacle, config.robot.foot_radius)
+    return JointNoise(scenario.noise, *calibrate_noise(config), config.seed)
+
+
 def disturbances(config: RunConfig, model: BipedModel) -> list[Disturbance]:
     """The scenario's disturbances, in the order their figures appear in the summary."""
-    scenario, found = config.scenario, []
-    if scenario.push:
-        found.append(PushSchedule(scenario.push, config.dt, model.mass, config.resolved_controller().swing.nominal_duration))
-    if scenario.obstacle:
-        found.append(ObstaclePlacer(scenario.obstacle, config.robot.foot_radius))
-    if scenario.noise:
-        found.append(JointNoise(scenario.noise, *calibrate_noise(config), config.seed))
-    return found
+    return [disturbance(kind, config, model) for kind in DISTURBANCES if getattr(config.scenario, kind)]
+
+
+class Simulation:
+    """A run in progress: its engine, controller, disturbances and closed loop. `simulate` runs one
+    from its start to its end; scenarios.branching runs a past several runs share in one, and each
+    of them continues from a fork of it (`branch`)."""
+
+    def __init__(self, config: RunConfig, progress: bool = True, watch: Callable[[TimeSeries], object] | None = None):
+        backend_class(config.engine)  # an engine that is not installed says so before the noise calibrates on it
+        self.config, self.model = config, BipedModel(config.robot)
+        self.hooks = disturbances(config, self.model)
+        self._open = ExitStack()
+        self.backend = self._open.enter_context(standing_backend(config, self.model))
+        self.controller = make_controller(self.model, config.resolved_controller())
+        self._bar = self._open.enter_context(
+            tqdm(total=round(config.scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False)
+        )
+        self.loop = ClosedLoop(config, self.backend, self.controller, self.hooks, self._bar.update, watch)
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *error: object) -> None:
+        self._open.close()
+
+    def branch(self, config: RunConfig) -> None:
+        """Go on as `config`, a run whose past is this one's so far: its own disturbance where it
+        differs (built as the run would have it at the start; scenarios.branching says when that
+        is the state it has now), its name and parameters everywhere else."""
+        kinds = [kind for kind in DISTURBANCES if getattr(self.config.scenario, kind)]
+        if kinds != [kind for kind in DISTURBANCES if getattr(config.scenario, kind)]:
+            raise ValueError(f"{config.name} has other disturbances than {self.config.name}: it shares no past with it")
+        for i, kind in enumerate(kinds):
+            if getattr(config.scenario, kind) != getattr(self.config.scenario, kind):
+                self.hooks[i] = disturbance(kind, config, self.model)
+        self.config = self.loop.config = config
+
+    def result(self) -> RunResult:
+        """The run's figures and summary, once its loop has ended."""
+        config, scenario, model, controller = self.config, self.config.scenario, self.model, self.controller
+        self._bar.close()
+        loop = self.loop.result()
+        engine = {"version": self.backend.version(), "settings": self.backend.settings()}
+        ts = loop.series.frame()
+        swings = controller.gait.swing_durations
+        figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, scenario.ground_friction)
+        figures["law_unsolved_ticks"] = controller.unsolved_ticks
+        figures |= slip_figures(ts, model, config.robot.foot_radius)
+        moves = [move for hook in self.hooks for move in hook.box_moves()]
+        figures |= contact_figures(ts, model, scenario.world(), moves, config.robot.foot_radius)
+        figures |= walk_figures(ts, scenario.walk_velocity, scenario.settle_time)
+        for hook in self.hooks:
+            figures |= hook.figures(ts, loop.fall_time, swings)
+        figures |= run_validity(ts)
+        figures["disturbance_missed"] = "; ".join(m for hook in self.hooks if (m := hook.missed())) or None  # what the sweeps and the report read
+        return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
 
 
 def simulate(config: RunConfig, progress: bool = True, watch: Callable[[TimeSeries], object] | None = None) -> RunResult:
     """Run the closed loop for the scenario's duration or until the robot falls; `watch` is shown
     the series so far every half simulated second (a live stream: scenarios.live)."""
-    backend_class(config.engine)  # an engine that is not installed says so before the noise calibrates on it
-    scenario, model = config.scenario, BipedModel(config.robot)
-    hooks = disturbances(config, model)
-    with standing_backend(config, model) as backend:
-        controller = make_controller(model, config.resolved_controller())
-        with tqdm(total=round(scenario.duration, 3), unit="sim s", desc=config.name, disable=not progress, leave=False) as bar:
-            loop = closed_loop(config, backend, controller, hooks, bar.update, watch)
-        engine = {"version": backend.version(), "settings": backend.settings()}
-    ts = loop.series.frame()
-    swings = controller.gait.swing_durations
-    figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, scenario.ground_friction)
-    figures["law_unsolved_ticks"] = controller.unsolved_ticks
-    figures |= slip_figures(ts, model, config.robot.foot_radius)
-    moves = [move for hook in hooks for move in hook.box_moves()]
-    figures |= contact_figures(ts, model, scenario.world(), moves, config.robot.foot_radius)
-    figures |= walk_figures(ts, scenario.walk_velocity, scenario.settle_time)
-    for hook in hooks:
-        figures |= hook.figures(ts, loop.fall_time, swings)
-    figures |= run_validity(ts)
-    figures["disturbance_missed"] = "; ".join(m for hook in hooks if (m := hook.missed())) or None  # what the sweeps and the report read
-    return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
+    with Simulation(config, progress, watch) as run:
+        run.loop.advance()
+        return run.result()
 
 
 def run_summary(config: RunConfig, engine: dict[str, object], loop: Loop, sim_time: float, figures: dict[str, object]) -> dict[str, object]:
@@ -177,51 +220,83 @@ class Loop:
     wall_time: float  # [s] of the loop
 
 
+class ClosedLoop:
+    """The closed loop of one run: per control tick, state -> (the hooks' view of it) -> controller
+    -> record -> hooks, then the torque held over the tick's engine steps, the hooks before each.
+    `progress` is told the simulated seconds every half second of them, and `watch` shown the series.
+    It advances a span of ticks at a time, so that a sweep can run a past its runs share once and
+    branch them from it (scenarios.branching); its wall time is that of the spans it ran."""
+
+    def __init__(
+        self, config: RunConfig, backend: Backend, controller: Controller, hooks: list[Disturbance],
+        progress: Callable[[float], object], watch: Callable[[TimeSeries], object] | None = None,
+    ):
+        self.config, self.backend, self.controller, self.hooks = config, backend, controller, hooks
+        self.progress, self.watch = progress, watch
+        self.ticks = int(round(config.scenario.duration / config.control_period))
+        self.series = TimeSeries(self.ticks)
+        self.tick = 0  # the next tick to run
+        self.fall_time: float | None = None  # None: no fall
+        self.wall_time = 0.0  # [s] spent advancing
+        self._truth: BipedModel | None = None  # a model of its own, built when a hook alters the state
+
+    @property
+    def ended(self) -> bool:
+        return self.fall_time is not None or self.tick >= self.ticks
+
+    def advance(self, until: int | None = None) -> None:
+        """Run the ticks up to `until` (none: to the run's end), or until the robot falls."""
+        config, backend, controller, hooks, series = self.config, self.backend, self.controller, self.hooks, self.series
+        fall, dt, substeps = config.resolved_controller().fall, config.dt, config.substeps
+        report_every, clock = max(1, int(round(0.5 / (substeps * dt)))), time.perf_counter
+        wall_start = tick_start = clock()
+        for k in range(self.tick, self.ticks if until is None else min(until, self.ticks)):
+            step = k * substeps
+            t = step * dt
+            q, v = backend.finite_state(t)
+            contacts = backend.contacts()
+            q_seen, v_seen = q, v
+            for hook in hooks:
+                q_seen, v_seen = hook.before_control(q_seen, v_seen)
+            control_start = clock()
+            out = controller.step(t, q_seen, v_seen, {side: contacts[side].in_contact for side in SIDES})
+            controller_s = clock() - control_start
+            if q_seen is q and v_seen is v:
+                com = (out.com_pos, out.com_vel)
+            else:
+                self._truth = self._truth or BipedModel(config.robot)  # the controller's own model sees what it is told
+                com = judged_on_truth(out, q, v, self._truth, fall)
+            series.record(t, out, contacts, q, v, com)
+            if hooks:  # a Tick costs a microsecond, a fifteenth of the loop's own time on MuJoCo
+                tick = Tick(step, t, substeps, out, controller.gait, com[1])
+                for hook in hooks:
+                    hook.after_control(tick, backend, series)
+            engine_s = 0.0 if out.fell else engine_steps(backend, out.tau, range(step, step + substeps), hooks, clock)
+            if k % report_every == report_every - 1:
+                self.progress(report_every * substeps * dt)
+                if self.watch is not None:
+                    self.watch(series)
+            tick_end = clock()
+            series.timing(1e6 * controller_s, 1e6 * engine_s, 1e6 * (tick_end - tick_start - controller_s - engine_s))
+            tick_start = tick_end
+            self.tick = k + 1
+            if out.fell:
+                self.fall_time = t
+                break
+        self.wall_time += clock() - wall_start
+
+    def result(self) -> Loop:
+        return Loop(self.series, self.fall_time, self.wall_time)
+
+
 def closed_loop(
     config: RunConfig, backend: Backend, controller: Controller, hooks: list[Disturbance], progress: Callable[[float], object],
     watch: Callable[[TimeSeries], object] | None = None,
 ) -> Loop:
-    """The closed loop of one run: per control tick, state -> (the hooks' view of it) -> controller
-    -> record -> hooks, then the torque held over the tick's engine steps, the hooks before each.
-    `progress` is told the simulated seconds every half second of them, and `watch` shown the series."""
-    fall, truth = config.resolved_controller().fall, None  # truth: a model of its own, built when a hook alters the state
-    dt, substeps = config.dt, config.substeps
-    n_ticks = int(round(config.scenario.duration / config.control_period))
-    series, clock = TimeSeries(n_ticks), time.perf_counter
-    report_every = max(1, int(round(0.5 / (substeps * dt))))
-    wall_start = tick_start = clock()
-    for k in range(n_ticks):
-        step = k * substeps
-        t = step * dt
-        q, v = backend.finite_state(t)
-        contacts = backend.contacts()
-        q_seen, v_seen = q, v
-        for hook in hooks:
-            q_seen, v_seen = hook.before_control(q_seen, v_seen)
-        control_start = clock()
-        out = controller.step(t, q_seen, v_seen, {side: contacts[side].in_contact for side in SIDES})
-        controller_s = clock() - control_start
-        if q_seen is q and v_seen is v:
-            com = (out.com_pos, out.com_vel)
-        else:
-            truth = truth or BipedModel(config.robot)  # the controller's own model sees what it is told
-            com = judged_on_truth(out, q, v, truth, fall)
-        series.record(t, out, contacts, q, v, com)
-        if hooks:  # a Tick costs a microsecond, a fifteenth of the loop's own time on MuJoCo
-            tick = Tick(step, t, substeps, out, controller.gait, com[1])
-            for hook in hooks:
-                hook.after_control(tick, backend, series)
-        engine_s = 0.0 if out.fell else engine_steps(backend, out.tau, range(step, step + substeps), hooks, clock)
-        if k % report_every == report_every - 1:
-            progress(report_every * substeps * dt)
-            if watch is not None:
-                watch(series)
-        tick_end = clock()
-        series.timing(1e6 * controller_s, 1e6 * engine_s, 1e6 * (tick_end - tick_start - controller_s - engine_s))
-        tick_start = tick_end
-        if out.fell:
-            return Loop(series, t, clock() - wall_start)
-    return Loop(series, None, clock() - wall_start)
+    """`ClosedLoop` of one run, from its start to its end."""
+    loop = ClosedLoop(config, backend, controller, hooks, progress, watch)
+    loop.advance()
+    return loop.result()
 
 
 def judged_on_truth(out: ControlOutput, q: np.ndarray, v: np.ndarray, truth: BipedModel, fall: FallCriterion) -> tuple[np.ndarray, np.ndarray]:
