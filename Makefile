@@ -6,8 +6,15 @@ STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 # The engines of bench, speed and sweep: all, or a list (make bench ENGINES=mujoco,pybullet).
 ENGINES ?= all
+# A running Dask scheduler for make sweep (make cluster starts one here): tcp://HOST:PORT; none, a local pool.
+# SWEEP_FLAGS: more options of every sweep (make sweep SWEEP_FLAGS=--no-branch makes every run from t = 0).
+SCHEDULER ?=
+SWEEP := $(BIN)/wbos-bench sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(SWEEP_FLAGS)
+# make cluster: a scheduler on this port and this many single-threaded workers.
+PORT ?= 8786
+WORKERS ?= 2
 
-.PHONY: venv test bench speed sweep accuracy view clean
+.PHONY: venv test bench speed sweep accuracy cluster view clean
 
 KERNEL := core_controller/kernel
 WHEELS := $(VENV)/wheels
@@ -67,18 +74,26 @@ accuracy: $(STAMP)
 # and the report still run, and the exit status is then non-zero.
 sweep: $(STAMP)
 	status=0; \
-	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep push --engine $(ENGINES) --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep obstacle --engine $(ENGINES) --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep walk-obstacle --engine $(ENGINES) --sweep-id terrain --set controller.swing.step_down_speed=0.3 --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep speed --engine $(ENGINES) --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep noise --engine $(ENGINES) --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep dt --engine $(ENGINES) --out $(OUT) || status=$$?; \
-	$(BIN)/wbos-bench sweep settings --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(SWEEP) push --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
+	$(SWEEP) push --engine $(ENGINES) --sweep-id hip-reach --set controller.planner.reach_origin=hip --out $(OUT) || status=$$?; \
+	$(SWEEP) push --engine $(ENGINES) --sweep-id tsid --set controller.law=tsid --set sweep.directions=90,270 --set sweep.phases=0.5 --out $(OUT) || status=$$?; \
+	$(SWEEP) obstacle --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(SWEEP) walk-obstacle --engine $(ENGINES) --sweep-id reference --out $(OUT) || status=$$?; \
+	$(SWEEP) walk-obstacle --engine $(ENGINES) --sweep-id terrain --set controller.swing.step_down_speed=0.3 --out $(OUT) || status=$$?; \
+	$(SWEEP) speed --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(SWEEP) noise --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(SWEEP) dt --engine $(ENGINES) --out $(OUT) || status=$$?; \
+	$(SWEEP) settings --engine $(ENGINES) --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench accuracy --engine $(ENGINES) --out $(OUT) || status=$$?; \
 	$(BIN)/wbos-bench report --out $(OUT) && exit $$status
+
+# A Dask cluster on this machine, as on several (docs/design.md §6.1): a scheduler and WORKERS workers,
+# each a process of one thread, until Ctrl-C; then, elsewhere, make sweep SCHEDULER=tcp://127.0.0.1:PORT.
+cluster: $(STAMP)
+	trap 'kill 0' INT TERM EXIT; \
+	$(BIN)/dask scheduler --host 127.0.0.1 --port $(PORT) --no-dashboard & \
+	for i in $$(seq $(WORKERS)); do $(BIN)/dask worker tcp://127.0.0.1:$(PORT) --nthreads 1 --no-dashboard --preload experiments.executors & done; \
+	wait
 
 # The recordings of the last bench in the Rerun viewer: one file per run, and per scenario one
 # file with every engine overlaid (out/compare/).

@@ -12,7 +12,7 @@ from backends import EngineUnavailable, resolve_engines
 from core_controller.kernels import ControllerUnavailable
 
 from experiments.executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
-from experiments.sweep import KINDS, identity, plan, run_sweep, starts, sweep_table_stem
+from experiments.sweep import KINDS, identity, plan, record_throughput, run_sweep, starts, sweep_table_stem
 from experiments.sweep_record import SweepRecord, claim, to_resume
 from scenarios.results import RESULTS_CSV, OutputNotWritable
 
@@ -49,6 +49,8 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
     sweep.add_argument("--seed", type=arguments.non_negative_int, default=0, help="random seed of the sensor noise")
     sweep.add_argument("--dt", type=arguments.positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.add_argument("--no-branch", action="store_true", help="make every run from t = 0, even where runs share a past "
+                       "(by default such runs continue from one simulation of it: scenarios.branching; the same table either way)")
 
 
 def command_sweep(args: argparse.Namespace) -> int:
@@ -61,8 +63,8 @@ def command_sweep(args: argparse.Namespace) -> int:
 
 def _executor(kind: str, args: argparse.Namespace) -> Executor:
     if kind == "local":
-        return LocalExecutor(args.out, args.workers)
-    return DaskExecutor(args.out, args.scheduler, args.workers, connect_timeout=args.connect_timeout)
+        return LocalExecutor(args.out, args.workers, branch=not args.no_branch)
+    return DaskExecutor(args.out, args.scheduler, args.workers, connect_timeout=args.connect_timeout, branch=not args.no_branch)
 
 
 def _take_id(args: argparse.Namespace, sweep: SweepRecord) -> str:
@@ -113,5 +115,10 @@ def _sweep(args: argparse.Namespace) -> int:
         + (f"; {failed} failed" if failed else "")
         + (f"; {outcome.kept} kept from before" if outcome.kept else "")
     )
+    figures = outcome.throughput(not args.no_branch, description)
+    record_throughput(args.out, sweep_id, figures)
+    print(f"{figures['sim_time']:.0f} simulated s, {figures['sim_seconds_per_wall_second'] or 0:.1f} per wall second; "
+          + (f"branching: {figures['branched_runs']} runs continued a shared past, {figures['saved_share']:.0%} of the simulated time saved"
+             if not args.no_branch else "not branched (--no-branch)"))
     print(f"sweep table {sweep_table_stem(args.out, sweep_id)}.csv; runs in {args.out / RESULTS_CSV}")
     return 0 if not failed else 1

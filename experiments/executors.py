@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import multiprocessing
 import multiprocessing.forkserver
 import os
@@ -34,6 +35,7 @@ from urllib.parse import urlsplit
 
 import psutil
 
+from scenarios.branching import branch_point, run_branched, trunk
 from scenarios.config import RunConfig
 from scenarios.execute import execute
 from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary, write_run
@@ -50,6 +52,11 @@ def run_quietly(config: RunConfig, out: Path) -> Summary:
     return execute(config, out, progress=False)
 
 
+def run_group(task: Task, configs: list[RunConfig], out: Path) -> list[Summary]:
+    """A worker's runs: one by `task`, several that share a past branched from it (scenarios.branching)."""
+    return run_branched(configs, out) if len(configs) > 1 else [task(configs[0], out)]
+
+
 class ExecutorUnavailable(RuntimeError):
     """The Dask scheduler cannot be reached, or has no workers."""
 
@@ -57,10 +64,41 @@ class ExecutorUnavailable(RuntimeError):
 class Executor(ABC):
     retries = 0  # runs restarted after their worker died; Dask reschedules those itself, uncounted
 
-    def __init__(self, out: Path, task: Task):
-        self.out, self.task = out, task
+    def __init__(self, out: Path, task: Task, branch: bool = False):
+        self.out, self.task, self.branch = out, task, branch
         self._waiting: deque[RunConfig] = deque()  # submitted, not yet handed to a worker
         self._closed = False
+        self._trunks: dict[str, str | None] = {}  # run name -> the past it shares (scenarios.branching.trunk)
+        self.branched_runs = 0  # runs that continued a past they shared with others
+        self.saved_sim_time = 0.0  # [s] simulated once for those runs instead of once each
+
+    def _take(self, free: int) -> list[RunConfig]:
+        """The next waiting run; when runs branch, with the waiting runs that share its past: all
+        of them, unless the other free workers would then find nothing to do, in which case
+        they are shared out among them."""
+        first = self._waiting.popleft()
+        key = self._trunk(first)
+        if key is None:
+            return [first]
+        same = [config for config in self._waiting if self._trunk(config) == key]
+        others = len(self._waiting) - len(same)
+        size = len(same) + 1 if others >= free - 1 else math.ceil((len(same) + 1) / free)
+        for config in same[: size - 1]:
+            self._waiting.remove(config)
+        return [first, *same[: size - 1]]
+
+    def _trunk(self, config: RunConfig) -> str | None:
+        if not self.branch:
+            return None
+        if config.name not in self._trunks:
+            self._trunks[config.name] = trunk(config)
+        return self._trunks[config.name]
+
+    def _branched(self, group: list[RunConfig]) -> None:
+        """Count what a group that ran branched saved."""
+        if len(group) > 1:
+            self.branched_runs += len(group)
+            self.saved_sim_time += (len(group) - 1) * (branch_point(group[0]) or 0) * group[0].control_period
 
     @property
     @abstractmethod
@@ -126,11 +164,11 @@ class LocalExecutor(Executor):
     Runs are handed to the pool only when a process is free, so "in the pool" means "running".
     """
 
-    def __init__(self, out: Path, workers: int | None = None, task: Task = run_quietly):
-        super().__init__(out, task)
+    def __init__(self, out: Path, workers: int | None = None, task: Task = run_quietly, branch: bool = False):
+        super().__init__(out, task, branch)
         self.workers = workers or os.cpu_count() or 1
         self._retrying: deque[RunConfig] = deque()
-        self._running: dict[Future, tuple[RunConfig, bool]] = {}  # -> (config, runs alone: a retry)
+        self._running: dict[Future, tuple[list[RunConfig], bool]] = {}  # -> (its runs, runs alone: a retry)
         self._deaths: dict[str, int] = {}  # run name -> deaths while running alone
         self._pool = self._new_pool()
 
@@ -147,20 +185,22 @@ class LocalExecutor(Executor):
         start_helpers(forkserver=True)
         return ProcessPoolExecutor(self.workers, mp_context=context, initializer=_serve, initargs=(os.getpid(),))
 
-    def _next(self) -> tuple[RunConfig, bool] | None:
-        """The run to hand to the pool now, if any: a retry only into an empty pool, nothing beside it."""
+    def _next(self) -> tuple[list[RunConfig], bool] | None:
+        """The runs to hand to the pool now, if any: a retry only into an empty pool, nothing
+        beside it, and unbranched."""
         if any(retry for _, retry in self._running.values()):
             return None
         if self._retrying:
-            return None if self._running else (self._retrying.popleft(), True)
-        return (self._waiting.popleft(), False) if self._waiting and len(self._running) < self.workers else None
+            return None if self._running else ([self._retrying.popleft()], True)
+        free = self.workers - len(self._running)
+        return (self._take(free), False) if self._waiting and free > 0 else None
 
     def _start(self) -> None:
         while (run := self._next()) is not None:
             try:
-                future = self._pool.submit(self.task, run[0], self.out)
+                future = self._pool.submit(run_group, self.task, run[0], self.out)
             except BrokenProcessPool:  # a process died since the last wait: its run's future says so
-                (self._retrying if run[1] else self._waiting).appendleft(run[0])
+                (self._retrying if run[1] else self._waiting).extendleft(reversed(run[0]))
                 if self._running:
                     return
                 self._renew()  # no run of the old pool is left to report the break
@@ -183,10 +223,14 @@ class LocalExecutor(Executor):
                 error = future.exception()
                 if isinstance(error, OutputNotWritable):
                     raise error  # the output takes no more: the caller stops, this run still in flight
-                config, alone = self._running.pop(future)
-                if isinstance(error, BrokenProcessPool) and self._retry(config, alone):
+                group, alone = self._running.pop(future)
+                if error is None:
+                    self._branched(group)
+                    yield from zip(group, future.result())
                     continue
-                yield config, (future.result() if error is None else self._lost(config, error))
+                for config in group:
+                    if not (isinstance(error, BrokenProcessPool) and self._retry(config, alone)):
+                        yield config, self._lost(config, error)
 
     def _retry(self, config: RunConfig, alone: bool) -> bool:
         """Queue a run whose pool broke for a run alone, unless it already died alone once: a run
@@ -200,7 +244,7 @@ class LocalExecutor(Executor):
         return True
 
     def in_flight(self) -> list[RunConfig]:
-        return [config for config, _ in self._running.values()]
+        return [config for group, _ in self._running.values() for config in group]
 
     def close(self, abort: bool = False) -> None:
         if self._closed:
@@ -351,11 +395,12 @@ class DaskExecutor(Executor):
     deaths in a row; the sweep goes on either way."""
 
     def __init__(
-        self, out: Path, scheduler: str | None = None, workers: int | None = None, task: Task = run_quietly, connect_timeout: float = 5.0
+        self, out: Path, scheduler: str | None = None, workers: int | None = None, task: Task = run_quietly, connect_timeout: float = 5.0,
+        branch: bool = False,
     ):
         from distributed import Client, as_completed  # the local pool never pays for importing Dask
 
-        super().__init__(out, task)
+        super().__init__(out, task, branch)
         self.cluster = None
         if scheduler:
             if workers:
@@ -375,7 +420,7 @@ class DaskExecutor(Executor):
             self.close()
             raise ExecutorUnavailable(f"the Dask scheduler at {scheduler} has no workers")
         self._futures = as_completed(loop=self.client.loop)
-        self._configs: dict[str, RunConfig] = {}  # future key -> run, of the runs handed to Dask
+        self._groups: dict[str, list[RunConfig]] = {}  # future key -> its runs, of the runs handed to Dask
 
     @property
     def description(self) -> str:
@@ -383,30 +428,39 @@ class DaskExecutor(Executor):
         return f"dask {where}, {len(self.client.nthreads())} worker(s), {self.threads} thread(s)"
 
     def _start(self) -> None:
-        while self._waiting and len(self._configs) < self.threads:
-            config = self._waiting.popleft()
-            # a unique key: Dask would hand back an earlier future of the same key (another
-            # sweep's run of the same name on a shared cluster) instead of running this one
-            future = self.client.submit(self.task, config, self.out, key=f"{config.name}-{uuid.uuid4().hex}")
-            self._configs[future.key] = config
-            self._futures.add(future)
+        while self._waiting and len(self._groups) < self.threads:
+            self._hand([*self._take(self.threads - len(self._groups))])
+
+    def _hand(self, group: list[RunConfig]) -> None:
+        # a unique key: Dask would hand back an earlier future of the same key (another sweep's
+        # run of the same name on a shared cluster) instead of running this one. A group's past
+        # lives in the worker that runs it, for as long as the task runs.
+        future = self.client.submit(run_group, self.task, group, self.out, key=f"{group[0].name}-{uuid.uuid4().hex}")
+        self._groups[future.key] = group
+        self._futures.add(future)
 
     def completed(self) -> Iterator[tuple[RunConfig, Summary]]:
         self._start()
         for future in self._futures:
+            group = self._groups.pop(future.key)
             try:
-                summary = future.result()
+                summaries = future.result()
             except OutputNotWritable:
                 raise  # the output takes no more: the caller stops, this run still in flight
             except Exception as error:  # KilledWorker: its workers died on every allowed attempt
-                summary = self._lost(self._configs[future.key], error)
-            config = self._configs.pop(future.key)
+                if len(group) > 1:  # which branch killed them is not known: each tries again alone
+                    for config in group:
+                        self._hand([config])
+                    continue
+                summaries = [self._lost(group[0], error)]
+            else:
+                self._branched(group)
             future.release()
-            yield config, summary
+            yield from zip(group, summaries)
             self._start()  # with what the caller submitted meanwhile
 
     def in_flight(self) -> list[RunConfig]:
-        return list(self._configs.values())
+        return [config for group in self._groups.values() for config in group]
 
     def close(self, abort: bool = False) -> None:
         if self._closed:
@@ -423,4 +477,4 @@ class DaskExecutor(Executor):
             self.cluster.close()
 
 
-__all__ = ["Executor", "ExecutorUnavailable", "LocalExecutor", "DaskExecutor", "await_scheduler", "check_scheduler_address", "local_cluster", "rows_of_stopped_runs", "run_quietly"]
+__all__ = ["Executor", "ExecutorUnavailable", "LocalExecutor", "DaskExecutor", "await_scheduler", "check_scheduler_address", "local_cluster", "rows_of_stopped_runs", "run_group", "run_quietly"]

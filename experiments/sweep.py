@@ -56,7 +56,9 @@ from scenarios.definitions import SCENARIOS, Push, Scenario
 from scenarios.engine_settings import PREFIX, engine_settings
 from scenarios.limits import check_run, check_values, run_parameters
 from scenarios.parameters import override, param
+from scenarios.files import json_text, writing
 from scenarios.results import ResultsAppender, complete_summary
+from scenarios.runner import machine
 from scenarios.timeseries import TIMING_COLUMNS
 
 from .executors import Executor, Summary, rows_of_stopped_runs
@@ -678,10 +680,27 @@ class SweepOutcome:
     summaries: list[Summary]  # of the runs made, not of those kept from before (`kept`)
     wall_time: float  # [s]
     kept: int = 0
+    branched_runs: int = 0  # of the runs made, those that continued a past shared with others
+    saved_sim_time: float = 0.0  # [s] of pasts simulated once for them instead of once each
 
     @property
     def runs_per_minute(self) -> float:
         return 60.0 * len(self.summaries) / self.wall_time if self.wall_time > 0 else float("nan")
+
+    @property
+    def sim_time(self) -> float:
+        """[s] simulated by the runs made, each counted whole, from t = 0."""
+        return float(sum(float(s.get("sim_time") or 0.0) for s in self.summaries))
+
+    def throughput(self, branching: bool, executor: str) -> dict[str, object]:
+        """The figures of how fast the sweep went, and where: recorded beside its table."""
+        return {
+            "runs": len(self.summaries), "wall_time": self.wall_time, "runs_per_minute": self.runs_per_minute,
+            "sim_time": self.sim_time, "sim_seconds_per_wall_second": self.sim_time / self.wall_time if self.wall_time > 0 else None,
+            "branching": branching, "branched_runs": self.branched_runs, "saved_sim_time": self.saved_sim_time,
+            "saved_share": self.saved_sim_time / self.sim_time if self.sim_time > 0 else 0.0,
+            "engines": sorted({str(s.get("engine")) for s in self.summaries}), "executor": executor, **machine(),
+        }
 
 
 def sweep_table_stem(out: Path, sweep_id: str) -> Path:
@@ -732,7 +751,21 @@ def run_sweep(
     table = pd.DataFrame([row for s in searches for row in s.rows(out)])
     table.insert(0, "sweep_id", sweep_id)
     whole = write_sweep_table(out, sweep_id, table)
-    return SweepOutcome(sweep_id, whole, summaries, wall_time, kept)
+    return SweepOutcome(sweep_id, whole, summaries, wall_time, kept, executor.branched_runs, executor.saved_sim_time)
 
 
-__all__ = ["Bisection", "KINDS", "PAPER_IMPULSE", "SWEEPS", "SweepOutcome", "far_side_point", "identity", "plan", "run_sweep", "starts", "sweep_table_stem"]
+THROUGHPUT = ".throughput.jsonl"  # DIR/sweeps/<id>.throughput.jsonl: a line per time the sweep ran
+
+
+def record_throughput(out: Path, sweep_id: str, figures: dict[str, object]) -> Path:
+    """DIR/sweeps/<id>.throughput.jsonl gains a line: this time the sweep ran (an engine added, say)."""
+    path = table_stem(out, sweep_id).with_name(f"{sweep_id}{THROUGHPUT}")
+    with writing(path), open(path, "a") as lines:  # one short line, appended whole
+        lines.write(json_text(figures, indent=None) + "\n")
+    return path
+
+
+__all__ = [
+    "Bisection", "KINDS", "PAPER_IMPULSE", "SWEEPS", "SweepOutcome", "THROUGHPUT", "far_side_point", "identity", "plan", "record_throughput", "run_sweep",
+    "starts", "sweep_table_stem",
+]

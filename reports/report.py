@@ -22,6 +22,7 @@ from scenarios.results import check_writable
 
 from . import accuracy, controllers, envelope, paper, plots, settings
 from .seeds import seed_table
+from .throughput import throughput_table
 from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
 from .files import file_blocks
 from .folder import ResultsFolder, Run, invalid, load, preference
@@ -325,6 +326,10 @@ def sweep_blocks(out: Path, params: plots.PlotParams, notes: list[str] | None = 
                 "controller at 1 kHz; ringed: steps longer than 1 ms, where the controller ran at the step's rate.",
             )
         )
+    speeds = throughput_table(out, notes if notes is not None else [])
+    if not speeds.empty:
+        blocks.append(Table(speeds.astype(str), "How fast each sweep ran, and on what: runs per minute, simulated seconds per wall second "
+                            "(every run counted from t = 0), and the share of that simulated time that runs branched from a shared past saved"))
     return blocks
 
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from backends import backend_class
@@ -17,24 +19,30 @@ from .files import OutputNotWritable, temporary_name, writing
 from .live import LiveRecording, LiveTarget
 from .recording import write_recording
 from .results import write_run
-from .runner import failed_summary, simulate
+from .runner import RunResult, failed_summary, simulate
 
 
-def execute(config: RunConfig, out: Path, progress: bool, live: LiveTarget | None = None) -> dict[str, object]:
+def execute(
+    config: RunConfig, out: Path, progress: bool, live: LiveTarget | None = None,
+    simulation: Callable[..., RunResult] | None = None, past_log: Path | None = None,
+) -> dict[str, object]:
     """Simulate one run and write its folder (with its Rerun recording and the engine's log),
     streaming it to `live` as it runs; never raises for a failure of the run itself, only
-    OutputNotWritable for the output's."""
+    OutputNotWritable for the output's. A run that continues a shared past (scenarios.branching)
+    is simulated by `simulation`, and its engine's log starts with the past's, `past_log`."""
     runs = out / "runs"
     with writing(runs):
         runs.mkdir(parents=True, exist_ok=True)
     log = temporary_name(runs / config.name)  # moved into the folder once the run has one
+    if past_log is not None and past_log.exists():
+        shutil.copyfile(past_log, log)
     stream = None
     try:
         with engine_log(config.engine, log):
             try:
                 backend_class(config.engine)
                 stream = LiveRecording(config, live) if live is not None else None
-                result = simulate(config, progress=progress, watch=stream.update if stream else None)
+                result = (simulation or simulate)(config, progress=progress, watch=stream.update if stream else None)
                 summary, timeseries = result.summary, result.timeseries
             except Exception as error:  # EngineUnavailable included: that engine's row says which package
                 summary, timeseries = failed_summary(config, error), None

@@ -1,0 +1,41 @@
+"""How fast each sweep went, and on what (DIR/sweeps/<id>.throughput.jsonl, a line per time the
+sweep ran, an engine added say): runs per minute, simulated seconds per wall second, and the share
+of the simulated time that branching saved (docs/design.md §6.1)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from experiments.sweep import THROUGHPUT
+from experiments.sweep_record import folder
+
+
+def throughput_table(out: Path, notes: list[str]) -> pd.DataFrame:
+    """One row per sweep and time it ran, in file order; an unreadable record is a note."""
+    records = []
+    for path in sorted(folder(out).glob(f"*{THROUGHPUT}")):
+        sweep_id = path.name.removesuffix(THROUGHPUT)
+        try:
+            entries = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        except (OSError, ValueError) as error:
+            notes.append(f"sweeps/{path.name} is unreadable ({type(error).__name__}).")
+            continue
+        for e in entries:
+            if not isinstance(e, dict):
+                continue
+            records.append({
+                "sweep": sweep_id, "engines": ", ".join(e.get("engines") or []), "runs": e.get("runs"),
+                "wall time [min]": _spec((e.get("wall_time") or 0) / 60, "{:.1f}"), "runs/min": _spec(e.get("runs_per_minute"), "{:.1f}"),
+                "simulated s per wall s": _spec(e.get("sim_seconds_per_wall_second"), "{:.1f}"),
+                "branched runs": e.get("branched_runs") if e.get("branching") else "not branched",
+                "simulated time saved": _spec(e.get("saved_share"), "{:.0%}") if e.get("branching") else "-",
+                "on": f"{e.get('executor')}; {e.get('cpu_cores')} cores, {e.get('cpu_model')}",
+            })
+    return pd.DataFrame(records)
+
+
+def _spec(value: object, spec: str) -> str:
+    return spec.format(value) if isinstance(value, (int, float)) else "n/a"
