@@ -108,7 +108,7 @@ CONTACT = (
 def frontier(table: pd.DataFrame) -> Figure:
     """Local error against speed, one curve per engine and setting over the time steps: accuracy
     up (the error axis runs downwards), speed right."""
-    fig = Figure(layout="constrained", figsize=(10, 5.5))
+    fig = Figure(layout="constrained", figsize=(12, 5.5))
     ax = fig.subplots()
     valid = table[table["valid"].astype(bool)]
     for (engine, setting), rows in valid.groupby(["engine", "setting"], sort=True):
@@ -124,7 +124,7 @@ def frontier(table: pd.DataFrame) -> Figure:
            ylabel="local error against dt / 16, mean [tangent-space norm]", title="speed against accuracy")
     ax.invert_yaxis()
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="x-small", ncol=2)
+    ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the curves, not over them
     return fig
 
 
