@@ -35,7 +35,8 @@ import numpy as np
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, World, as_slice, rotation_from_xyzw, write_urdf
+from .base import Backend, FootContact, World
+from .coordinates import as_slice, rotation_from_xyzw, write_urdf
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0

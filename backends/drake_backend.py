@@ -71,7 +71,8 @@ from scipy.linalg.lapack import dposv
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, World, rotate_into_base, rotation_from_xyzw
+from .base import Backend, FootContact, World
+from .coordinates import rotate_into_base, rotation_from_xyzw
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")  # MultibodyPlantConfig's names

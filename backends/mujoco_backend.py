@@ -23,7 +23,8 @@ import numpy as np
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, SimulationDiverged, World, as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotate_into_base, rotation_from_xyzw
+from .base import Backend, FootContact, SimulationDiverged, World
+from .coordinates import as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotate_into_base, rotation_from_xyzw
 
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
 

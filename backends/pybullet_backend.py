@@ -43,7 +43,8 @@ import pybullet as p
 
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
 
-from .base import Backend, FootContact, World, rotation_from_xyzw, write_urdf
+from .base import Backend, FootContact, World
+from .coordinates import rotation_from_xyzw, write_urdf
 
 BASE = -1  # PyBullet's link index of the base (the torso)
 

@@ -16,7 +16,8 @@ import pandas as pd
 from tqdm import tqdm
 
 from backends import backend_class
-from backends.base import Backend, rotation_from_xyzw
+from backends.base import Backend
+from backends.coordinates import rotation_from_xyzw
 from core_controller.controller import ControlOutput
 from core_controller.dynamics import BipedModel
 from core_controller.fall import FallCriterion

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from backends import ENGINES, Box, World, backend_class
-from backends.base import rotate_into_base, rotation_from_xyzw
+from backends.coordinates import rotate_into_base, rotation_from_xyzw
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription
 from experiments.accuracy.replay import determinism, state_contract
 
