@@ -102,28 +102,6 @@ class Backend(ABC):
     @abstractmethod
     def version(self) -> str: ...
 
-    # Introspection for validation: the engine's own model, read through its own API and
-    # expressed in Pinocchio's coordinates (v as above), at the state last set or stepped to.
-
-    @abstractmethod
-    def mass_matrix(self) -> np.ndarray:
-        """The engine's joint-space mass matrix, 12x12, in Pinocchio's velocity coordinates."""
-
-    @abstractmethod
-    def gravity_torques(self) -> np.ndarray:
-        """Generalized gravity force g (A qddot + b + g = ...), in Pinocchio's coordinates."""
-
-    @abstractmethod
-    def total_mass(self) -> float: ...
-
-    @abstractmethod
-    def center_of_mass(self) -> np.ndarray:
-        """World position of the whole-body CoM."""
-
-    @abstractmethod
-    def link_state(self, link: str) -> tuple[np.ndarray, np.ndarray]:
-        """World position and world linear velocity of a URDF link's frame origin."""
-
     def settings(self) -> dict[str, object]:
         """Time step and solver settings, for the run's record."""
         return {"dt": self.dt}

@@ -37,6 +37,7 @@ from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot
 
 from .base import Backend, FootContact, World
 from .coordinates import as_slice, rotation_from_xyzw, write_urdf
+from .introspection import Introspection
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0
@@ -53,7 +54,7 @@ def _xyzw(quat: dart.math.Quaternion) -> tuple[float, float, float, float]:
     return quat.x(), quat.y(), quat.z(), quat.w()
 
 
-class DartBackend(Backend):
+class DartBackend(Backend, Introspection):
     name = "dart"
     package = "dartpy"
     restored_step_tolerance = 0.05  # the yaw friction a restored state's first step lacks (above)

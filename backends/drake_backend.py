@@ -73,6 +73,7 @@ from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot
 
 from .base import Backend, FootContact, World
 from .coordinates import rotate_into_base, rotation_from_xyzw
+from .introspection import Introspection
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 
 DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")  # MultibodyPlantConfig's names
@@ -84,7 +85,7 @@ HYDROELASTIC_RESOLUTION = 0.01  # [m] of the foot sphere's pressure-field mesh
 logging.getLogger("drake").addFilter(lambda record: not record.getMessage().startswith("Rigid (non-deformable) half spaces"))
 
 
-class DrakeBackend(Backend):
+class DrakeBackend(Backend, Introspection):
     name = "drake"
     package = "drake"
     restored_step_tolerance = 0.05  # the yaw friction a restored state's first step lacks (above)

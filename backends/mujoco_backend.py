@@ -25,6 +25,7 @@ from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot
 
 from .base import Backend, FootContact, SimulationDiverged, World
 from .coordinates import as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotate_into_base, rotation_from_xyzw
+from .introspection import Introspection
 
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
 
@@ -34,7 +35,7 @@ def _name(value: object) -> str:
     return value.name.partition("_")[2].lower()
 
 
-class MujocoBackend(Backend):
+class MujocoBackend(Backend, Introspection):
     name = "mujoco"
     package = "mujoco"
 

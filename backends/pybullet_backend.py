@@ -45,6 +45,7 @@ from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot
 
 from .base import Backend, FootContact, World
 from .coordinates import rotation_from_xyzw, write_urdf
+from .introspection import Introspection
 
 BASE = -1  # PyBullet's link index of the base (the torso)
 
@@ -101,7 +102,7 @@ def _foot_contact(points: list[tuple]) -> FootContact:
     return FootContact(True, float(normal_force), np.array([fx, fy, fz]), point)
 
 
-class PybulletBackend(Backend):
+class PybulletBackend(Backend, Introspection):
     name = "pybullet"
     package = "pybullet"
 

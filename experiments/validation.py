@@ -14,6 +14,7 @@ import pandas as pd
 import pinocchio as pin
 
 from backends import EngineUnavailable, World, backend_class
+from backends.introspection import introspection
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, STANDARD_GRAVITY, BipedDescription
 from scenarios.config import RunConfig
@@ -53,16 +54,17 @@ def model_agreement(engine: str, robot: BipedDescription, model: BipedModel, p: 
     rng = np.random.default_rng(p.seed)
     errors = {"mass_matrix": 0.0, "gravity": 0.0, "com": 0.0}
     try:
+        engine_model = introspection(backend)
         for _ in range(p.configurations):
             q = random_configuration(robot, rng)
             backend.set_state(q, np.zeros(model.nv))
             q_pin, _ = model.to_pinocchio(q, np.zeros(model.nv))
             M = model.mass_matrix(q_pin)[np.ix_(order, order)]
             g = model.gravity(q_pin)[order]
-            errors["mass_matrix"] = max(errors["mass_matrix"], np.abs(backend.mass_matrix() - M).max() / np.abs(M).max())
-            errors["gravity"] = max(errors["gravity"], np.abs(backend.gravity_torques() - g).max() / np.abs(g).max())
-            errors["com"] = max(errors["com"], float(np.linalg.norm(backend.center_of_mass() - model.com(q_pin))))
-        mass = backend.total_mass()
+            errors["mass_matrix"] = max(errors["mass_matrix"], np.abs(engine_model.mass_matrix() - M).max() / np.abs(M).max())
+            errors["gravity"] = max(errors["gravity"], np.abs(engine_model.gravity_torques() - g).max() / np.abs(g).max())
+            errors["com"] = max(errors["com"], float(np.linalg.norm(engine_model.center_of_mass() - model.com(q_pin))))
+        mass = engine_model.total_mass()
     finally:
         backend.close()
     return {

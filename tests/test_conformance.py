@@ -8,7 +8,9 @@ import pinocchio as pin
 import pytest
 
 from backends import ENGINES, Box, World, backend_class
+from backends.base import Backend
 from backends.coordinates import rotate_into_base, rotation_from_xyzw
+from backends.introspection import Introspection, introspection
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription
 from experiments.accuracy.replay import determinism, state_contract
 
@@ -20,8 +22,14 @@ def engine(request) -> str:
     return request.param
 
 
-def make(engine: str, robot: BipedDescription, world: World = World(), dt: float = 0.001):
+def make(engine: str, robot: BipedDescription, world: World = World(), dt: float = 0.001) -> Backend:
     return backend_class(engine)(robot, world, dt)
+
+
+def inspected(engine: str, robot: BipedDescription) -> tuple[Backend, Introspection]:
+    """An adapter and, the same object, its engine's own model."""
+    backend = make(engine, robot)
+    return backend, introspection(backend)
 
 
 def pinocchio_order(model):
@@ -53,22 +61,22 @@ def test_base_rotated_90deg_about_z_with_unit_twist_moves_links_as_pinocchio(eng
     v = np.zeros(6 + len(ACTUATED_JOINTS))
     v[axis] = 1.0
     v[6:] = np.linspace(-0.5, 0.5, len(ACTUATED_JOINTS))
-    backend = make(engine, robot)
+    backend, engine_model = inspected(engine, robot)
     backend.set_state(q, v)
     q_pin, v_pin = model.to_pinocchio(q, v)
     pin.forwardKinematics(model.model, model.data, q_pin, v_pin)
     pin.updateFramePlacements(model.model, model.data)
     for link in ("torso", *(f"{s}_{part}" for s in SIDES for part in ("thigh", "shank", "foot"))):
         frame = model.model.getFrameId(link)
-        position, velocity = backend.link_state(link)
+        position, velocity = engine_model.link_state(link)
         np.testing.assert_allclose(position, model.data.oMf[frame].translation, atol=1e-9, err_msg=link)
         expected = pin.getFrameVelocity(model.model, model.data, frame, pin.LOCAL_WORLD_ALIGNED).linear
         np.testing.assert_allclose(velocity, expected, atol=1e-9, err_msg=link)
 
 
 def test_model_agrees_with_pinocchio(engine, robot, model):
-    backend = make(engine, robot)
-    assert backend.total_mass() == pytest.approx(model.mass, rel=1e-9)
+    backend, engine_model = inspected(engine, robot)
+    assert engine_model.total_mass() == pytest.approx(model.mass, rel=1e-9)
     order = pinocchio_order(model)
     rng = np.random.default_rng(11)
     for _ in range(5):
@@ -76,10 +84,10 @@ def test_model_agrees_with_pinocchio(engine, robot, model):
         backend.set_state(q, np.zeros_like(v))
         q_pin, _ = model.to_pinocchio(q, v)
         M = model.mass_matrix(q_pin)[np.ix_(order, order)]
-        np.testing.assert_allclose(backend.mass_matrix(), M, atol=1e-8 * np.abs(M).max())
+        np.testing.assert_allclose(engine_model.mass_matrix(), M, atol=1e-8 * np.abs(M).max())
         g = model.gravity(q_pin)[order]
-        np.testing.assert_allclose(backend.gravity_torques(), g, atol=1e-8 * np.abs(g).max())
-        np.testing.assert_allclose(backend.center_of_mass(), model.com(q_pin), atol=1e-9)
+        np.testing.assert_allclose(engine_model.gravity_torques(), g, atol=1e-8 * np.abs(g).max())
+        np.testing.assert_allclose(engine_model.center_of_mass(), model.com(q_pin), atol=1e-9)
 
 
 def standing_joint_pd(q: np.ndarray, v: np.ndarray, q_ref: np.ndarray) -> np.ndarray:

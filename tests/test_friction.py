@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from backends import ENGINES, Box, World, backend_class
+from backends.introspection import introspection
 from core_controller.dynamics import BipedModel
 from core_controller.robot import SIDES, BipedDescription, foot_link
 
@@ -29,6 +30,7 @@ def sliding_ratio(engine: str, world: World, lift: float) -> float:
     v0 = np.zeros(model.nv)
     v0[1] = SLIDE_SPEED  # the base is level: its frame is the world's
     backend = backend_class(engine)(robot, world, 0.001)
+    feet = introspection(backend)  # the feet's speeds, from the engine's own model
     tangential = normal = 0.0
     try:
         backend.set_state(q0, v0)
@@ -36,7 +38,7 @@ def sliding_ratio(engine: str, world: World, lift: float) -> float:
             q, v = backend.state()
             backend.step(-2000.0 * (q[7:] - q0[7:]) - 40.0 * v[6:])  # the legs held in their standing pose
             contacts = backend.contacts()
-            speeds = [np.hypot(*backend.link_state(foot_link(side))[1][:2]) for side in SIDES]
+            speeds = [np.hypot(*feet.link_state(foot_link(side))[1][:2]) for side in SIDES]
             if step >= 5 and min(speeds) > 0.2 and all(contacts[side].in_contact for side in SIDES):
                 tangential += sum(float(np.hypot(*contacts[side].force[:2])) for side in SIDES)
                 normal += sum(contacts[side].normal_force for side in SIDES)
