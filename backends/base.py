@@ -3,6 +3,10 @@
 State is exchanged in Pinocchio's conventions: q = [base xyz of the URDF root frame, base quaternion
 xyzw, joint angles], v = [base linear, base angular velocity, both in the LOCAL base frame, then
 joint rates]. Joints are in `ACTUATED_JOINTS` order, torques too. Forces are in the world frame.
+
+An adapter is built as `Adapter(robot, world, dt, settings)`, with its engine's dataclass of
+`backends.settings` (its defaults when left out). What only validation reads of the engine's own
+model is `backends.introspection`; the coordinate helpers the adapters share, `backends.coordinates`.
 """
 
 from __future__ import annotations

@@ -10,15 +10,15 @@ name. DART leaves joint limits off: they are switched on, which enforces the URD
 velocity limits. `World.step` clears joint forces (so torques are set every step) and external
 forces (so `apply_force` acts for exactly one step). Sleeping bodies (on by default) are off.
 
-Contact: rigid LCP contacts (BoxedLcpConstraintSolver; `lcp_solver` "dantzig", DART's default:
-Dantzig with PGS where it fails, or "pgs": PGS alone), a friction pyramid of two tangent
+Contact: rigid LCP contacts (BoxedLcpConstraintSolver; `DartSettings.lcp_solver` "dantzig", DART's
+default: Dantzig with PGS where it fails, or "pgs": PGS alone), a friction pyramid of two tangent
 directions. Friction (docs/design.md §5): DART gives a pair min(foot, surface), so the feet get
 the largest surface coefficient of the world and the pair has exactly the surface's. DART has no torsional
 friction (no such contact row or surface property in 6.20; DART issue #473), so the adapter
 adds the robot's `foot_torsional_friction` as a Coulomb torque about the contact normal
 (`_torsional_friction`; `torsional_friction=False` shows DART without it), bounded by the last
 step's contact forces, which `set_state` clears: the first step from a restored state has none.
-Collision detector (`collision_detector`): ODE by default. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
+Collision detector (`DartSettings.collision_detector`): ODE by default. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
 on an edge); Bullet missed the sphere resting on a box edge. Penetration is corrected down to
 `contact_slop`, not to zero (see `_set_contact_error_allowance`). The ground is a static box whose
 top face is z = 0. Only the feet have collision shapes and self-collision is off, so the feet
@@ -39,9 +39,9 @@ from .base import Backend, FootContact, World
 from .coordinates import as_slice, rotation_from_xyzw, write_urdf
 from .introspection import Introspection
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
+from .settings import DartSettings
 
 GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] a slab, top face at z = 0
-LCP_SOLVERS = ("dantzig", "pgs")
 DETECTORS = {
     "ode": dart.collision.OdeCollisionDetector,
     "bullet": dart.collision.BulletCollisionDetector,
@@ -64,17 +64,12 @@ class DartBackend(Backend, Introspection):
         robot: BipedDescription,
         world: World,
         dt: float,
-        lcp_solver: str = "dantzig",
-        collision_detector: str = "ode",
+        settings: DartSettings = DartSettings(),
         contact_slop: float = 1e-4,
         torsional_friction: bool = True,
     ):
         super().__init__(robot, world, dt)
-        if collision_detector not in DETECTORS:
-            raise ValueError(f"unknown collision detector {collision_detector!r}; choose from {', '.join(DETECTORS)}")
-        if lcp_solver not in LCP_SOLVERS:
-            raise ValueError(f"unknown LCP solver {lcp_solver!r}; choose from {', '.join(LCP_SOLVERS)}")
-        self.lcp_solver, self.collision_detector, self.contact_slop = lcp_solver, collision_detector, contact_slop
+        self.lcp_solver, self.contact_slop = settings.lcp_solver, contact_slop
         self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
         _set_contact_error_allowance(contact_slop)
         loader = dart.utils.DartLoader()
@@ -103,7 +98,7 @@ class DartBackend(Backend, Introspection):
                     shape_node.getDynamicsAspect().setFrictionCoeff(world.largest_friction)
                     self._foot_shapes[shape_node] = side
         self.skeleton.setSelfCollisionCheck(False)
-        self.sim = self._make_world(world, dt, collision_detector)
+        self.sim = self._make_world(world, dt, settings.collision_detector)
 
     def _make_world(self, world: World, dt: float, collision_detector: str) -> dart.simulation.World:
         """The robot, the ground and the boxes (kept in self._boxes for `move_box`) in one DART world."""

@@ -18,13 +18,14 @@ the port would solve the next step's contact problem again, for the new state.) 
 into the ports' fixed values in place (a new FixValue each step cost 4-16 us): joint torques into
 the actuation port; `apply_force` into the applied spatial force port, for exactly the next step.
 
-Contact: by default point contact (`contact_model="point"`), Drake's default point-contact material (1e6 N/m per geometry, combined in series; Hunt-Crossley
-dissipation 50 s/m, or for "sap" a 0.1 s relaxation time), solved with the discrete approximation
-`discrete_solver`, by default "lagged", Drake's default: the convex SAP solver, Hunt-Crossley
-dissipation, the friction bound from the previous step's normal force. All four walk alike (flat
+Contact: by default point contact (`DrakeSettings.contact_model` "point"), Drake's default
+point-contact material (1e6 N/m per geometry, combined in series; Hunt-Crossley dissipation 50 s/m,
+or for "sap" a 0.1 s relaxation time), solved with the discrete approximation
+`DrakeSettings.discrete_solver`, by default "lagged", Drake's default: the convex SAP solver,
+Hunt-Crossley dissipation, the friction bound from the previous step's normal force. All four walk alike (flat
 20 s: 90 steps, 0.220-0.221 s swing, 1.7 mm z band); "tamsi" costs about a third per step (~45
 against ~110-150 us for the update while walking) but is not convex and is deprecated for removal
-from Drake after 2026-09. `contact_model="hydroelastic"` makes the feet compliant hydroelastic
+from Drake after 2026-09. `contact_model` "hydroelastic" makes the feet compliant hydroelastic
 spheres (modulus HYDROELASTIC_MODULUS, Hunt-Crossley dissipation as above) on a rigid ground and
 rigid boxes: each contact is a pressure patch, read as its total force at the patch's centroid
 along its area-weighted normal; the patch's own yaw friction is small beside the added one (below).
@@ -75,9 +76,9 @@ from .base import Backend, FootContact, World
 from .coordinates import rotate_into_base, rotation_from_xyzw
 from .introspection import Introspection
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
+from .settings import DrakeSettings
 
-DISCRETE_APPROXIMATIONS = ("lagged", "sap", "similar", "tamsi")  # MultibodyPlantConfig's names
-CONTACT_MODELS = {"point": "point", "hydroelastic": "hydroelastic_with_fallback"}
+CONTACT_MODELS = {"point": "point", "hydroelastic": "hydroelastic_with_fallback"}  # ours -> MultibodyPlantConfig's
 HYDROELASTIC_MODULUS = 5e7  # [Pa] a stiff rubber: the foot sinks about a millimetre under the robot's weight
 HYDROELASTIC_RESOLUTION = 0.01  # [m] of the foot sphere's pressure-field mesh
 
@@ -91,22 +92,14 @@ class DrakeBackend(Backend, Introspection):
     restored_step_tolerance = 0.05  # the yaw friction a restored state's first step lacks (above)
 
     def __init__(
-        self,
-        robot: BipedDescription,
-        world: World,
-        dt: float,
-        discrete_solver: str = "lagged",
-        contact_model: str = "point",
-        torsional_friction: bool = True,
+        self, robot: BipedDescription, world: World, dt: float, settings: DrakeSettings = DrakeSettings(), torsional_friction: bool = True
     ):
         super().__init__(robot, world, dt)
-        if discrete_solver not in DISCRETE_APPROXIMATIONS or contact_model not in CONTACT_MODELS:
-            raise ValueError(f"discrete_solver is one of {', '.join(DISCRETE_APPROXIMATIONS)} and contact_model one of {', '.join(CONTACT_MODELS)}")
-        self.discrete_solver, self.contact_model = discrete_solver, contact_model
+        self.contact_model = settings.contact_model
         self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
         builder = DiagramBuilder()
         config = MultibodyPlantConfig(
-            time_step=dt, contact_model=CONTACT_MODELS[contact_model], discrete_contact_approximation=discrete_solver,
+            time_step=dt, contact_model=CONTACT_MODELS[settings.contact_model], discrete_contact_approximation=settings.discrete_solver,
             use_sampled_output_ports=False,
         )
         plant, scene_graph = AddMultibodyPlant(config, builder)

@@ -5,9 +5,8 @@ free joint reports the body (= URDF root) frame pose, quaternion wxyz, linear ve
 frame and angular velocity in the BODY frame. Static links are kept (fusestatic off) so the feet
 stay bodies of their own. Feet use condim 4: sliding plus torsional friction (the passive foot's
 yaw friction), no rolling friction (that would be an ankle torque). Feet do not collide with each
-other, as in the other engines. Integrator (default implicitfast), friction cone (default
-elliptic), impratio (default 10) and the foot contact's time constant are the adapter's keyword arguments (the run's
-engine settings). Torques go through qfrc_applied; xfrc_applied persists, so it is zeroed after a
+other, as in the other engines. Integrator, friction cone, impratio and the foot contact's time
+constant are the run's engine settings (`MujocoSettings`). Torques go through qfrc_applied; xfrc_applied persists, so it is zeroed after a
 step that had a force.
 
 Friction (docs/design.md §5): MuJoCo takes the larger of two geoms' coefficients, unless one geom
@@ -26,6 +25,7 @@ from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot
 from .base import Backend, FootContact, SimulationDiverged, World
 from .coordinates import as_slice, base_velocity_map, quat_xyzw_to_wxyz, rotate_into_base, rotation_from_xyzw
 from .introspection import Introspection
+from .settings import MujocoSettings
 
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
 
@@ -39,16 +39,7 @@ class MujocoBackend(Backend, Introspection):
     name = "mujoco"
     package = "mujoco"
 
-    def __init__(
-        self,
-        robot: BipedDescription,
-        world: World,
-        dt: float,
-        integrator: str = "implicitfast",
-        cone: str = "elliptic",
-        impratio: float = 10.0,
-        contact_timeconst: float = 0.012,
-    ):
+    def __init__(self, robot: BipedDescription, world: World, dt: float, settings: MujocoSettings = MujocoSettings()):
         super().__init__(robot, world, dt)
         compiler = '<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>'
         spec = mujoco.MjSpec.from_string(robot.to_urdf().replace("</robot>", compiler + "\n</robot>"))
@@ -59,13 +50,13 @@ class MujocoBackend(Backend, Introspection):
         # landing foot sinks 5 mm and is pushed back over ~50 ms, launching the robot. 0.012 s is
         # what the feet had before the surfaces' priority: the mean of the foot's 0.004 s and the
         # ground's default 0.02 s, MuJoCo's mixing of two geoms' solref. MuJoCo's floor is 2 dt.
-        self.contact_timeconst = max(contact_timeconst, 2 * dt)
-        spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
-        spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{cone.upper()}")
+        self.contact_timeconst = max(settings.contact_timeconst, 2 * dt)
+        spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{settings.integrator.upper()}")
+        spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{settings.cone.upper()}")
         # MuJoCo's soft friction lets a loaded foot creep (6.4 mm per step at impratio 1, 1.2 mm at 10,
         # against < 0.1 mm in the other engines); creeping off a box's far edge felled the robot
         # (docs/design.md §5). MuJoCo's documentation pairs impratio > 1 with the elliptic cone.
-        spec.option.impratio = impratio
+        spec.option.impratio = settings.impratio
         for side in SIDES:
             for geom in spec.body(foot_link(side)).geoms:
                 geom.condim = 4

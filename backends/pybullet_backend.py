@@ -29,7 +29,8 @@ ankle torque). `contacts()` reads the contact points of the last stepSimulation 
 first step). Solver: sequential impulse, no restitution; its iterations (PyBullet's default 50)
 and contact ERP (PyBullet's contactERP, default 0.08: found by setting it and comparing the time
 series bit for bit; the share of a contact's penetration corrected per step; the plain `erp` acts
-on joints only, not on contacts) are the adapter's keyword arguments (the run's engine settings).
+on joints only, not on contacts) are the run's engine settings (`PybulletSettings`, at PyBullet's
+defaults unless set).
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot
 from .base import Backend, FootContact, World
 from .coordinates import rotation_from_xyzw, write_urdf
 from .introspection import Introspection
+from .settings import PybulletSettings
 
 BASE = -1  # PyBullet's link index of the base (the torso)
 
@@ -106,12 +108,12 @@ class PybulletBackend(Backend, Introspection):
     name = "pybullet"
     package = "pybullet"
 
-    def __init__(self, robot: BipedDescription, world: World, dt: float, solver_iterations: int = 50, contact_erp: float = 0.08):
+    def __init__(self, robot: BipedDescription, world: World, dt: float, settings: PybulletSettings = PybulletSettings()):
         super().__init__(robot, world, dt)
         self._client = c = p.connect(p.DIRECT)
-        self.contact_erp = contact_erp
+        self.contact_erp = settings.contact_erp
         p.setTimeStep(dt, physicsClientId=c)
-        p.setPhysicsEngineParameter(numSolverIterations=solver_iterations, contactERP=contact_erp, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=settings.solver_iterations, contactERP=settings.contact_erp, physicsClientId=c)
         p.setGravity(0.0, 0.0, -world.gravity, physicsClientId=c)
         urdf = write_urdf(robot)
         self._body = b = p.loadURDF(str(urdf), useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)

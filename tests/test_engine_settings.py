@@ -1,12 +1,13 @@
-"""Engine settings as parameters (`--set engine.KEY=VALUE`): defaults that are the adapters' own,
-a changed setting that reaches the engine and the run's name, and bad keys or values refused
-before anything runs."""
+"""Engine settings as parameters (`--set engine.KEY=VALUE`): the adapters take them whole, so the
+defaults are written once; a changed setting reaches the engine and the run's name, and bad keys or
+values are refused before anything runs."""
 
 from __future__ import annotations
 
 import dataclasses
 import inspect
 import json
+import typing
 
 import pytest
 
@@ -18,12 +19,15 @@ from scenarios.engine_settings import SETTINGS, adapter_arguments, engine_settin
 
 
 @pytest.mark.parametrize("engine", sorted(ENGINES))
-def test_each_setting_is_an_adapter_argument_with_the_same_default(engine):
-    """A run at the defaults is the run the adapter makes unasked (so runs stay what they were)."""
-    signature = inspect.signature(backend_class(engine).__init__).parameters
+def test_each_adapter_takes_its_settings_dataclass_and_repeats_no_default(engine):
+    """A run at the defaults is the run the adapter makes unasked, and no setting is an argument of
+    its own beside the dataclass, where its default would be written a second time."""
+    adapter = backend_class(engine)
+    signature = inspect.signature(adapter.__init__).parameters
+    assert typing.get_type_hints(adapter.__init__)["settings"] is SETTINGS[engine]
+    assert signature["settings"].default == SETTINGS[engine]()
     for field in dataclasses.fields(SETTINGS[engine]):
-        assert field.name in signature, f"{engine} adapter takes no {field.name}"
-        assert signature[field.name].default == field.default
+        assert field.name not in signature, f"{engine} adapter takes {field.name} beside its settings"
         assert field.metadata["help"], f"{engine}.{field.name} has no meaning"
 
 
