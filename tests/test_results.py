@@ -17,21 +17,14 @@ from commands.cli import main
 from scenarios.files import HOST, clean_stale, json_text
 from scenarios.results import ResultsAppender, append_results, write_run
 
+from .results_rows import append_many, row
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _summary(name: str, status: str = "ok") -> dict[str, object]:
-    return {"run": name, "status": status, "error": None if status == "ok" else "boom", "engine": "mujoco", "scenario": "flat", "params": {}}
-
-
-def _append_many(out: Path, start: int) -> None:
-    for i in range(start, start + 10):
-        append_results(out, [_summary(f"run{i:03d}")])
 
 
 def test_many_parallel_writers_lose_no_row(tmp_path):
     context = multiprocessing.get_context("spawn")
-    writers = [context.Process(target=_append_many, args=(tmp_path, 10 * k)) for k in range(8)]
+    writers = [context.Process(target=append_many, args=(tmp_path, 10 * k)) for k in range(8)]
     for w in writers:
         w.start()
     for w in writers:
@@ -44,15 +37,15 @@ def test_many_parallel_writers_lose_no_row(tmp_path):
 def test_rows_that_wait_for_the_next_write_are_written_on_leaving_even_by_an_error(tmp_path):
     table = lambda: sorted(pd.read_parquet(tmp_path / "results.parquet")["run"])  # noqa: E731
     with pytest.raises(KeyboardInterrupt), ResultsAppender(tmp_path, share=1e-6) as results:  # a write, then a long wait
-        results.add(_summary("first"))
+        results.add(row("first"))
         assert table() == ["first"]  # the first row is written at once
-        results.add(_summary("second"))
-        results.add(_summary("third"))
+        results.add(row("second"))
+        results.add(row("third"))
         assert table() == ["first"]  # these wait for the next write
         raise KeyboardInterrupt
     assert table() == ["first", "second", "third"]
     with ResultsAppender(tmp_path, share=1.0) as results:  # all the time for writing: every row at once
-        results.add(_summary("fourth"))
+        results.add(row("fourth"))
         assert table() == ["first", "fourth", "second", "third"]
 
 
