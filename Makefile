@@ -32,8 +32,10 @@ $(STAMP): pyproject.toml constraints.txt requirements/libtsid.txt $(KERNEL)/pypr
 
 venv: $(STAMP)
 
+# The whole suite on every core (pytest-xdist); tests that share a costly module fixture carry one
+# xdist_group, which loadgroup keeps on one worker (tests/conftest.py).
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 # Every engine x scenario at the paper's durations; flat and swing_high again with the previous
 # defaults (the report's paper section shows both); the controller comparison (TSID against the

@@ -1,3 +1,7 @@
+"""Shared fixtures, and the order the tests run in. `make test` runs them on every core
+(pytest-xdist, `--dist loadgroup`): tests that share a costly module fixture carry one
+`xdist_group`, so that one worker builds it once."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,3 +25,10 @@ def model(robot: BipedDescription) -> BipedModel:
 def random_state(robot: BipedDescription, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random state in backend conventions (joints in ACTUATED_JOINTS order), joints inside their limits."""
     return random_configuration(robot, rng), rng.normal(size=6 + len(ACTUATED_JOINTS))
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The slow tests first (in their order), so that on several workers the quick ones fill in
+    around them and no slow one is left running alone at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

@@ -26,6 +26,8 @@ def measured(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("accuracy_measured")
 def test_every_table_is_written_and_reported(measured: Path) -> None:
     for name in ("conservation", "drop", "local_error", "cross_engine", "replay", "state_contract"):
         assert (measured / ACCURACY / f"{name}.csv").exists()
@@ -39,6 +41,8 @@ def test_every_table_is_written_and_reported(measured: Path) -> None:
     assert "Speed against accuracy" in markdown
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("accuracy_measured")
 def test_an_invalid_measurement_is_shown_as_invalid_never_as_a_number(measured: Path) -> None:
     drop = pd.read_parquet(measured / ACCURACY / "drop.parquet")
     drop.loc[drop["engine"] == "pybullet", ["valid", "invalid_reasons"]] = [False, "the robot tipped"]

@@ -103,6 +103,7 @@ def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]  # no staging left
 
 
+@pytest.mark.slow
 def test_python_dash_m_commands_is_the_same_command(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "commands", "run", "--engine", "mujoco", "--scenario", "nowhere"],

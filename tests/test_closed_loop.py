@@ -26,6 +26,7 @@ def flat_run():
     return simulate(RunConfig(engine="mujoco", scenario=scenario), progress=False)
 
 
+@pytest.mark.xdist_group("flat_run")
 def test_steps_for_twelve_seconds_without_falling(flat_run):
     s = flat_run.summary
     assert s["fell"] is False and s["fall_time"] is None
@@ -36,6 +37,7 @@ def test_steps_for_twelve_seconds_without_falling(flat_run):
     assert s["grf_model_pulling_fraction"] == 0.0  # the stance foot never had to pull on the ground
 
 
+@pytest.mark.xdist_group("flat_run")
 def test_record_is_complete_and_steps_agree_with_the_time_series(flat_run):
     s, ts = flat_run.summary, flat_run.timeseries
     for key in REQUIRED_SUMMARY:
@@ -50,6 +52,7 @@ def test_record_is_complete_and_steps_agree_with_the_time_series(flat_run):
         assert ts.at[i, f"contact_{ts.at[i, 'stance']}"]
 
 
+@pytest.mark.xdist_group("flat_run")
 def test_where_the_time_goes_adds_up_to_the_wall_time(flat_run):
     s, ts = flat_run.summary, flat_run.timeseries
     spent = ts[list(TIMING_COLUMNS)].to_numpy()

@@ -186,6 +186,8 @@ def replays() -> dict[str, dict[str, object]]:
     return {row["engine"]: row for row in determinism(sorted(ENGINES), 1.0)}
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("replays")
 def test_replay_is_bit_for_bit_in_one_process_and_across_processes(engine, replays):
     row = replays[engine]
     assert row["same_in_process"], f"differs from tick {row['first_differing_tick_in_process']}"

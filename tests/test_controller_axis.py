@@ -33,6 +33,7 @@ def out(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.xdist_group("laws")
 def test_each_law_has_its_run_named_after_it(out):
     runs = sorted(p.name for p in (out / "runs").iterdir())
     assert runs == ["mujoco__flat__controller.kernel=python,duration=0.5", "mujoco__flat__duration=0.5", "mujoco__flat__tsid__duration=0.5"]
@@ -77,6 +78,7 @@ def test_without_tsid_its_law_is_refused_before_anything_runs_and_wbos_still_run
     assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.2", "--out", str(target)]) == 0
 
 
+@pytest.mark.xdist_group("laws")
 def test_the_report_compares_the_laws_run_by_run(out):
     markdown = build_report(out)["markdown"].read_text()
     assert "## Controllers: WBOS against TSID's QP inverse-dynamics law" in markdown

@@ -14,6 +14,8 @@ import pandas as pd
 import psutil
 import pytest
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 MATRIX = ["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--seed", "0-3", "--duration", "5", "--workers", "2"]
 SWEEP = ["sweep", "obstacle", "--engine", "mujoco", "--no-progress", "--workers", "1", "--sweep-id", "stop",

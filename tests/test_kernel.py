@@ -76,6 +76,7 @@ def test_both_kernels_agree_on_random_states_with_every_option(model, profile, f
     assert compiled.gait.swing_durations == python.gait.swing_durations
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_both_kernels_give_the_same_ticks_in_a_closed_loop(model, engine):
     """The compiled kernel drives the engine for 2 s; the Python one sees every same state beside it."""

@@ -21,6 +21,8 @@ from scenarios.definitions import Obstacle, Push, get_scenario
 from scenarios.recording import RecordingParams, write_recording
 from scenarios.runner import RunResult, simulate
 
+pytestmark = pytest.mark.xdist_group("recording")
+
 PARAMS = RecordingParams()
 
 

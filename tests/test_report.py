@@ -18,6 +18,8 @@ from scenarios.definitions import get_scenario
 from scenarios.results import RESULTS_PARQUET, append_results, write_run
 from scenarios.runner import RunResult, failed_summary, simulate
 
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("report")]
+
 FLAT = dataclasses.replace(get_scenario("flat"), duration=2.0)
 
 

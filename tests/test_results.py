@@ -22,6 +22,7 @@ from .results_rows import append_many, row
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_many_parallel_writers_lose_no_row(tmp_path):
     context = multiprocessing.get_context("spawn")
     writers = [context.Process(target=append_many, args=(tmp_path, 10 * k)) for k in range(8)]
@@ -74,6 +75,7 @@ def test_resume_adds_the_rows_of_complete_folders_and_rebuilds_a_deleted_table(d
     assert list(pd.read_parquet(done / "results.parquet")["run"]) == [only_folder(done).name]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["truncate timeseries", "summary []", "summary null", "summary not json"])
 def test_a_damaged_folder_is_not_complete_and_is_run_again(done, capsys, damage):
     folder = only_folder(done)

@@ -67,6 +67,7 @@ def test_walk_tracks_the_commanded_velocity_and_stepping_in_place_does_not_walk(
     assert in_place["walk_speed_mean"] < 0.03 and in_place["walk_speed_error"] is None
 
 
+@pytest.mark.slow
 def test_the_unilateral_guard_walks_over_a_5_cm_box_whose_edge_fells_the_paper_law():
     # PyBullet, the box 1.50 m ahead: a foot lands on its front edge and slides down the face, where
     # the paper's law pulls on the ground and flings the leg (docs/design.md §3.2)

@@ -8,6 +8,7 @@ from commands.cli import main
 from experiments import speed
 
 
+@pytest.mark.slow
 def test_speed_prints_the_five_loops_of_an_engine(capsys):
     assert main(["speed", "--engine", "mujoco", "--duration", "0.3"]) == 0
     printed = capsys.readouterr().out

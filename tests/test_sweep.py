@@ -161,6 +161,7 @@ def _sweep_figures(table: pd.DataFrame) -> pd.DataFrame:
     return table.drop(columns=list(TIMING), errors="ignore")
 
 
+@pytest.mark.slow
 def test_local_pool_and_dask_give_the_same_rows(tmp_path):
     tables, results = {}, {}
     for executor in ("local", "dask"):
@@ -194,6 +195,7 @@ def crash(config: RunConfig, out: Path, markers: Path) -> dict[str, object]:
     return run_quietly(config, out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["local", "dask"])
 def test_a_dying_worker_loses_only_its_run(tmp_path, kind):
     """Two local processes; one Dask worker: with two, Dask may hand a rescheduled run and a new
@@ -240,6 +242,7 @@ def test_bad_input_is_a_message_and_exit_code_2(tmp_path, capsys, args, message)
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_exit_code_2(tmp_path, capsys):
     with socket.socket() as s:  # a loopback port nobody listens on
         s.bind(("127.0.0.1", 0))

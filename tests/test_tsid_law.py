@@ -199,6 +199,7 @@ def test_the_law_is_checked():
         TsidParams(friction=0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_the_tsid_law_walks_on_every_engine(engine):
     scenario = dataclasses.replace(get_scenario("flat"), duration=3.0)
