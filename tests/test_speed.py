@@ -8,6 +8,7 @@ from commands.cli import main
 from experiments import speed
 
 
+@pytest.mark.slow
 def test_speed_prints_the_five_loops_of_an_engine_and_its_checks(capsys):
     status = main(["speed", "--engine", "mujoco", "--duration", "0.3", "--flat-duration", "0.5"])
     printed = capsys.readouterr().out
