@@ -257,6 +257,8 @@ def test_unreachable_scheduler_is_exit_code_2(tmp_path, capsys):
     with socket.socket() as s:  # a loopback port nobody listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
+    import distributed  # noqa: F401  its defaults in dask's config first: leaving, set() would remove the "distributed" it made
+
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         assert sweep("dt", "--engine", "mujoco", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path)) == 2
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
