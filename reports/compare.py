@@ -32,9 +32,8 @@ from scenarios.timeseries import TIMING_COLUMNS
 
 from . import envelope
 from .paper import number
-from .document import Block, Bullets, Heading, Paragraph, Table, to_html, to_markdown
+from .document import NA, Block, Bullets, Heading, Paragraph, Table, fmt, to_html, to_markdown
 from .folder import ResultsFolder, load
-from .report import NA, fmt
 
 TITLE = "wbos-bench: what changed between two results folders"
 MATCH = ("engine", "scenario", "controller_law", "controller_kernel", "seed", "tag")

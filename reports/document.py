@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 import re
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
+
+NA = "n/a"
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,21 @@ class Image:
 
 
 Block = Heading | Paragraph | Bullets | Code | Table | Image
+
+
+def fmt(value: object, spec: str = "{:.4g}") -> str:
+    """A cell: "n/a" for a missing value, yes/no for a flag, `spec` for a number."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return NA
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)) or hasattr(value, "dtype"):  # numpy scalars too
+        try:
+            return spec.format(float(value))
+        except (TypeError, ValueError):
+            return str(value)
+    return str(value)
+
 
 STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; color: #222; line-height: 1.4; }

@@ -7,14 +7,12 @@ key is "n/a"; a missing run or file is said, not raised.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from scenarios.files import write_text
@@ -23,28 +21,13 @@ from scenarios.results import check_writable
 from . import accuracy, controllers, envelope, paper, plots, settings
 from .seeds import seed_table
 from .throughput import throughput_table
-from .document import Block, Bullets, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
+from .document import NA, Block, Bullets, Code, Heading, Image, Paragraph, Table, fmt, to_html, to_markdown
 from .files import file_blocks
 from .folder import ResultsFolder, Run, invalid, load, preference
 from .reproduce import DIR, commands
 
 TITLE = "wbos-bench: one WBOS controller, four physics engines, and the paper"
-NA = "n/a"
 Row = dict[str, object]
-
-
-def fmt(value: object, spec: str = "{:.4g}") -> str:
-    """A cell: "n/a" for a missing value, yes/no for a flag, `spec` for a number."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return NA
-    if isinstance(value, (bool, np.bool_)):
-        return "yes" if value else "no"
-    if isinstance(value, (int, float)) or hasattr(value, "dtype"):  # numpy scalars too
-        try:
-            return spec.format(float(value))
-        except (TypeError, ValueError):
-            return str(value)
-    return str(value)
 
 
 def outcome(row: Row) -> str:
