@@ -40,7 +40,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -54,7 +54,7 @@ from scenarios import control_rate
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Push, Scenario
 from scenarios.engine_settings import PREFIX, engine_settings
-from scenarios.limits import check_run, check_values, run_parameters
+from scenarios.limits import Range, check_run, check_values, run_parameters
 from scenarios.parameters import override, param
 from scenarios.files import json_text, writing
 from scenarios.results import ResultsAppender, complete_summary
@@ -149,6 +149,14 @@ class PushSweep:
     first_high: float = param(8.0, "N*s", "the next probe, doubled while recovered")
     cap: float = param(64.0, "N*s", "the largest impulse tried; recovered there is reported as censored")
     swing_allowance: float = param(1.0, "s", "run time after push.time for the gait to reach the swing phase")
+
+    LIMITS: ClassVar[dict[str, Range]] = {
+        "sweep.directions": Range(-360, 360, "deg"),
+        "sweep.phases": Range(0, 1),
+        "sweep.tolerance": Range(0.05, 64, "N*s"),
+        **dict.fromkeys(("sweep.verify", "sweep.first_high", "sweep.cap"), Range(0, 200, "N*s", open_low=True)),
+        "sweep.swing_allowance": Range(0, 10, "s", open_low=True),
+    }
 
     def __post_init__(self) -> None:
         if not self.directions or not self.phases or not all(0.0 <= p <= 1.0 for p in self.phases):
@@ -382,6 +390,11 @@ class ObstacleSweep:
         (0.0,), "m", "box positions along x from the scenario's, one ladder of heights each (walk-obstacle; a box under the next landing has none)"
     )
 
+    LIMITS: ClassVar[dict[str, Range]] = {
+        "sweep.heights": Range(0, 0.25, "m"),  # 0: no box
+        "sweep.offsets": Range(-1, 1, "m"),
+    }
+
 
 # Walking at 0.3 m/s the feet land about 4.5 cm apart along x, and with the paper's law a landing
 # within a few millimetres of a box edge fell on every engine, so that one box position decided
@@ -395,10 +408,17 @@ class SpeedSweep:
     speeds: tuple[float, ...] = param(tuple(v / 10 for v in range(21)), "m/s", "commanded forward speeds, ascending")
     speed_tolerance: float = param(0.1, "", "a speed is sustained when the run does not fall and its mean is within this fraction of the command")
 
+    LIMITS: ClassVar[dict[str, Range]] = {
+        "sweep.speeds": Range(0, 2, "m/s"),
+        "sweep.speed_tolerance": Range(0, 1, open_low=True),
+    }
+
 
 @dataclass(frozen=True)
 class NoiseSweep:
     scales: tuple[float, ...] = param((0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0), "", "multiples of the scenario's noise fractions (paper: 7 %, 10 %); 0 = no noise")
+
+    LIMITS: ClassVar[dict[str, Range]] = {"sweep.scales": Range(0, 10)}
 
 
 @dataclass(frozen=True)
@@ -407,6 +427,8 @@ class DtSweep:
         (0.00025, 0.0005, 0.001, 0.002, 0.004), "s",
         "engine time steps under the controller at controller.rate (those longer than its period run it at the step's rate); the finest is the reference",
     )
+
+    LIMITS: ClassVar[dict[str, Range]] = {"sweep.steps": Range(1e-5, 0.01, "s")}
 
 
 # Per engine, the settings the settings sweep changes, one at a time from the defaults
@@ -426,6 +448,8 @@ class SettingsSweep(PushSweep):
     directions: tuple[float, ...] = param((90.0, 270.0), "deg", "push directions of the envelope: the robot's left and right")
     phases: tuple[float, ...] = param((0.5,), "", "moments of the gait of the envelope, as push.swing_phase: mid swing")
     flat_duration: float = param(20.0, "s", "the flat run's simulated time (the paper's 300 s would take Drake 100 s per setting)")
+
+    LIMITS: ClassVar[dict[str, Range]] = {**PushSweep.LIMITS, "sweep.flat_duration": Range(0, 3600, "s", open_low=True)}
 
 
 @dataclass
@@ -637,10 +661,10 @@ def starts(kind: str, engines: list[str], groups: dict[str, dict[str, str]], see
 
 
 def check_sweep_values(params: Any) -> None:
-    """Every value of the sweep's own inside its range, and no level, place or direction given
-    twice (two of them would be one run twice: 90 and 450 degrees are one direction)."""
+    """Every value of the sweep's own inside its range (its class's LIMITS), and no level, place or
+    direction given twice (two of them would be one run twice: 90 and 450 degrees are one direction)."""
     values = {f"sweep.{key}": value for key, value in dataclasses.asdict(params).items()}
-    check_values(values)
+    check_values(values, params.LIMITS)
     for key, value in values.items():
         same = [round(v % 360.0, 9) for v in value] if key == "sweep.directions" else value
         if isinstance(value, tuple) and len(set(same)) != len(same):

@@ -7,7 +7,7 @@ found out inside the run, where it would only leave a failed row."""
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,8 +42,8 @@ def _every(keys: Iterable[str], limit: Range) -> dict[str, Range]:
 PI = round(math.pi, 4)
 TIME = Range(0, 3600, "s")
 MASS = Range(0.1, 50, "kg")
-# keyed as `--set` takes them: scenario keys bare, controller.*, robot.*; the run's own seed and dt;
-# sweep.* for a sweep's own parameters. A tuple's every element must be inside.
+# keyed as `--set` takes them: scenario keys bare, controller.*, robot.*; the run's own seed and dt
+# (the sweeps keep the ranges of their own sweep.* with them). A tuple's every element must be inside.
 LIMITS: dict[str, Range] = {
     "duration": Range(0, 3600, "s", open_low=True),
     "dt": Range(1e-5, 0.01, "s"),
@@ -109,18 +109,6 @@ LIMITS: dict[str, Range] = {
     "engine.impratio": Range(1, 1000),
     "engine.solver_iterations": Range(1, 10000),
     "engine.contact_erp": Range(0, 1),
-    "sweep.directions": Range(-360, 360, "deg"),
-    "sweep.phases": Range(0, 1),
-    "sweep.tolerance": Range(0.05, 64, "N*s"),
-    **_every(("sweep.verify", "sweep.first_high", "sweep.cap"), Range(0, 200, "N*s", open_low=True)),
-    "sweep.swing_allowance": Range(0, 10, "s", open_low=True),
-    "sweep.heights": Range(0, 0.25, "m"),  # 0: no box
-    "sweep.offsets": Range(-1, 1, "m"),
-    "sweep.scales": Range(0, 10),
-    "sweep.speeds": Range(0, 2, "m/s"),
-    "sweep.speed_tolerance": Range(0, 1, open_low=True),
-    "sweep.steps": Range(1e-5, 0.01, "s"),
-    "sweep.flat_duration": Range(0, 3600, "s", open_low=True),
 }
 
 
@@ -133,8 +121,8 @@ def run_parameters(config: RunConfig) -> dict[str, Any]:
     }
 
 
-def check_values(values: dict[str, Any]) -> None:
-    """Every number finite and inside its range in LIMITS; a sweep's lists not empty."""
+def check_values(values: dict[str, Any], limits: Mapping[str, Range] = LIMITS) -> None:
+    """Every number finite and inside its range in `limits`; a sweep's lists not empty."""
     for key, value in values.items():
         elements = value if isinstance(value, (tuple, list)) else (value,)
         if key.startswith("sweep.") and isinstance(value, (tuple, list)) and not value:
@@ -144,7 +132,7 @@ def check_values(values: dict[str, Any]) -> None:
                 continue
             if not math.isfinite(element):
                 raise ValueError(f"{key} must be a finite number, got {_show(value)}")
-            limit = LIMITS.get(key)
+            limit = limits.get(key)
             if limit is not None and element not in limit:
                 raise ValueError(f"{key} = {_show(value)} is outside {limit}, the range that makes sense for this robot")
 

@@ -103,8 +103,9 @@ def test_every_numeric_parameter_has_a_range_and_every_range_a_parameter():
         key for engine in ENGINES for key, value in run_parameters(RunConfig(engine, scenario)).items()
         if isinstance(value, (int, float, tuple)) and not isinstance(value, bool)
     }
-    swept = {f"sweep.{f.name}" for kind in KINDS.values() for f in dataclasses.fields(kind.params)}
-    assert numeric | swept == set(LIMITS)
+    assert numeric == set(LIMITS)
+    for name, kind in KINDS.items():  # a sweep's own parameters have their ranges with them
+        assert {f"sweep.{f.name}" for f in dataclasses.fields(kind.params)} == set(kind.params.LIMITS), name
 
 
 def test_the_defaults_and_the_sweeps_defaults_pass(tmp_path):
