@@ -1,4 +1,4 @@
-"""`wbos-bench sweep {push,obstacle,noise,dt,settings}`: the command line of experiments.sweep."""
+"""`wbos-bench sweep KIND`: the command line of experiments.sweeps, its kinds those of its registry."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ from backends import EngineUnavailable, resolve_engines
 from core_controller.kernels import ControllerUnavailable
 
 from experiments.executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
-from experiments.sweep import KINDS, identity, plan, record_throughput, run_sweep, starts, sweep_table_stem
-from experiments.sweep_record import SweepRecord, claim, to_resume
+from experiments.sweeps.driver import identity, plan, record_throughput, run_sweep, starts
+from experiments.sweeps.record import SweepRecord, claim, table_stem, to_resume
+from experiments.sweeps.registry import KINDS
 from scenarios.results import RESULTS_CSV, OutputNotWritable
 
 from . import arguments
@@ -25,10 +26,7 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
         description="Each point is an ordinary run (DIR/runs, DIR/results) tagged with the point and the sweep id; "
         "the derived figures go to DIR/sweeps/<sweep id>.{parquet,csv}.",
     )
-    sweep.add_argument("kind", choices=list(KINDS), help="push: largest recovered impulse per direction and gait moment; "
-                       "obstacle (stepping in place), walk-obstacle (walking), noise: raised until the first fall; "
-                       "speed: commanded walking speed raised until not sustained; dt: real-time factor against divergence; "
-                       "settings: each engine's own settings, one changed at a time: flat, push and the lateral envelope at mid swing")
+    sweep.add_argument("kind", choices=list(KINDS), help="; ".join(f"{name}: {kind.summary}" for name, kind in KINDS.items()))
     sweep.add_argument("--engine", required=True, type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     sweep.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
@@ -42,15 +40,18 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
     sweep.add_argument("--connect-timeout", type=arguments.positive_float, default=5.0, help="[s] to reach a Dask scheduler")
     sweep.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
-        help="a scenario, controller.KEY or robot.KEY parameter as for `run`, or the sweep's own sweep.KEY "
-        "(push: sweep.directions, sweep.phases, sweep.tolerance, sweep.verify, sweep.first_high, sweep.cap, sweep.swing_allowance; "
-        "obstacle: sweep.heights; noise: sweep.scales; dt: sweep.steps; settings: those of push and sweep.flat_duration)",
+        help=f"a scenario, controller.KEY or robot.KEY parameter as for `run`, or the sweep's own sweep.KEY ({_own_keys()})",
     )
     sweep.add_argument("--seed", type=arguments.non_negative_int, default=0, help="random seed of the sensor noise")
     sweep.add_argument("--dt", type=arguments.positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.add_argument("--no-branch", action="store_true", help="make every run from t = 0, even where runs share a past "
                        "(by default such runs continue from one simulation of it: scenarios.branching; the same table either way)")
+
+
+def _own_keys() -> str:
+    """Each kind's own sweep.KEY, for the help."""
+    return "; ".join(f"{name}: " + ", ".join(f"sweep.{f.name}" for f in dataclasses.fields(kind.params)) for name, kind in KINDS.items())
 
 
 def command_sweep(args: argparse.Namespace) -> int:
@@ -68,7 +69,7 @@ def _executor(kind: str, args: argparse.Namespace) -> Executor:
 
 
 def _take_id(args: argparse.Namespace, sweep: SweepRecord) -> str:
-    """The id this sweep runs under, recorded (experiments.sweep_record); with --resume, what it resumes."""
+    """The id this sweep runs under, recorded (experiments.sweeps.record); with --resume, what it resumes."""
     looked_for = args.resume and args.sweep_id is None
     if looked_for:
         found = to_resume(args.out, sweep)
@@ -120,5 +121,5 @@ def _sweep(args: argparse.Namespace) -> int:
     print(f"{figures['sim_time']:.0f} simulated s, {figures['sim_seconds_per_wall_second'] or 0:.1f} per wall second; "
           + (f"branching: {figures['branched_runs']} runs continued a shared past, {figures['saved_share']:.0%} of the simulated time saved"
              if not args.no_branch else "not branched (--no-branch)"))
-    print(f"sweep table {sweep_table_stem(args.out, sweep_id)}.csv; runs in {args.out / RESULTS_CSV}")
+    print(f"sweep table {table_stem(args.out, sweep_id)}.csv; runs in {args.out / RESULTS_CSV}")
     return 0 if not failed else 1

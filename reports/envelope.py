@@ -1,4 +1,4 @@
-"""Figures and tables of sweep tables (DIR/sweeps/<sweep id>.parquet, experiments.sweep): the push
+"""Figures and tables of sweep tables (DIR/sweeps/<sweep id>.parquet, experiments.sweeps): the push
 envelope, survival against obstacle height and noise level, speed against accuracy. Figures are
 matplotlib Figures (object API, Agg, no pyplot state), engines in their report colours."""
 
@@ -15,8 +15,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from core_controller.controller import ControllerParams
-from experiments.sweep import KINDS, MOMENTS, PAPER_IMPULSE, SWEEPS
-from experiments.sweep_record import read_record
+from experiments.sweeps.push import MOMENTS, PAPER_IMPULSE
+from experiments.sweeps.record import SWEEPS, read_record
+from experiments.sweeps.registry import KINDS
 from scenarios.definitions import SCENARIO_OWNED
 from scenarios.engine_settings import PREFIX, default_settings
 from scenarios.parameters import flatten
@@ -71,7 +72,7 @@ def sweep_tables(out: Path, notes: list[str] | None = None) -> dict[str, list[tu
 def controller_variant(out: Path, sweep_id: str) -> str:
     """The controller options and engine settings a sweep ran with, as `--set` keys that differ from
     the defaults (the paper's configuration, each engine's own): read from the sweep's record
-    (experiments.sweep_record), or for a sweep without one from its rows in DIR/results.parquet.
+    (experiments.sweeps.record), or for a sweep without one from its rows in DIR/results.parquet.
     Keys this version does not know (results of an older one) are listed too."""
     try:
         sweep = read_record(out, sweep_id)

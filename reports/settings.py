@@ -8,7 +8,7 @@ import math
 
 import pandas as pd
 
-from experiments.sweep import DEFAULT_SETTING
+from experiments.sweeps.settings import DEFAULT_SETTING
 
 # figure column -> (label, unit, scale to the unit)
 FIGURES = {

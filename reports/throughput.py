@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from experiments.sweep import THROUGHPUT
-from experiments.sweep_record import folder
+from experiments.sweeps.driver import THROUGHPUT
+from experiments.sweeps.record import folder
 
 
 def throughput_table(out: Path, notes: list[str]) -> pd.DataFrame:

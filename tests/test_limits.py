@@ -11,7 +11,7 @@ import pytest
 from backends import ENGINES
 from commands.arguments import MAX_SEEDS, seeds
 from commands.cli import main
-from experiments.sweep import KINDS
+from experiments.sweeps.registry import KINDS
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Obstacle, Push, SensorNoise, get_scenario
 from scenarios.limits import LIMITS, run_parameters
@@ -111,7 +111,7 @@ def test_every_numeric_parameter_has_a_range_and_every_range_a_parameter():
 def test_the_defaults_and_the_sweeps_defaults_pass(tmp_path):
     for kind in KINDS:  # planning checks every run a sweep may make; nothing runs here
         from commands.arguments import parse_assignments
-        from experiments.sweep import plan
+        from experiments.sweeps.driver import plan
 
         plan(kind, ["mujoco"], parse_assignments([]))
     for name in SCENARIOS:

@@ -8,7 +8,9 @@ import pandas as pd
 import pytest
 
 from commands.arguments import parse_assignments
-from experiments.sweep import ALTERNATIVES, DEFAULT_SETTING, SWEEPS, SettingSearch, plan
+from experiments.sweeps.driver import plan
+from experiments.sweeps.record import SWEEPS
+from experiments.sweeps.settings import ALTERNATIVES, DEFAULT_SETTING, SettingSearch
 from reports.document import Table
 from reports.plots import PlotParams
 from reports.report import sweep_blocks

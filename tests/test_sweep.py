@@ -25,7 +25,9 @@ import pytest
 from commands import sweep_cli
 from commands.arguments import parse_assignments
 from experiments.executors import DaskExecutor, LocalExecutor, run_quietly
-from experiments.sweep import PAPER_IMPULSE, Bisection, PushSweep, far_side_point, plan, run_sweep
+from experiments.sweeps.driver import plan, run_sweep
+from experiments.sweeps.push import PAPER_IMPULSE, PushSweep, far_side_point
+from experiments.sweeps.search import Bisection
 from reports import envelope
 from scenarios.config import RunConfig
 from scenarios.definitions import Push
@@ -78,6 +80,34 @@ def test_push_point_is_where_the_line_through_the_com_enters_the_torso(robot):
         assert p[2] == robot.torso_com_height
         assert np.isclose(np.max(np.abs(p[:2]) / half), 1.0)  # on the surface
         assert np.isclose(p[0] * d[1] - p[1] * d[0], 0.0) and p[:2] @ d < 0  # behind the CoM, on the push line
+
+
+def test_every_kind_is_found_by_its_module_alone():
+    from experiments.sweeps.registry import KINDS
+
+    assert list(KINDS) == ["push", "obstacle", "walk-obstacle", "speed", "noise", "dt", "settings"]
+
+
+def test_a_registry_holds_what_the_modules_of_its_package_add_in_their_order(tmp_path, monkeypatch):
+    package = tmp_path / "kinds_of_a_test"
+    package.mkdir()
+    (package / "__init__.py").write_text(
+        "from dataclasses import dataclass\n\nfrom experiments.sweeps.registry import Registry\n\nENTRIES = Registry(__name__)\n\n\n"
+        "@dataclass(frozen=True)\nclass Entry:\n    name: str\n    order: int\n"
+    )
+    for name, order in (("b", 20), ("a", 30), ("c", 10)):
+        (package / f"{name}.py").write_text(f"from . import ENTRIES, Entry\n\nENTRIES.add(Entry({name!r}, {order}))\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        import kinds_of_a_test
+
+        entries = kinds_of_a_test.ENTRIES
+        assert list(entries) == ["c", "b", "a"] and entries["a"].order == 30 and len(entries) == 3
+        with pytest.raises(ValueError, match="two entries named 'a'"):
+            entries.add(kinds_of_a_test.Entry("a", 40))
+    finally:
+        for name in [m for m in sys.modules if m.partition(".")[0] == "kinds_of_a_test"]:
+            del sys.modules[name]
 
 
 def test_walk_obstacle_sweep_tries_the_box_at_several_places():

@@ -16,7 +16,7 @@ import pytest
 
 from commands import sweep_cli
 from commands.arguments import parse_assignments
-from experiments.sweep import plan
+from experiments.sweeps.driver import plan
 from reports.envelope import controller_variant
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -21,7 +21,8 @@ from core_controller.robot import STANDARD_GRAVITY, BipedDescription
 from scenarios.files import write_table
 from scenarios.parameters import param
 
-from ..sweep import ALTERNATIVES, DtSweep
+from ..sweeps.dt import DtSweep
+from ..sweeps.settings import ALTERNATIVES
 from .conservation import FlightParams, free_fall, free_flight
 from .drop import DropParams, drop_and_rest
 from .replay import determinism, state_contract

@@ -1,0 +1,193 @@
+"""A sweep from the command's inputs to its table: `plan` checks every value and builds each
+engine's searches, `run_sweep` drives them on an executor. Every point of a sweep is a normal run
+(`execute()`: its own folder, a row in DIR/results, keyed by its name, which its parameters make),
+its RunConfig.tag saying what the point is and its RunConfig.sweep_id the sweep that made it; the
+figures the searches derive land in DIR/sweeps/<sweep_id>.{parquet,csv}, beside the sweep's record
+(experiments.sweeps.record, docs/design.md §11), and how fast it went beside them (§6.1)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm import tqdm
+
+from core_controller.controller import ControllerParams
+from core_controller.kernels import require_controller
+from core_controller.robot import BipedDescription
+
+from scenarios.config import RunConfig
+from scenarios.engine_settings import engine_settings
+from scenarios.files import json_text, writing
+from scenarios.limits import check_run, check_values, run_parameters
+from scenarios.parameters import override
+from scenarios.results import ResultsAppender, complete_summary
+from scenarios.runner import machine
+
+from ..executors import Executor, Summary, rows_of_stopped_runs
+from .record import SweepRecord, record, table_stem, unique_id, write_sweep_table
+from .registry import KINDS
+from .search import Search
+
+
+def starts(kind: str, engines: list[str], groups: dict[str, dict[str, str]], seed: int = 0, dt: float | None = None) -> tuple[Any, list[RunConfig]]:
+    """The sweep's own parameters and, per engine, the run its searches start from (no sweep id
+    yet), every value checked. `groups` are --set assignments as commands.arguments.parse_assignments
+    groups them; scenario keys `sweep.KEY` set the sweep's own parameters."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown sweep {kind!r}; choose from {', '.join(KINDS)}")
+    sweep = KINDS[kind]
+    setting_keys = groups.get("engine", {})
+    sweep.check(dt, setting_keys)
+    scenario_keys = {k: v for k, v in groups["scenario"].items() if not k.startswith("sweep.")}
+    clashes = [k for k in scenario_keys if k in sweep.swept]
+    if clashes:
+        raise ValueError(f"the {kind} sweep sets {', '.join(clashes)} itself (it sets: {', '.join(sweep.swept)})")
+    params = override(sweep.params, {k.removeprefix("sweep."): v for k, v in groups["scenario"].items() if k.startswith("sweep.")})
+    scenario = override(sweep.scenario, scenario_keys)
+    controller = override(ControllerParams(), groups["controller"])
+    require_controller(controller)
+    robot = override(BipedDescription(), groups["robot"])
+    check_sweep_values(params)
+    bases = []
+    for engine in engines:
+        # sweeps make hundreds of runs: their recordings (5-50 MB each) are left out
+        base = RunConfig(
+            engine, scenario, seed=seed, dt=dt or 0.001, controller=controller, robot=robot,
+            settings=engine_settings(engine, setting_keys, every_engine=len(engines) > 1), recording=False,
+        )
+        check_values(run_parameters(base))  # before the searches compute from them
+        bases.append(base)
+    return params, bases
+
+
+def check_sweep_values(params: Any) -> None:
+    """Every value of the sweep's own inside its range (its class's LIMITS), and no level, place or
+    direction given twice (two of them would be one run twice: 90 and 450 degrees are one direction)."""
+    values = {f"sweep.{key}": value for key, value in dataclasses.asdict(params).items()}
+    check_values(values, params.LIMITS)
+    for key, value in values.items():
+        same = [round(v % 360.0, 9) for v in value] if key == "sweep.directions" else value
+        if isinstance(value, tuple) and len(set(same)) != len(same):
+            raise ValueError(f"{key} must differ from each other, got {','.join(f'{v:g}' for v in value)}")
+
+
+def identity(kind: str, params: Any, bases: list[RunConfig], sweep_id: str) -> SweepRecord:
+    """What the sweep is, for its record: its parameters but the engine's, and each engine's settings."""
+    common = {k: v for k, v in bases[0].params().items() if k not in ("engine", "engine_settings", "sweep_id", "tag")} if bases else {}
+    return record(sweep_id, kind, {"sweep": dataclasses.asdict(params), "run": common}, {b.engine: dataclasses.asdict(b.settings) for b in bases})
+
+
+def plan(
+    kind: str,
+    engines: list[str],
+    groups: dict[str, dict[str, str]],
+    seed: int = 0,
+    dt: float | None = None,
+    sweep_id: str | None = None,
+) -> tuple[str, list[Search]]:
+    """The sweep id (<kind prefix>-ID, a new unique one without `sweep_id`) and the searches of a
+    sweep, every run they may propose checked (`starts`)."""
+    params, bases = starts(kind, engines, groups, seed, dt)
+    prefix = KINDS[kind].prefix
+    sweep_id = f"{prefix}-{sweep_id}" if sweep_id else unique_id(prefix)
+    searches = [search for base in bases for search in KINDS[kind].searches(dataclasses.replace(base, sweep_id=sweep_id), params)]
+    for search in searches:
+        for config in search.extremes():
+            check_run(config)
+    return sweep_id, searches
+
+
+@dataclass
+class SweepOutcome:
+    sweep_id: str
+    table: pd.DataFrame
+    summaries: list[Summary]  # of the runs made, not of those kept from before (`kept`)
+    wall_time: float  # [s]
+    kept: int = 0
+    branched_runs: int = 0  # of the runs made, those that continued a past shared with others
+    saved_sim_time: float = 0.0  # [s] of pasts simulated once for them instead of once each
+
+    @property
+    def runs_per_minute(self) -> float:
+        return 60.0 * len(self.summaries) / self.wall_time if self.wall_time > 0 else float("nan")
+
+    @property
+    def sim_time(self) -> float:
+        """[s] simulated by the runs made, each counted whole, from t = 0."""
+        return float(sum(float(s.get("sim_time") or 0.0) for s in self.summaries))
+
+    def throughput(self, branching: bool, executor: str) -> dict[str, object]:
+        """The figures of how fast the sweep went, and where: recorded beside its table."""
+        return {
+            "runs": len(self.summaries), "wall_time": self.wall_time, "runs_per_minute": self.runs_per_minute,
+            "sim_time": self.sim_time, "sim_seconds_per_wall_second": self.sim_time / self.wall_time if self.wall_time > 0 else None,
+            "branching": branching, "branched_runs": self.branched_runs, "saved_sim_time": self.saved_sim_time,
+            "saved_share": self.saved_sim_time / self.sim_time if self.sim_time > 0 else 0.0,
+            "engines": sorted({str(s.get("engine")) for s in self.summaries}), "executor": executor, **machine(),
+        }
+
+
+def run_sweep(
+    sweep_id: str, searches: list[Search], executor: Executor, out: Path, progress: bool = True, resume: bool = False
+) -> SweepOutcome:
+    """Drive the searches on the executor: each run's row joins DIR/results as it ends (within
+    seconds: scenarios.results.ResultsAppender), the sweep table is written once all searches are
+    done. With `resume`, a run whose folder is complete with the same parameters is not made
+    again: its summary is what the search is told, so the sweep proposes what it proposed before
+    and ends with the same table."""
+    owners: dict[str, Search] = {}
+    summaries: list[Summary] = []
+    kept = 0
+
+    def launch(search: Search) -> None:
+        nonlocal kept
+        pending = search.proposals()
+        while pending:
+            config = pending.pop(0)
+            stored = complete_summary(out, config) if resume else None
+            if stored is None:
+                owners[config.name] = search
+                executor.submit(config)
+            else:
+                search.record(stored)
+                kept += 1
+                pending += search.proposals()
+
+    started = time.perf_counter()
+    with ResultsAppender(out) as results, tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar:
+        with rows_of_stopped_runs(executor, results, out):
+            for search in searches:
+                launch(search)
+            for config, summary in executor.completed():
+                search = owners.pop(config.name)
+                search.record(summary)
+                launch(search)  # before the row: the worker that is free takes the next probe at once
+                results.add(summary)
+                summaries.append(summary)
+                bar.total = bar.n + 1 + sum(s.runs_left() for s in searches)
+                bar.set_postfix_str(f"{60 * len(summaries) / (time.perf_counter() - started):.1f} runs/min", refresh=False)
+                bar.update()
+    wall_time = time.perf_counter() - started
+    table = pd.DataFrame([row for s in searches for row in s.rows(out)])
+    table.insert(0, "sweep_id", sweep_id)
+    whole = write_sweep_table(out, sweep_id, table)
+    return SweepOutcome(sweep_id, whole, summaries, wall_time, kept, executor.branched_runs, executor.saved_sim_time)
+
+
+THROUGHPUT = ".throughput.jsonl"  # DIR/sweeps/<id>.throughput.jsonl: a line per time the sweep ran
+
+
+def record_throughput(out: Path, sweep_id: str, figures: dict[str, object]) -> Path:
+    """DIR/sweeps/<id>.throughput.jsonl gains a line: this time the sweep ran (an engine added, say)."""
+    path = table_stem(out, sweep_id).with_name(f"{sweep_id}{THROUGHPUT}")
+    with writing(path), open(path, "a") as lines:  # one short line, appended whole
+        lines.write(json_text(figures, indent=None) + "\n")
+    return path
+
+
+__all__ = ["SweepOutcome", "THROUGHPUT", "check_sweep_values", "identity", "plan", "record_throughput", "run_sweep", "starts"]
