@@ -30,10 +30,10 @@ from scenarios.parameters import flatten
 from scenarios.files import write_text
 from scenarios.timeseries import TIMING_COLUMNS
 
-from . import envelope
 from .paper import number
 from .document import NA, Block, Bullets, Heading, Paragraph, Table, fmt, to_html, to_markdown
 from .folder import ResultsFolder, load
+from .sweeps.section import sweep_figures, sweep_tables
 
 TITLE = "wbos-bench: what changed between two results folders"
 MATCH = ("engine", "scenario", "controller_law", "controller_kernel", "seed", "tag")
@@ -45,7 +45,6 @@ NOT_FIGURES = {
 TICK_TIMINGS = tuple(f"{column}_{stat}" for column in TIMING_COLUMNS for stat in ("median", "p99"))
 # Whole-run costs: judged against the ticks' relative p99 spread.
 RUN_TIMINGS = ("real_time_factor", "wall_time", "recording_seconds", "recording_share", "live_seconds", "live_share")
-LADDERS = {"obstacle": "obstacle_height", "walk-obstacle": "obstacle_height", "speed": "walk_speed", "noise": "noise_scale"}
 Row = Mapping[str, object]
 
 
@@ -228,25 +227,6 @@ def _figures(old: Row, new: Row) -> list[str]:
     return [k for k in keys if not (_missing(old.get(k)) and _missing(new.get(k)))]
 
 
-def _sweep_figures(out: Path) -> dict[tuple[str, str, str], object]:
-    """(sweep id, engine, figure) -> value: the push envelopes' largest recovered impulse per direction
-    (the smallest over the moments), the highest level survived and the first failed of the ladders."""
-    figures: dict[tuple[str, str, str], object] = {}
-    for kind, sweeps in envelope.sweep_tables(out).items():
-        for sweep_id, table in sweeps:
-            if kind == "push":
-                wide = envelope.envelope_table(table).drop(columns="paper").set_index("direction_deg")
-                for direction, row in wide.iterrows():
-                    for engine, value in row.items():
-                        figures[(sweep_id, str(engine), f"largest recovered impulse at {direction:g} deg [N*s]")] = value
-            elif kind in LADDERS:
-                for row in envelope.survival_limits(table, LADDERS[kind]).to_dict("records"):
-                    for column, value in row.items():
-                        if column != "engine":
-                            figures[(sweep_id, str(row["engine"]), column)] = value
-    return figures
-
-
 def compare(old_out: Path, new_out: Path) -> Comparison:
     """The comparison of two results folders; ValueError if either is not a results folder."""
     sides: list[ResultsFolder] = []
@@ -254,7 +234,7 @@ def compare(old_out: Path, new_out: Path) -> Comparison:
         if not Path(out).is_dir():
             raise ValueError(f"no results folder {str(out)!r}")
         folder = load(Path(out))
-        if not folder.runs and not envelope.sweep_tables(Path(out)):
+        if not folder.runs and not sweep_tables(Path(out)):
             raise ValueError(f"{str(out)!r} holds no runs and no sweeps: not a results folder")
         sides.append(folder)
     old_rows, new_rows = (folder.table.to_dict("records") for folder in sides)
@@ -272,7 +252,7 @@ def compare(old_out: Path, new_out: Path) -> Comparison:
         for figure in _figures(a, b):
             flagged, threshold = judge(figure, a, b, result.same_machine, spreads)
             result.changes.append(Change(old_run, new_run, figure, a.get(figure), b.get(figure), threshold, flagged))
-    old_sweeps, new_sweeps = _sweep_figures(Path(old_out)), _sweep_figures(Path(new_out))
+    old_sweeps, new_sweeps = sweep_figures(Path(old_out)), sweep_figures(Path(new_out))
     for key in sorted(old_sweeps.keys() & new_sweeps.keys()):
         sweep_id, engine, figure = key
         a, b = old_sweeps[key], new_sweeps[key]

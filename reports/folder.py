@@ -110,7 +110,7 @@ def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:
     """The folder's runs; `columns` are the time-series columns the caller will read."""
     notes: list[str] = []
     table = _read_table(out, notes)
-    # sweep points are reported from their sweep tables (reports.envelope), not as bench runs
+    # sweep points are reported from their sweep tables (reports.sweeps), not as bench runs
     swept = set(table.loc[table["sweep_id"].notna(), "run"]) if "sweep_id" in table else set()
     table = table[~table["run"].isin(swept)].reset_index(drop=True) if swept else table
     runs: dict[str, Run] = {}

@@ -18,13 +18,13 @@ import pandas as pd
 from scenarios.files import write_text
 from scenarios.results import check_writable
 
-from . import accuracy, controllers, envelope, paper, plots, settings
+from . import accuracy, controllers, paper, plots
 from .seeds import seed_table
-from .throughput import throughput_table
 from .document import NA, Block, Bullets, Code, Heading, Image, Paragraph, Table, fmt, to_html, to_markdown
 from .files import file_blocks
 from .folder import ResultsFolder, Run, invalid, load, preference
 from .reproduce import DIR, commands
+from .sweeps.section import sweep_blocks, sweep_tables
 
 TITLE = "wbos-bench: one WBOS controller, four physics engines, and the paper"
 Row = dict[str, object]
@@ -256,69 +256,9 @@ def attention_blocks(folder: ResultsFolder) -> list[Block]:
     return [Heading("Status: failed, fallen or missing runs"), Bullets(tuple(items))]
 
 
-def sweep_blocks(out: Path, params: plots.PlotParams, notes: list[str] | None = None) -> list[Block]:
-    """The sweeps in DIR/sweeps (`wbos-bench sweep`): figures and tables, each push sweep named by
-    the controller options it ran with, and the push sweeps side by side; a sweep table the
-    report cannot show is a sentence in `notes`."""
-    sweeps = envelope.sweep_tables(out, notes)
-    if not sweeps:
-        return []
-    blocks: list[Block] = [Heading("Sweeps: where the controller stops coping")]
-    for sweep_id, table in sweeps.get("push", []):
-        variant = envelope.controller_variant(out, sweep_id)
-        blocks += [
-            Image(
-                plots._png(envelope.push_envelope(table), params),
-                f"{sweep_id} (options: {variant}): the largest impulse recovered per push direction and moment of the swing, "
-                "engines overlaid; hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
-            ),
-            Table(
-                envelope.envelope_table(table).map(fmt),
-                f"{sweep_id} (options: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
-            ),
-        ]
-    if len(sweeps.get("push", [])) > 1:
-        blocks.append(Table(envelope.envelope_comparison(sweeps["push"]).map(fmt), "every push sweep side by side: largest recovered impulse [N*s]"))
-    for kind, level in (("obstacle", "obstacle_height"), ("walk-obstacle", "obstacle_height"), ("speed", "walk_speed"), ("noise", "noise_scale")):
-        for sweep_id, table in sweeps.get(kind, []):
-            places = envelope.box_places(table) > 1
-            where = (" at every box place (where the steps land against the box's edges decides a fall: "
-                     "the box is moved a centimetre at a time over about a step)") if places else ""
-            blocks += [
-                Image(plots._png(envelope.survival_curve(table, level), params),
-                      f"{sweep_id}: survival per level, raised until the first fall{', a row per box place' if places else ''}."),
-                Table(envelope.survival_limits(table, level).map(fmt), f"{sweep_id}: the highest level survived{where}, and the first that was not"),
-            ]
-    for sweep_id, table in sweeps.get("settings", []):
-        flat = ", ".join(f"{d:g}" for d in sorted(set(table["flat_duration"])))
-        blocks += [
-            Table(
-                settings.spread_table(table),
-                f"{sweep_id}: per figure, the engines' spread at their defaults beside each engine's spread over its own settings "
-                f"(one changed at a time; flat runs of {flat} s, push as the push sweep's, envelope at mid swing, 90 and 270 deg): "
-                "low (who) .. high (who): spread",
-            ),
-            Table(settings.largest_moves(table).map(fmt), f"{sweep_id}: the settings that move a figure most from their engine's default (the real-time factor left out: it moves with the machine's load)"),
-            Table(settings.rows_table(table).map(fmt), f"{sweep_id}: every engine and setting"),
-        ]
-    for sweep_id, table in sweeps.get("dt", []):
-        blocks.append(
-            Image(
-                plots._png(envelope.speed_accuracy(table), params),
-                f"{sweep_id}: flat scenario, real-time factor against CoM divergence from the finest engine time step, the "
-                "controller at 1 kHz; ringed: steps longer than 1 ms, where the controller ran at the step's rate.",
-            )
-        )
-    speeds = throughput_table(out, notes if notes is not None else [])
-    if not speeds.empty:
-        blocks.append(Table(speeds.astype(str), "How fast each sweep ran, and on what: runs per minute, simulated seconds per wall second "
-                            "(every run counted from t = 0), and the share of that simulated time that runs branched from a shared past saved"))
-    return blocks
-
-
 def accuracy_section(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]:
     """Which engine is right (reports.accuracy), beside the newest settings sweep, if any."""
-    settings_sweeps = envelope.sweep_tables(folder.out).get("settings", [])
+    settings_sweeps = sweep_tables(folder.out).get("settings", [])
     settings_table = settings_sweeps[-1][1] if settings_sweeps else None
     rows = folder.table.to_dict("records")
     return accuracy.accuracy_blocks(folder.out, rows, folder.engines(), settings_table, folder.notes, lambda figure: plots._png(figure, params))

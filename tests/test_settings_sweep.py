@@ -13,8 +13,8 @@ from experiments.sweeps.record import SWEEPS
 from experiments.sweeps.settings import ALTERNATIVES, DEFAULT_SETTING, SettingSearch
 from reports.document import Table
 from reports.plots import PlotParams
-from reports.report import sweep_blocks
-from reports.settings import largest_moves, spread_table
+from reports.sweeps.section import sweep_blocks
+from reports.sweeps.settings import largest_moves, spread_table
 from scenarios.engine_settings import SETTINGS
 from scenarios.files import write_table
 from scenarios.engine_settings import SETTINGS

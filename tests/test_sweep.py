@@ -28,7 +28,10 @@ from experiments.executors import DaskExecutor, LocalExecutor, run_quietly
 from experiments.sweeps.driver import plan, run_sweep
 from experiments.sweeps.push import PAPER_IMPULSE, PushSweep, far_side_point
 from experiments.sweeps.search import Bisection
-from reports import envelope
+from reports.sweeps.dt import speed_accuracy
+from reports.sweeps.ladder import survival_curve, survival_limits
+from reports.sweeps.obstacle import BOX_HEIGHT
+from reports.sweeps.push import controller_variant, envelope_comparison, envelope_table, push_envelope
 from scenarios.config import RunConfig
 from scenarios.definitions import Push
 
@@ -82,10 +85,12 @@ def test_push_point_is_where_the_line_through_the_com_enters_the_torso(robot):
         assert np.isclose(p[0] * d[1] - p[1] * d[0], 0.0) and p[:2] @ d < 0  # behind the CoM, on the push line
 
 
-def test_every_kind_is_found_by_its_module_alone():
+def test_every_kind_and_section_is_found_by_its_module_alone():
     from experiments.sweeps.registry import KINDS
+    from reports.sweeps.section import SECTIONS
 
     assert list(KINDS) == ["push", "obstacle", "walk-obstacle", "speed", "noise", "dt", "settings"]
+    assert list(SECTIONS) == ["push", "obstacle", "walk-obstacle", "speed", "noise", "settings", "dt"]
 
 
 def test_a_registry_holds_what_the_modules_of_its_package_add_in_their_order(tmp_path, monkeypatch):
@@ -135,7 +140,7 @@ def test_the_report_shows_every_ladder_sweep_whatever_ended_it(tmp_path):
     survived nor fallen), a speed not kept and a crash: the report's sweep section has a figure
     and a table for each."""
     from reports.plots import PlotParams
-    from reports.report import sweep_blocks
+    from reports.sweeps.section import sweep_blocks
 
     endings = {  # kind, --set, the summaries its levels get
         "obstacle": (["sweep.heights=0.02,0.2"], [{"fell": False, "obstacle_placed_at": 5.0},
@@ -333,30 +338,30 @@ def test_envelope_figures_and_table_from_sweep_tables():
          "censored": d == 0, "smallest_failed_impulse": None}
         for i, e in enumerate(("mujoco", "dart")) for d in range(0, 360, 45) for m in ("early", "mid")
     ])
-    table = envelope.envelope_table(push)
+    table = envelope_table(push)
     assert list(table.columns) == ["direction_deg", "dart", "mujoco", "paper"]
     assert table.set_index("direction_deg").loc[90.0, "paper"] == PAPER_IMPULSE and table["paper"].isna().sum() == 7
-    assert len(envelope.push_envelope(push).axes) == 2
+    assert len(push_envelope(push).axes) == 2
     ladder = pd.DataFrame({"engine": ["mujoco"] * 3, "obstacle_height": [0.0, 0.01, 0.02], "survived": [True, True, False],
                            "status": ["ok"] * 3, "fell": [False, False, True], "fall_time": [None, None, 7.5]})
-    assert envelope.survival_limits(ladder, "obstacle_height").iloc[0].tolist() == ["mujoco", 0.01, 0.02]
+    assert survival_limits(ladder, "obstacle_height").iloc[0].tolist() == ["mujoco", 0.01, 0.02]
     # two box places: 2 cm survived at one of them only, so 1 cm is the highest survived everywhere
     places = pd.DataFrame({"engine": ["dart"] * 5, "obstacle_offset": [0.0, 0.0, 0.0, 0.01, 0.01], "obstacle_height": [0.0, 0.01, 0.02, 0.01, 0.02],
                            "survived": [True, True, True, True, False], "status": ["ok"] * 5, "fell": [False] * 4 + [True]})
-    limits = envelope.survival_limits(places, "obstacle_height").iloc[0].to_dict()
+    limits = survival_limits(places, "obstacle_height").iloc[0].to_dict()
     assert limits == {"engine": "dart", "highest_obstacle_height_survived": 0.01, "first_obstacle_height_failed": 0.02,
                       "highest_obstacle_height_survived_somewhere": 0.02, "box_positions": 2}
     places["fall_time"] = [None, None, None, None, 6.0]
-    assert len(envelope.survival_curve(places, "obstacle_height").axes[0].get_yticklabels()) == 2  # a row per place
+    assert len(survival_curve(places, BOX_HEIGHT).axes[0].get_yticklabels()) == 2  # a row per place
     dt = pd.DataFrame({"engine": ["mujoco"] * 3, "dt": [0.00025, 0.001, 0.004], "dt_ms": [0.25, 1.0, 4.0], "status": ["ok"] * 3,
                        "fell": [False, False, True], "real_time_factor": [0.5, 2.0, 6.0], "com_rms_divergence": [0.0, 1e-3, 2e-2],
                        "reference_dt": [0.00025] * 3, "controller_at_step_rate": [False, False, True]})
-    for fig in (envelope.push_envelope(push, ["mid"]), envelope.survival_curve(ladder, "obstacle_height"), envelope.speed_accuracy(dt)):
+    for fig in (push_envelope(push, ["mid"]), survival_curve(ladder, BOX_HEIGHT), speed_accuracy(dt)):
         assert _png(fig).startswith(b"\x89PNG")
-    rings = [c for ax in envelope.speed_accuracy(dt).axes for c in ax.collections if not c.get_facecolor().any()]
+    rings = [c for ax in speed_accuracy(dt).axes for c in ax.collections if not c.get_facecolor().any()]
     assert [ring.get_offsets().tolist() for ring in rings] == [[[4.0, 6.0]], [[6.0, 2e-2]]]  # the 4 ms point, in both panels
     wider = push.assign(largest_recovered_impulse=push["largest_recovered_impulse"] + 3.0)
-    both = envelope.envelope_comparison([("push-envelope-ref", push), ("push-envelope-hip", wider)]).set_index("direction_deg")
+    both = envelope_comparison([("push-envelope-ref", push), ("push-envelope-hip", wider)]).set_index("direction_deg")
     assert both.loc[90.0, "mujoco (push-envelope-hip)"] - both.loc[90.0, "mujoco (push-envelope-ref)"] == pytest.approx(3.0)
     assert both.loc[90.0, "paper"] == PAPER_IMPULSE
 
@@ -377,8 +382,8 @@ def test_a_sweep_is_named_by_the_controller_options_and_engine_settings_it_ran_w
         "sweep_id": ["push-envelope-a", "push-envelope-b", "push-envelope-c", "push-envelope-d"],
         "params_json": [json.dumps({"controller": p, **e}) for p, e in ((params, {}), (hip, {}), (old, {}), (params, pyramidal))],
     }).to_parquet(tmp_path / "results.parquet")
-    assert envelope.controller_variant(tmp_path, "push-envelope-a") == "reference (the paper's configuration)"
-    assert envelope.controller_variant(tmp_path, "push-envelope-b") == "controller.planner.reach_origin=hip"
-    assert envelope.controller_variant(tmp_path, "push-envelope-c") == "controller.planner.retired_option=2.0"
-    assert envelope.controller_variant(tmp_path, "push-envelope-d") == "engine.cone=pyramidal (mujoco)"
-    assert envelope.controller_variant(tmp_path, "push-envelope-missing") == "unknown"
+    assert controller_variant(tmp_path, "push-envelope-a") == "reference (the paper's configuration)"
+    assert controller_variant(tmp_path, "push-envelope-b") == "controller.planner.reach_origin=hip"
+    assert controller_variant(tmp_path, "push-envelope-c") == "controller.planner.retired_option=2.0"
+    assert controller_variant(tmp_path, "push-envelope-d") == "engine.cone=pyramidal (mujoco)"
+    assert controller_variant(tmp_path, "push-envelope-missing") == "unknown"

@@ -17,7 +17,7 @@ import pytest
 from commands import sweep_cli
 from commands.arguments import parse_assignments
 from experiments.sweeps.driver import plan
-from reports.envelope import controller_variant
+from reports.sweeps.push import controller_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 # Two levels of a box placed after 0.5 s, 1.2 s runs: a few seconds a sweep.

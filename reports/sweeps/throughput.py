@@ -12,6 +12,8 @@ import pandas as pd
 from experiments.sweeps.driver import THROUGHPUT
 from experiments.sweeps.record import folder
 
+from ..document import Block, Table
+
 
 def throughput_table(out: Path, notes: list[str]) -> pd.DataFrame:
     """One row per sweep and time it ran, in file order; an unreadable record is a note."""
@@ -39,3 +41,11 @@ def throughput_table(out: Path, notes: list[str]) -> pd.DataFrame:
 
 def _spec(value: object, spec: str) -> str:
     return spec.format(value) if isinstance(value, (int, float)) else "n/a"
+
+
+def throughput_blocks(out: Path, notes: list[str]) -> list[Block]:
+    speeds = throughput_table(out, notes)
+    if speeds.empty:
+        return []
+    return [Table(speeds.astype(str), "How fast each sweep ran, and on what: runs per minute, simulated seconds per wall second "
+                  "(every run counted from t = 0), and the share of that simulated time that runs branched from a shared past saved")]

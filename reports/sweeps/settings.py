@@ -1,14 +1,19 @@
-"""The settings sweep (`wbos-bench sweep settings`) read back: per figure, how far apart the engines
+"""The settings sweep's section (`wbos-bench sweep settings`): per figure, how far apart the engines
 are at their defaults beside how far one engine's own settings move it, so that a reader sees
 which differences the engines own and which their knobs."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pandas as pd
 
 from experiments.sweeps.settings import DEFAULT_SETTING
+
+from .. import plots
+from ..document import Block, Table, fmt
+from .section import SECTIONS, Section, Sweeps
 
 # figure column -> (label, unit, scale to the unit)
 FIGURES = {
@@ -88,4 +93,24 @@ def rows_table(table: pd.DataFrame) -> pd.DataFrame:
     return shown
 
 
-__all__ = ["FIGURES", "PHYSICAL", "largest_moves", "rows_table", "spread_table"]
+def settings_blocks(out: Path, sweeps: Sweeps, params: plots.PlotParams) -> list[Block]:
+    blocks: list[Block] = []
+    for sweep_id, table in sweeps:
+        flat = ", ".join(f"{d:g}" for d in sorted(set(table["flat_duration"])))
+        blocks += [
+            Table(
+                spread_table(table),
+                f"{sweep_id}: per figure, the engines' spread at their defaults beside each engine's spread over its own settings "
+                f"(one changed at a time; flat runs of {flat} s, push as the push sweep's, envelope at mid swing, 90 and 270 deg): "
+                "low (who) .. high (who): spread",
+            ),
+            Table(largest_moves(table).map(fmt), f"{sweep_id}: the settings that move a figure most from their engine's default (the real-time factor left out: it moves with the machine's load)"),
+            Table(rows_table(table).map(fmt), f"{sweep_id}: every engine and setting"),
+        ]
+    return blocks
+
+
+SECTIONS.add(Section(
+    "settings", 60, ("engine", "setting", "flat_duration", "swing_time_mean", "com_z_band", "landing_force_peak", "recovered_impulse", "real_time_factor"),
+    settings_blocks,
+))

@@ -1,0 +1,8 @@
+"""The noise sweep's section: survival against the sensor noise's level."""
+
+from __future__ import annotations
+
+from .ladder import Level, ladder_section
+from .section import SECTIONS
+
+SECTIONS.add(ladder_section("noise", 50, Level("noise_scale", "sensor noise [x the paper's 7 % / 10 %]")))

@@ -1,0 +1,10 @@
+"""The obstacle sweep's section: survival against the box's height, stepping in place."""
+
+from __future__ import annotations
+
+from .ladder import Level, ladder_section
+from .section import SECTIONS
+
+BOX_HEIGHT = Level("obstacle_height", "box height [cm]", 100.0)
+
+SECTIONS.add(ladder_section("obstacle", 20, BOX_HEIGHT))

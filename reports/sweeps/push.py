@@ -1,0 +1,163 @@
+"""The push sweep's section: the envelope of the largest impulse recovered per push direction and
+moment of the gait, engines overlaid, each sweep named by the controller options and engine
+settings it ran with, and every push sweep side by side. Figures are matplotlib Figures (object
+API, Agg, no pyplot state), engines in their report colours."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
+from core_controller.controller import ControllerParams
+from experiments.sweeps.push import MOMENTS, PAPER_IMPULSE
+from experiments.sweeps.record import read_record
+from scenarios.definitions import SCENARIO_OWNED
+from scenarios.engine_settings import PREFIX, default_settings
+from scenarios.parameters import flatten
+from scenarios.style import engine_color_hex
+
+from .. import plots
+from ..document import Block, Image, Table, fmt
+from .section import SECTIONS, Figures, Section, Sweeps
+
+PAPER_DIRECTION = 90.0  # [deg] the paper's push: on the right side, towards +y
+
+
+def controller_variant(out: Path, sweep_id: str) -> str:
+    """The controller options and engine settings a sweep ran with, as `--set` keys that differ from
+    the defaults (the paper's configuration, each engine's own): read from the sweep's record
+    (experiments.sweeps.record), or for a sweep without one from its rows in DIR/results.parquet.
+    Keys this version does not know (results of an older one) are listed too."""
+    try:
+        sweep = read_record(out, sweep_id)
+    except ValueError:
+        sweep = None
+    if sweep is not None:
+        return _variant(dict(sweep.parameters.get("run", {})).get("controller") or {}, sweep.engines)
+    try:
+        rows = pd.read_parquet(out / "results.parquet", columns=["sweep_id", "params_json"])
+    except (OSError, ValueError, KeyError):
+        return "unknown"
+    rows = rows[rows["sweep_id"] == sweep_id]
+    if rows.empty:
+        return "unknown"
+    runs = list(map(json.loads, dict.fromkeys(rows["params_json"])))
+    return _variant(runs[0].get("controller") or {}, {p.get("engine"): p.get("engine_settings") or {} for p in runs})
+
+
+def _variant(controller: dict, engines: dict) -> str:
+    used = _leaves(controller)
+    defaults = _leaves(dataclasses.asdict(ControllerParams()))
+    changed = [f"controller.{k}={v}" for k, v in used.items() if defaults.get(k) != v and f"controller.{k}" not in SCENARIO_OWNED]
+    for engine, settings in engines.items():
+        own = default_settings(engine)
+        own = _leaves(dataclasses.asdict(own)) if own is not None else {}
+        changed += [f"{PREFIX}{k}={v} ({engine})" for k, v in _leaves(settings).items() if own.get(k) != v]
+    return ", ".join(dict.fromkeys(changed)) or "reference (the paper's configuration)"
+
+
+def _leaves(tree: dict) -> dict[str, str]:
+    """Dotted keys to values as `--set` writes them (a JSON list and a dataclass tuple alike)."""
+    return {key: ",".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value) for key, value in flatten(tree).items()}
+
+
+def envelope_comparison(sweeps: list[tuple[str, pd.DataFrame]]) -> pd.DataFrame:
+    """Largest recovered impulse per direction (rows) and engine x sweep (columns), each the
+    smallest over the moments of the gait the sweep pushed at."""
+    columns = []
+    for sweep_id, table in sweeps:
+        wide = table.pivot_table(index="direction_deg", columns="engine", values="largest_recovered_impulse", aggfunc="min")
+        wide.columns = [f"{engine} ({sweep_id})" for engine in wide.columns]
+        columns.append(wide)
+    out = pd.concat(columns, axis=1).sort_index(axis=1)
+    out["paper"] = [PAPER_IMPULSE if np.isclose(d, PAPER_DIRECTION) else np.nan for d in out.index]
+    return out.reset_index()
+
+
+def _moments(table: pd.DataFrame) -> list[str]:
+    order = list(MOMENTS.values())
+    return sorted(table["moment"].unique(), key=lambda m: order.index(m) if m in order else len(order))
+
+
+def push_envelope(table: pd.DataFrame, moments: Sequence[str] | None = None) -> Figure:
+    """One polar plot per moment of the gait, the engines overlaid: the largest recovered impulse
+    against the push direction, seen from above with the robot facing up (0 deg = pushed forward,
+    +x; 90 deg = pushed to its left, +y, the paper's push). A hollow ring marks a censored
+    direction (recovered at the sweep's cap: at least that much). Dashed: the paper's 4.2 N*s."""
+    moments = list(moments) if moments is not None else _moments(table)
+    fig = Figure(layout="constrained", figsize=(max(5.5, 4.3 * len(moments)), 5.2))
+    limit = max(float(table["largest_recovered_impulse"].max()), PAPER_IMPULSE) * 1.1
+    for i, moment in enumerate(moments):
+        ax = fig.add_subplot(1, len(moments), i + 1, projection="polar")
+        ax.set_theta_zero_location("N")
+        for engine, group in table[table["moment"] == moment].groupby("engine", sort=True):
+            group = group.sort_values("direction_deg")
+            theta = np.radians(group["direction_deg"].to_numpy(float))
+            impulse = group["largest_recovered_impulse"].to_numpy(float)
+            if len(theta) > 2:  # a closed outline
+                theta, impulse = np.append(theta, theta[0]), np.append(impulse, impulse[0])
+            color = engine_color_hex(str(engine))
+            ax.plot(theta, impulse, color=color, marker="o", ms=4, label=str(engine))
+            censored = group[group["censored"].astype(bool)]
+            ax.scatter(np.radians(censored["direction_deg"].to_numpy(float)), censored["largest_recovered_impulse"],
+                       s=110, facecolors="none", edgecolors=color, linewidths=1.5)
+        ring = np.linspace(0, 2 * np.pi, 181)
+        ax.plot(ring, np.full_like(ring, PAPER_IMPULSE), "k--", lw=0.9, label=f"paper: {PAPER_IMPULSE:.1f} N*s at {PAPER_DIRECTION:.0f} deg")
+        ax.set_ylim(0, limit)
+        ax.set_rlabel_position(157.5)  # between the pushed directions
+        ax.yaxis.set_major_locator(MaxNLocator(4))
+        ax.set_title(f"{moment} swing", fontsize="medium", pad=14)
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels) if len(moments) > 1 else 2, fontsize="small")
+    fig.suptitle("largest recovered impulse [N*s]; 0 deg = pushed forward, 90 deg = to the left", fontsize="medium")
+    return fig
+
+
+def envelope_table(table: pd.DataFrame, moment: str | None = None) -> pd.DataFrame:
+    """Largest recovered impulse [N*s] per direction (rows) and engine (columns): at `moment`, or
+    the smallest over the moments (what the robot survives wherever in the gait it is pushed).
+    A censored value is a lower bound (the sweep's cap). `paper` is the paper's 4.2 N*s, at the
+    one direction it pushed."""
+    rows = table if moment is None else table[table["moment"] == moment]
+    out = rows.pivot_table(index="direction_deg", columns="engine", values="largest_recovered_impulse", aggfunc="min")
+    out.columns.name = None
+    out["paper"] = [PAPER_IMPULSE if np.isclose(d, PAPER_DIRECTION) else np.nan for d in out.index]
+    return out.reset_index()
+
+
+def push_blocks(out: Path, sweeps: Sweeps, params: plots.PlotParams) -> list[Block]:
+    """Per sweep its envelope and table; with several, all of them side by side."""
+    blocks: list[Block] = []
+    for sweep_id, table in sweeps:
+        variant = controller_variant(out, sweep_id)
+        blocks += [
+            Image(
+                plots._png(push_envelope(table), params),
+                f"{sweep_id} (options: {variant}): the largest impulse recovered per push direction and moment of the swing, "
+                "engines overlaid; hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
+            ),
+            Table(
+                envelope_table(table).map(fmt),
+                f"{sweep_id} (options: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
+            ),
+        ]
+    if len(sweeps) > 1:
+        blocks.append(Table(envelope_comparison(sweeps).map(fmt), "every push sweep side by side: largest recovered impulse [N*s]"))
+    return blocks
+
+
+def push_figures(table: pd.DataFrame) -> Figures:
+    """The largest recovered impulse per direction and engine, the smallest over the moments."""
+    wide = envelope_table(table).drop(columns="paper").set_index("direction_deg")
+    return {(str(engine), f"largest recovered impulse at {direction:g} deg [N*s]"): value
+            for direction, row in wide.iterrows() for engine, value in row.items()}
+
+
+SECTIONS.add(Section("push", 10, ("engine", "direction_deg", "moment", "largest_recovered_impulse", "censored"), push_blocks, push_figures))

@@ -1,0 +1,9 @@
+"""The walk-obstacle sweep's section: survival against the box's height, walking, a row per box place."""
+
+from __future__ import annotations
+
+from .ladder import ladder_section
+from .obstacle import BOX_HEIGHT
+from .section import SECTIONS
+
+SECTIONS.add(ladder_section("walk-obstacle", 30, BOX_HEIGHT))
