@@ -6,9 +6,7 @@ import argparse
 import contextlib
 import dataclasses
 import os
-import signal
 import sys
-import threading
 import time
 from importlib import metadata
 from pathlib import Path
@@ -25,6 +23,7 @@ from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Scenario, get_scenario
 from scenarios.engine_settings import PREFIX, SETTINGS, engine_settings
 from scenarios.files import write_table
+from scenarios.interrupts import stopping_on_signals
 from scenarios import live
 from scenarios.limits import LIMITS, check_run
 from scenarios.parameters import describe, override
@@ -288,19 +287,13 @@ def command_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _terminated(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt(signal.Signals(signum).name)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    main_thread = threading.current_thread() is threading.main_thread()  # only it may set handlers
-    stops = (signal.SIGTERM, signal.SIGHUP)  # the same orderly stop as Ctrl-C: kill, or the terminal closed
-    previous = {signum: signal.signal(signum, _terminated) for signum in stops} if main_thread else {}
     try:
-        return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed,
-                "accuracy": accuracy_cli.command_accuracy, "record": record.command_record, "compare": command_compare}[args.command](args)
+        with stopping_on_signals():
+            return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed,
+                    "accuracy": accuracy_cli.command_accuracy, "record": record.command_record, "compare": command_compare}[args.command](args)
     except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable, BrowserUnavailable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
@@ -311,9 +304,6 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `wbos-bench scenarios | head`: the reader has all it wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
         return 0
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":

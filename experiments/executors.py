@@ -71,6 +71,7 @@ class Executor(ABC):
         self._trunks: dict[str, str | None] = {}  # run name -> the past it shares (scenarios.branching.trunk)
         self.branched_runs = 0  # runs that continued a past they shared with others
         self.saved_sim_time = 0.0  # [s] simulated once for those runs instead of once each
+        self._returning: RunConfig | None = None  # handed back, its row not yet taken by the caller
 
     def _take(self, free: int) -> list[RunConfig]:
         """The next waiting run; when runs branch, with the waiting runs that share its past: all
@@ -119,8 +120,20 @@ class Executor(ABC):
         A second call does nothing."""
 
     @abstractmethod
-    def in_flight(self) -> list[RunConfig]:
+    def _running_runs(self) -> list[RunConfig]:
         """The runs handed to workers whose summaries `completed` has not yet given."""
+
+    def in_flight(self) -> list[RunConfig]:
+        """The runs handed to workers whose rows the caller may not have: those still running, and
+        the one `completed` gave last until the caller asks for the next (an interrupt may come
+        between the two, before its row is added)."""
+        return [*self._running_runs(), *([self._returning] if self._returning is not None else [])]
+
+    def _hand_back(self, group: list[RunConfig], summaries: list[Summary]) -> Iterator[tuple[RunConfig, Summary]]:
+        for config, summary in zip(group, summaries):
+            self._returning = config
+            yield config, summary
+        self._returning = None
 
     def stop(self) -> list[RunConfig]:
         """Stop every run in flight (the caller was interrupted); the runs that were in flight, some
@@ -226,11 +239,11 @@ class LocalExecutor(Executor):
                 group, alone = self._running.pop(future)
                 if error is None:
                     self._branched(group)
-                    yield from zip(group, future.result())
+                    yield from self._hand_back(group, future.result())
                     continue
                 for config in group:
                     if not (isinstance(error, BrokenProcessPool) and self._retry(config, alone)):
-                        yield config, self._lost(config, error)
+                        yield from self._hand_back([config], [self._lost(config, error)])
 
     def _retry(self, config: RunConfig, alone: bool) -> bool:
         """Queue a run whose pool broke for a run alone, unless it already died alone once: a run
@@ -243,7 +256,7 @@ class LocalExecutor(Executor):
         self.retries += 1
         return True
 
-    def in_flight(self) -> list[RunConfig]:
+    def _running_runs(self) -> list[RunConfig]:
         return [config for group, _ in self._running.values() for config in group]
 
     def close(self, abort: bool = False) -> None:
@@ -442,24 +455,26 @@ class DaskExecutor(Executor):
     def completed(self) -> Iterator[tuple[RunConfig, Summary]]:
         self._start()
         for future in self._futures:
-            group = self._groups.pop(future.key)
+            group = self._groups[future.key]  # still in flight while its result is fetched
             try:
                 summaries = future.result()
             except OutputNotWritable:
                 raise  # the output takes no more: the caller stops, this run still in flight
             except Exception as error:  # KilledWorker: its workers died on every allowed attempt
+                del self._groups[future.key]
                 if len(group) > 1:  # which branch killed them is not known: each tries again alone
                     for config in group:
                         self._hand([config])
                     continue
                 summaries = [self._lost(group[0], error)]
             else:
+                del self._groups[future.key]
                 self._branched(group)
             future.release()
-            yield from zip(group, summaries)
+            yield from self._hand_back(group, summaries)
             self._start()  # with what the caller submitted meanwhile
 
-    def in_flight(self) -> list[RunConfig]:
+    def _running_runs(self) -> list[RunConfig]:
         return [config for group in self._groups.values() for config in group]
 
     def close(self, abort: bool = False) -> None:
@@ -472,9 +487,17 @@ class DaskExecutor(Executor):
             with contextlib.suppress(Exception):
                 self.client.run(quiet_dask)
             quiet_dask()
+        workers = [psutil.Process(nanny.pid) for nanny in self.cluster.workers.values() if nanny.pid] if self.cluster is not None else []
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+        # none of our workers may still be finishing a run once this returns: the caller then reads
+        # the folders of the runs that were in flight, once
+        _, alive = psutil.wait_procs(workers, timeout=5)
+        for process in alive:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                process.kill()
+        psutil.wait_procs(alive, timeout=5)
 
 
 __all__ = ["Executor", "ExecutorUnavailable", "LocalExecutor", "DaskExecutor", "await_scheduler", "check_scheduler_address", "local_cluster", "rows_of_stopped_runs", "run_group", "run_quietly"]

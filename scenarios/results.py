@@ -23,6 +23,7 @@ import pyarrow.parquet as pq
 from filelock import FileLock
 
 from .files import OutputNotWritable, publish, staging_folder, strict, write_json, write_table, writing
+from .interrupts import interrupts_deferred
 from .summary_check import summary_problem
 
 RESULTS_PARQUET, RESULTS_CSV = "results.parquet", "results.csv"
@@ -186,7 +187,7 @@ def read_results(out: Path) -> pd.DataFrame:
 def append_results(out: Path, summaries: list[dict[str, object]]) -> pd.DataFrame:
     """Upsert rows (keyed by run name) into DIR/results.parquet and .csv, under the lock; a failed
     run's row does not replace the row of a complete run of the same name."""
-    with results_lock(out):
+    with interrupts_deferred(), results_lock(out):
         table = read_results(out)
         kept = [s for s in summaries if s["status"] == "ok" or not _is_whole_success(out / "runs" / str(s["run"]))]
         return _write_results(out, table, [result_row(s) for s in kept])
@@ -227,7 +228,7 @@ class ResultsAppender:
             self.flush()
 
     def flush(self) -> None:
-        with self._writing:
+        with interrupts_deferred(), self._writing:
             with self._rows:
                 rows, self._waiting = self._waiting, []
             if not rows:
@@ -286,7 +287,7 @@ def rebuild_results(out: Path) -> list[str]:
     """Add to the table the rows of the run folders that have none (runs whose process was
     interrupted before its row was written, or a table deleted); a table that is not one is set
     aside as results.parquet.unreadable-<time> and rebuilt. Returns the runs added."""
-    with results_lock(out):
+    with interrupts_deferred(), results_lock(out):
         try:
             table = read_results(out)
         except ResultsUnreadable as error:

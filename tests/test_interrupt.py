@@ -72,8 +72,9 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_table(tmp_path):
     whole = bench(*SWEEP, out=tmp_path / "whole")
     assert whole.returncode == 0, whole.stderr
     out = tmp_path / "stopped"
-    code, alive, _ = interrupt_after_first_run(SWEEP, out, signal.SIGINT)
-    assert code == 130 and alive == [] and not (out / "sweeps" / "obstacle-height-stop.parquet").exists()  # its record, not its table
+    code, alive, err = interrupt_after_first_run(SWEEP, out, signal.SIGINT)
+    assert code == 130, err
+    assert alive == [] and not (out / "sweeps" / "obstacle-height-stop.parquet").exists()  # its record, not its table
     resumed = bench(*SWEEP, "--resume", out=out)
     assert resumed.returncode == 0, resumed.stderr
     assert "kept from before" in resumed.stdout
@@ -91,7 +92,8 @@ def test_a_sweep_stopped_from_its_terminal_keeps_a_row_for_every_folder_and_prin
     args = ["sweep", "dt", "--engine", "mujoco", "--no-progress", "--workers", "2", "--executor", executor, "--sweep-id", "stop",
             "--set", "duration=2", "--set", "sweep.steps=0.00025,0.0005,0.001,0.002,0.004"]
     code, alive, err = interrupt_after_first_run(args, out, signum, group=True)
-    assert code == 130 and alive == []
+    assert code == 130, err
+    assert alive == []
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert "the runs that ended are kept, with their rows" in err
     folders = {p.name for p in (out / "runs").iterdir() if not p.name.startswith(".")}

@@ -22,6 +22,7 @@ import pandas as pd
 from filelock import FileLock
 
 from scenarios.files import json_text, strict, write_table, write_text
+from scenarios.interrupts import interrupts_deferred
 from scenarios.parameters import flatten
 
 SWEEPS = "sweeps"  # DIR/sweeps/<sweep id>.{json,parquet,csv}
@@ -85,7 +86,7 @@ def _path(out: Path, sweep_id: str) -> Path:
 @contextmanager
 def locked(out: Path) -> Iterator[None]:
     folder(out).mkdir(parents=True, exist_ok=True)
-    with FileLock(folder(out) / LOCK):
+    with interrupts_deferred(), FileLock(folder(out) / LOCK):
         yield
 
 

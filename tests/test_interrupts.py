@@ -1,0 +1,52 @@
+"""A stop signal unwinds a command, except from a block that holds the results' lock: there it
+waits for the block's end, so the stop can still write the rows of the runs that ended; and a run
+handed back whose row the caller had not yet added when the interrupt came still gets it."""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from experiments.executors import LocalExecutor, rows_of_stopped_runs, run_quietly
+from experiments.sweeps.driver import plan
+from commands.arguments import parse_assignments
+from scenarios.interrupts import interrupts_deferred, stopping_on_signals
+from scenarios.results import ResultsAppender, results_lock
+
+from .results_rows import row
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_stop_signal_raises_keyboard_interrupt_named_by_it(signum):
+    with pytest.raises(KeyboardInterrupt, match=signal.Signals(signum).name), stopping_on_signals():
+        signal.raise_signal(signum)
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handlers are given back
+
+
+def test_a_signal_inside_a_deferred_block_is_raised_at_its_end_with_the_lock_released(tmp_path):
+    reached = []
+    with pytest.raises(KeyboardInterrupt, match="SIGTERM"), stopping_on_signals():
+        with interrupts_deferred(), results_lock(tmp_path):
+            signal.raise_signal(signal.SIGTERM)
+            with interrupts_deferred():  # nested: raised at the outer block's end
+                signal.raise_signal(signal.SIGINT)
+            reached.append("end of the block")
+    assert reached == ["end of the block"]
+    assert not results_lock(tmp_path).is_locked
+    with ResultsAppender(tmp_path) as results:  # the lock can be taken again, as the stop does
+        results.add(row("after"))
+    assert list(pd.read_parquet(tmp_path / "results.parquet")["run"]) == ["after"]
+
+
+def test_an_interrupt_after_a_run_is_handed_back_and_before_its_row_keeps_the_row(tmp_path: Path):
+    out = tmp_path / "out"
+    _, searches = plan("dt", ["mujoco"], parse_assignments(["duration=0.3", "settle_time=0", "sweep.steps=0.002"]), sweep_id="handed")
+    with pytest.raises(KeyboardInterrupt), ResultsAppender(out) as results, LocalExecutor(out, 1, run_quietly) as executor:
+        with rows_of_stopped_runs(executor, results, out):
+            executor.submit(searches[0].configs[0])
+            for _config, _summary in executor.completed():
+                raise KeyboardInterrupt  # its row not yet added
+    assert list(pd.read_parquet(out / "results.parquet")["run"]) == [searches[0].configs[0].name]
