@@ -20,7 +20,7 @@ def quat_xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
 
 
 def rotation_from_xyzw(q: np.ndarray) -> np.ndarray:
-    # Pinocchio's (Eigen's) quaternion: 3 us, against 12 us for the same algebra in numpy.
+    # Pinocchio's (Eigen's) quaternion: cheaper than the same algebra in numpy.
     return pin.Quaternion(np.asarray(q, dtype=float)).normalized().toRotationMatrix()
 
 
@@ -46,8 +46,8 @@ def base_velocity_map(q: np.ndarray) -> np.ndarray:
 
 
 def as_slice(indices: Sequence[int]) -> slice | np.ndarray:
-    """Consecutive indices as a slice, which numpy reads and writes through about 3x faster than
-    through an index array (and without a copy); other indices as they are."""
+    """Consecutive indices as a slice, which numpy reads and writes through faster than through an
+    index array (and without a copy); other indices as they are."""
     indices = np.asarray(indices)
     first = int(indices[0]) if len(indices) else 0
     return slice(first, first + len(indices)) if np.array_equal(indices, np.arange(first, first + len(indices))) else indices

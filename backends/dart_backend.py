@@ -18,8 +18,8 @@ friction (no such contact row or surface property in 6.20; DART issue #473), so 
 adds the robot's `foot_torsional_friction` as a Coulomb torque about the contact normal
 (`_torsional_friction`; `torsional_friction=False` shows DART without it), bounded by the last
 step's contact forces, which `set_state` clears: the first step from a restored state has none.
-Collision detector (`DartSettings.collision_detector`): ODE by default. ODE, FCL and DART's own gave the same sphere-box contacts (on a face and
-on an edge); Bullet missed the sphere resting on a box edge. Penetration is corrected down to
+Collision detector (`DartSettings.collision_detector`): ODE by default. ODE, FCL and DART's own give the same sphere-box contacts (on a face and
+on an edge); Bullet misses the sphere resting on a box edge. Penetration is corrected down to
 `contact_slop`, not to zero (see `_set_contact_error_allowance`). The ground is a static box whose
 top face is z = 0. Only the feet have collision shapes and self-collision is off, so the feet
 touch the world, not each other.
@@ -181,8 +181,8 @@ class DartBackend(Backend, Introspection):
     def _torsional_friction(self) -> None:
         """DART has no torsional friction, so the adapter supplies the robot's: about each stance
         foot's contact normal, the torque that stops the foot's spin within this step, bounded by
-        foot_torsional_friction x normal force (Coulomb). Without it the torso yawed 3.1 rad in 20 s
-        stepping in place (0.14 rad on MuJoCo) and fell after 2.7 s at alpha = 0.3 m."""
+        foot_torsional_friction x normal force (Coulomb). Without it nothing holds the passive foot's
+        yaw: the torso spins stepping in place and the robot falls (docs/design.md §2)."""
         axes = spin_axes(self._contacts)
         if not axes:
             return
@@ -249,8 +249,8 @@ def _set_contact_error_allowance(depth: float) -> None:
     """ContactConstraint::setErrorAllowance, which dartpy does not bind; a static, so process-wide.
 
     With DART's default of 0 the penetration is corrected to exactly zero, then the next step's
-    round-off lifts the foot clear, the contact drops out for one step and the robot falls 0.08 mm
-    onto it again (a standing robot lost both contacts at t = 0.368 s, then landed at -0.08 m/s).
+    round-off lifts the foot clear, the contact drops out for one step and the robot falls onto it
+    again: a standing robot loses both contacts now and then.
     """
     setter = ctypes.CDLL(dart.__file__)._ZN4dart10constraint17ContactConstraint17setErrorAllowanceEd
     setter.argtypes, setter.restype = [ctypes.c_double], None

@@ -15,16 +15,16 @@ output ports are not sampled, so the contact results are evaluated from the stat
 step being taken, before its result is written back: the same solver pass as the update (one cache
 entry), the contacts of the last step as the other engines report them. (After a Simulator step
 the port would solve the next step's contact problem again, for the new state.) Inputs are written
-into the ports' fixed values in place (a new FixValue each step cost 4-16 us): joint torques into
+into the ports' fixed values in place (a new FixValue each step costs more): joint torques into
 the actuation port; `apply_force` into the applied spatial force port, for exactly the next step.
 
 Contact: by default point contact (`DrakeSettings.contact_model` "point"), Drake's default
 point-contact material (1e6 N/m per geometry, combined in series; Hunt-Crossley dissipation 50 s/m,
 or for "sap" a 0.1 s relaxation time), solved with the discrete approximation
 `DrakeSettings.discrete_solver`, by default "lagged", Drake's default: the convex SAP solver,
-Hunt-Crossley dissipation, the friction bound from the previous step's normal force. All four walk alike (flat
-20 s: 90 steps, 0.220-0.221 s swing, 1.7 mm z band); "tamsi" costs about a third per step (~45
-against ~110-150 us for the update while walking) but is not convex and is deprecated for removal
+Hunt-Crossley dissipation, the friction bound from the previous step's normal force. The settings
+sweep runs the others beside it (docs/design.md §5); "tamsi" is the cheapest per step, but it is
+not convex and is deprecated for removal
 from Drake after 2026-09. `contact_model` "hydroelastic" makes the feet compliant hydroelastic
 spheres (modulus HYDROELASTIC_MODULUS, Hunt-Crossley dissipation as above) on a rigid ground and
 rigid boxes: each contact is a pressure patch, read as its total force at the patch's centroid
@@ -198,7 +198,7 @@ class DrakeBackend(Backend, Introspection):
         context.SetDiscreteState(update)
 
     def _read_contacts(self, results: ContactResults) -> list[Contact]:
-        """Each foot contact of the step being taken; read once per step, each pybind call costs ~0.5 us."""
+        """Each foot contact of the step being taken; read once per step, since every pybind call costs time."""
         found, feet = [], self._foot_bodies
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
@@ -232,8 +232,8 @@ class DrakeBackend(Backend, Introspection):
         """Drake's point contact has no torsional friction, so the adapter supplies the robot's, as the
         DART adapter does: about each stance foot's contact normal (from the last step's contacts), the
         torque that stops the foot's spin within this step, bounded by foot_torsional_friction x normal
-        force (Coulomb), as a generalized force J_spin^T torque for this step. Without it the torso
-        yawed 3.2 rad in 20 s stepping in place (0.03 rad with it, as on DART and PyBullet)."""
+        force (Coulomb), as a generalized force J_spin^T torque for this step. Without it nothing
+        holds the passive foot's yaw and the torso spins stepping in place (docs/design.md §2)."""
         axes = spin_axes(self._contacts)
         if not axes:
             if self._spinning:
@@ -246,7 +246,7 @@ class DrakeBackend(Backend, Introspection):
         for side, (load, axis) in axes.items():
             frame = self._feet[side].body_frame()
             j = axis @ plant.CalcJacobianAngularVelocity(context, JacobianWrtVariable.kV, frame, world, world)
-            mobility = float(j @ dposv(mass_matrix, j)[1])  # LAPACK: 5x less than numpy's solve
+            mobility = float(j @ dposv(mass_matrix, j)[1])  # LAPACK: cheaper than numpy's solve
             torque = spin_stopping_torque(float(j @ velocities), mobility, load, self.robot.foot_torsional_friction, self.dt)
             if torque is not None:
                 generalized += torque * j

@@ -47,15 +47,14 @@ class MujocoBackend(Backend, Introspection):
         spec.option.timestep = dt
         spec.option.gravity = [0.0, 0.0, -world.gravity]
         # MuJoCo's default soft contact (solref 0.02 s) acts as a trampoline under a point foot: the
-        # landing foot sinks 5 mm and is pushed back over ~50 ms, launching the robot. 0.012 s is
-        # what the feet had before the surfaces' priority: the mean of the foot's 0.004 s and the
-        # ground's default 0.02 s, MuJoCo's mixing of two geoms' solref. MuJoCo's floor is 2 dt.
+        # landing foot sinks and is pushed back, launching the robot (docs/design.md §5). MuJoCo's
+        # floor is 2 dt.
         self.contact_timeconst = max(settings.contact_timeconst, 2 * dt)
         spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{settings.integrator.upper()}")
         spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{settings.cone.upper()}")
-        # MuJoCo's soft friction lets a loaded foot creep (6.4 mm per step at impratio 1, 1.2 mm at 10,
-        # against < 0.1 mm in the other engines); creeping off a box's far edge felled the robot
-        # (docs/design.md §5). MuJoCo's documentation pairs impratio > 1 with the elliptic cone.
+        # MuJoCo's soft friction lets a loaded foot creep, and off a box's far edge the robot falls;
+        # impratio > 1 stiffens it (docs/design.md §5). MuJoCo's documentation pairs it with the
+        # elliptic cone.
         spec.option.impratio = settings.impratio
         for side in SIDES:
             for geom in spec.body(foot_link(side)).geoms:

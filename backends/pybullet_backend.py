@@ -57,7 +57,7 @@ def _skew(a: np.ndarray) -> np.ndarray:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors; np.cross costs ~50 us a call, which would dominate a tick."""
+    """a x b for 3-vectors; np.cross's overhead on 3-vectors would dominate a tick."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 

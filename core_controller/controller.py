@@ -25,9 +25,9 @@ LAWS = ("wbos", "tsid")
 @dataclass(frozen=True)
 class ControllerParams:
     com_height: float = 0.9  # [m] desired z_CoM
-    com_gains: Gains = Gains(1600.0, 80.0)  # 400/40 left a z band of 1.7-2.0 mm against the paper's 1.2 (docs/design.md §3)
+    com_gains: Gains = Gains(1600.0, 80.0)  # stiffer, for the paper's z band (docs/design.md §3)
     posture_gains: Gains = Gains(400.0, 40.0)
-    swing_gains: Gains = Gains(400.0, 40.0)  # ~900 s^-2 breaks unilaterality (docs/design.md §3)
+    swing_gains: Gains = Gains(400.0, 40.0)  # stiffer makes the stance force pull (docs/design.md §3)
     swing: SwingParams = field(default_factory=SwingParams)
     planner: PlannerParams = field(default_factory=PlannerParams)
     fall: FallCriterion = field(default_factory=FallCriterion)
@@ -133,7 +133,7 @@ class WalkingController:
             limit = self.model.description.max_torque
             c = project_contact(kin.A_inv, stance_foot.J)
             tau, scale = guarded_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated, p.wbos.min_normal_force)
-            np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # np.clip's wrapper costs 6 us
+            np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # in place: np.clip's wrapper costs more than the clamp
             grf = contact_force(c, kin.nle, stance_foot.dJv, tau)
         else:  # torques inside the limits by a constraint, the force TSID's (eq. 13 of the torques)
             tau, grf = self._tsid.solve(t, q_pin, v_pin, kin, stance, swing, swing_ref)

@@ -72,7 +72,7 @@ class BipedModel:
     def frame_poses(self, frames: list[int], q_pin: np.ndarray) -> np.ndarray:
         """World poses (len(frames) x n x 4 x 4, homogeneous) of frames at n configurations in
         Pinocchio's order: one forward kinematics per configuration, each pose read as one matrix
-        (half the cost of its rotation and translation apart)."""
+        (cheaper than its rotation and translation apart)."""
         poses = np.empty((len(frames), len(q_pin), 4, 4))
         for k, configuration in enumerate(q_pin):
             pin.forwardKinematics(self.model, self.data, configuration)

@@ -28,8 +28,8 @@ class SwingParams:
     height: float = 0.2  # alpha [m]
     omega: float = 30.0  # omega_f [rad/s]
     min_swing_time: float = 0.05  # [s] touchdowns earlier than this are lift-off chatter
-    # Past the apex the paper's sine heads for -alpha, driving the foot into the ground at ~2 m/s;
-    # the impact launches the CoM upward and the stance foot then hops. The descent is clamped
+    # Past the apex the paper's sine heads for -alpha, driving the foot into the ground; the impact
+    # launches the CoM upward and the stance foot then hops. The descent is clamped
     # `touchdown_depth` below the lift-off height; touchdown_depth = height is the paper's curve.
     touchdown_depth: float = 0.05
     # The paper's alpha*omega_f*cos(omega_f t) as a velocity reference asks for 6 m/s at lift-off
@@ -37,22 +37,22 @@ class SwingParams:
     velocity_feedforward: bool = False
     # Stepping down, not in the paper: a swing that has not touched down `step_down_after` seconds
     # after lift-off keeps reaching down at `step_down_speed`. The descent's clamp is relative to
-    # the lift-off height, so a foot leaving a 5 cm box held its reference just at the ground beyond
-    # it, hovered, and the robot tipped forward and ran away. 0 is off, the paper's swing.
+    # the lift-off height, so a foot leaving a box holds its reference just at the ground beyond it,
+    # hovers, and the robot tips forward and runs away (docs/design.md §4). 0 is off, the paper's swing.
     step_down_speed: float = 0.0  # [m/s]
-    step_down_after: float = 0.25  # [s], after the flat ground's swing (0.22 s)
+    step_down_after: float = 0.25  # [s], later than a swing on flat ground ends
     # Not in the paper: x, y start towards the target this long after lift-off, so that the foot
-    # rises before it moves on. Moving at once, a foot lifting off just before a 5 cm box ran into
-    # its face (DART, Drake; MuJoCo with the smooth curve). 0 is the paper's swing.
+    # rises before it moves on. Moving at once, a foot lifting off just before a box runs into its
+    # face (docs/design.md §4). 0 is the paper's swing.
     step_delay: float = 0.03  # [s]
-    # The height curve. "paper": the sine above, position tracked; clamped, it lands at 0.7 m/s but
-    # takes 0.22 s where the paper's swing takes 0.158 s. "smooth" (the default, not in the paper,
+    # The height curve. "paper": the sine above, position tracked; clamped, it lands softly but its
+    # swings are longer than the paper's. "smooth" (the default, not in the paper,
     # docs/design.md §4): tracked with its velocity and acceleration, from rest (z' = z'' = 0; a step in z'' at
     # lift-off made DART's robot hop) up to `apex_fraction` alpha and back to the lift-off height at
     # `touchdown_speed`, in the shortest time whose |z''| stays within `max_acceleration` (so the
     # swing lasts as sqrt(alpha)), then on down at that speed to the clamp. The stance foot's friction
-    # need grows with z'' (the bent leg rising pushes the robot fore and aft): 0.5 alpha at 100 m/s^2,
-    # the same duration, felled all four engines on slippery ground (0.25 alpha at 50 m/s^2: none).
+    # need grows with z'' (the bent leg rising pushes the robot fore and aft), so the apex is low and
+    # the acceleration bounded.
     profile: SwingProfile = "smooth"
     apex_fraction: float = 0.25  # of alpha
     max_acceleration: float = 50.0  # [m/s^2]

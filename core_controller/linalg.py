@@ -1,5 +1,5 @@
-"""Small dense solves straight through LAPACK: numpy.linalg's wrappers cost ~12 us per call on a
-3x3 or 6x6 matrix, LAPACK itself ~2 us, and a control tick makes several."""
+"""Small dense solves straight through LAPACK: on a 3x3 or 6x6 matrix numpy.linalg's wrappers cost
+several times the solve itself, and a control tick makes several."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 
-_IDENTITY = {n: np.eye(n) for n in range(1, 13)}  # np.eye itself costs ~2.5 us
+_IDENTITY = {n: np.eye(n) for n in range(1, 13)}  # built once: np.eye costs more than a copy
 
 
 def spd_inverse(S: np.ndarray) -> np.ndarray:

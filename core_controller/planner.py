@@ -35,8 +35,8 @@ class PlannerParams:
     velocity_gain: float = 0.0  # [s]
     desired_velocity: tuple[float, float] = (0.0, 0.0)  # [m/s]
     # Station keeping, not in the paper: rho += position_gain * (xi - xi_home), xi_home the CoM's
-    # starting point. Eq. (11) alone regulates velocity, not position: on MuJoCo the CoM wandered
-    # ~1.3 m in 30 s (about 4 cm/s forward); 0.1 kept it within 0.1 m. 0 is the paper's planner.
+    # starting point. Eq. (11) alone regulates velocity, not position, so the CoM wanders
+    # (docs/design.md §4). 0 is the paper's planner.
     position_gain: float = 0.1
     # Walking, not in the paper: the station-keeping home moves at this velocity (world x, y), so the
     # CoM is pulled along it and eq. (11) places the feet to follow; (0, 0) steps in place. The
@@ -44,8 +44,8 @@ class PlannerParams:
     commanded_velocity: tuple[float, float] = (0.0, 0.0)  # [m/s]
     # An option that widens the push envelope (not in the paper; "torso" is the paper's): the
     # reachable set centred on the swing leg's own hip. At the standing height |r_foot - r_torso|
-    # <= 0.88 m allows only 0.11 m horizontally, the leg's own reach ~0.2 m; on DART the largest
-    # lateral impulse recovered (mid swing) rose from 17.0 to 22.0 N*s.
+    # <= 0.88 m allows only 0.11 m horizontally, the leg's own reach ~0.2 m. `make sweep` maps the
+    # push envelope with it too (sweep id hip-reach).
     reach_origin: ReachOrigin = "torso"
 
     def __post_init__(self) -> None:

@@ -1,5 +1,5 @@
 """World poses of frames at many configurations, for what reads a whole run after it ended (the
-recording's robot, the slip figure). The compiled kernel's `frame_poses` when it is built, six times
+recording's robot, the slip figure). The compiled kernel's `frame_poses` when it is built, the
 faster; otherwise BipedModel.frame_poses, its specification, which gives the same numbers
 (tests/test_kernel.py). Nothing in a run's loop depends on which one ran."""
 

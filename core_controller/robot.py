@@ -68,7 +68,7 @@ class BipedDescription:
     name: str = "passive_foot_biped"
     # The foot's Coulomb friction is the surface's (docs/design.md §5); its torsional friction
     # torque = coefficient [m] x normal force.
-    # 0.05 m is a foot of ~10 cm across; 0.02 let the torso yaw 0.77 rad in 30 s, 0.05 0.23 rad.
+    # 0.05 m is a foot of ~10 cm across; a smaller one lets the torso yaw more (docs/design.md §2).
     foot_torsional_friction: float = 0.05
 
     def links(self) -> dict[str, Link]:

@@ -32,8 +32,8 @@ from .linalg import solve, spd_inverse
 
 @dataclass(frozen=True)
 class WbosParams:
-    # [N] the unilateral guard's floor on the normal force; None is the paper's law as printed. On flat
-    # ground the force stays above 170 N and the guard never acts.
+    # [N] the unilateral guard's floor on the normal force; None is the paper's law as printed. A tick
+    # whose force stays above it runs the paper's law unchanged (docs/design.md §3.2).
     min_normal_force: float | None = 50.0
 
     def __post_init__(self) -> None:

@@ -62,7 +62,7 @@ const Kinematics& BipedModel::kinematics(const double* q, const double* v) {
     m.q[m.q_index[i]] = q[7 + i];
     m.v[m.v_index[i]] = v[6 + i];
   }
-  // Only what the tick reads, each pass once: 3.4 us here, against 5.2 us with computeAllTerms as in
+  // Only what the tick reads, each pass once, which costs less than computeAllTerms as in
   // dynamics.py. A^-1 as there (an LLT of M instead gave torques 2e-9 apart, relative, on a stiff
   // tick); A^-1 and b + g first, as their passes overwrite the kinematics.
   pin::computeMinverse(m.model, d, m.q);
