@@ -18,7 +18,7 @@ WORKERS ?= 2
 
 KERNEL := core_controller/kernel
 WHEELS := $(VENV)/wheels
-# The controller's defaults before the paper's swing times and band were reached (reports/paper.py).
+# The paper's clamped sine and 400/40 on z_CoM, compared with the defaults (docs/design.md §4).
 PREVIOUS := --set controller.com_gains.kp=400 --set controller.com_gains.kd=40 --set controller.swing.profile=paper --set controller.swing.step_delay=0
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt
 
@@ -44,8 +44,8 @@ venv: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -n auto --dist loadgroup
 
-# Every engine x scenario at the paper's durations; flat and swing_high again with the previous
-# defaults (the report's paper section shows both); the controller comparison (TSID against the
+# Every engine x scenario at the paper's durations; flat and swing_high again with PREVIOUS (the
+# report's paper section shows both); the controller comparison (TSID against the
 # compiled and the Python WBOS tick: 30 s flat, and the push); the cross-engine validation; the
 # report, checked in headless Chromium (screenshots in OUT/report/screenshots/). A run that failed
 # makes the exit status non-zero, after the report has said so.

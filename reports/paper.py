@@ -156,7 +156,7 @@ SWING_TIME_MEAN = {"flat": 0.158, "swing_high": 0.177}
 COM_Z_BAND = (0.9072, 0.9084)  # [m] fig. 5 / section V-A
 
 
-# The controller's defaults before the swing and the band reached the paper's (docs/design.md §3, §4):
+# The paper's clamped sine and 400/40 on z_CoM, run beside the defaults (docs/design.md §3, §4):
 # the paper's swing curve clamped, no step delay, z_CoM gains 400/40. Runs with them (`make bench`
 # makes flat and swing_high per engine) show the figures before beside the paper.
 PREVIOUS_DEFAULT = {"com_gains": {"kp": 400.0, "kd": 40.0}, "swing": {"profile": "paper", "step_delay": 0.0}}

@@ -29,7 +29,7 @@ COLUMNS = (  # of the time series that the plots read
 
 @dataclass(frozen=True)
 class PlotParams:
-    max_points: int = 20000  # per line: a 300 s run at 1 kHz is thinned 15x, still ~70 points per swing
+    max_points: int = 20000  # per line: a 300 s run at 1 kHz (300k rows) is thinned 15x
     window: float = 3.0  # [s] of stepping shown where a whole run would be a solid band (fig. 6)
     dpi: int = 80
 

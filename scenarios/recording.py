@@ -36,7 +36,7 @@ OBSTACLE_COLOR = (205, 133, 63, 255)
 @dataclass(frozen=True)
 class RecordingParams:
     pose_period: float = 0.005  # [s] robot poses, markers and phase points: 200 Hz, smooth at any playback speed
-    series_period: float = 0.005  # [s] time series; every tick would be 2.2x the file (126 MB for 300 s)
+    series_period: float = 0.005  # [s] time series; every tick would make the file a few times larger
     push_arrow_scale: float = 2.5e-4  # [m/N]: the paper's 2100 N draws a 0.5 m arrow
     ground_margin: float = 1.0  # [m] of ground beyond the CoM's farthest excursion
     robot_opacity: int = 170  # of 255: several engines' robots can stand in one place

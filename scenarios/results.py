@@ -138,8 +138,8 @@ def write_run(
         return None
     with staging_folder(final) as staging:
         if timeseries is not None:
-            # Dictionary encoding only where values repeat: tried on every float column it took
-            # two thirds of the writing time, for a larger file.
+            # Dictionary encoding only where values repeat: on float columns it costs writing time
+            # and makes the file larger (docs/design.md §8).
             categorical = [c for c in timeseries.columns if isinstance(timeseries[c].dtype, pd.CategoricalDtype)]
             with writing(final / "timeseries.parquet"):
                 timeseries.to_parquet(staging / "timeseries.parquet", index=False, use_dictionary=categorical)

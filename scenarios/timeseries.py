@@ -1,7 +1,7 @@
 """Per-tick record of a run: preallocated columns, filled row by row, saved as Parquet.
 
-One row per control tick. `record` writes each quantity as one slice of the row (a ~80-element
-tuple built with * unpacking every tick cost about three times as much); the push and the
+One row per control tick. `record` writes each quantity as one slice of the row (cheaper than a
+~80-element tuple built with * unpacking every tick); the push and the
 timings are written by their own methods, so a scenario without a push writes nothing for it.
 """
 
@@ -113,7 +113,7 @@ class TimeSeries:
 
     def frame(self) -> pd.DataFrame:
         """The rows recorded as a table, called once the run has ended: over the same memory when
-        the run used all of it (copying a 300 s run took half a second), a copy when it ended early,
+        the run used all of it (a long run's copy is costly), a copy when it ended early,
         so that a run that fell at once does not keep its whole duration's rows alive."""
         df = pd.DataFrame(self._data[: self.rows], columns=list(COLUMNS), copy=self.rows < len(self._data))
         df["stance"] = pd.Categorical.from_codes(df["stance"].to_numpy().astype(np.int8), categories=[STANCE_NAME[0], STANCE_NAME[1]])

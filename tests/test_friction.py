@@ -3,8 +3,8 @@ coefficient of the surface it touches, whatever the engine's own rule for combin
 coefficients (MuJoCo: the larger, PyBullet: the product, DART: the smaller, Drake: 2ab/(a+b)).
 Measured, not read from the adapter: the robot, its joints held stiff, slides sideways on its two
 feet, and while they slide the engine's own contact forces must have |F_tangential| / F_normal at
-the surface's coefficient: within 20 %, as MuJoCo's soft contact slides at 0.82-0.88 of it (the
-others at 0.93-1.0); the rules it replaces gave 1.0 (MuJoCo's larger of the foot's 1 and the
+the surface's coefficient: within 20 %, the margin MuJoCo's soft contact needs, as it slides
+somewhat below it; the engines' own rules would give 1.0 (MuJoCo's larger of a foot's 1 and the
 ground's 0.3) or the ground's 1.2 on the box."""
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ import pandas as pd
 from commands.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-FILE_LIMIT = 1 << 20  # [bytes] a 5 s run's time series is about 2 MB, a 1.2 s run's files all under 1 MB
+FILE_LIMIT = 1 << 20  # [bytes] below a 5 s run's time series, above every file of a 1.2 s run
 
 
 def run(out: Path, duration: str) -> list[str]:

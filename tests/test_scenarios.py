@@ -41,7 +41,7 @@ def test_push_applies_its_impulse_as_whole_body_momentum(engine):
 
 
 def test_obstacle_is_placed_under_a_landing_and_stepped_on():
-    # After the start-up's first second (a box at 1.0-1.13 s still fells MuJoCo: see the obstacle notes in docs/design.md §6)
+    # After the start from standing has settled (a box met earlier can fell MuJoCo: docs/design.md §6)
     config = short("obstacle", duration=4.5, obstacle=Obstacle(time=1.5))
     s = simulate(config, progress=False).summary
     assert 1.5 <= s["obstacle_placed_at"] < 2.0
@@ -52,7 +52,7 @@ def test_obstacle_is_placed_under_a_landing_and_stepped_on():
 
 @pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
 def test_a_5_cm_box_met_at_any_moment_appears_clear_of_the_foot_and_is_stepped_on(engine):
-    # Placed at lift-off, it appeared around the foot leaving the ground and felled both engines.
+    # Placed at lift-off, it would appear around the foot leaving the ground (docs/design.md §6).
     s = simulate(short("obstacle", engine=engine, duration=4.0, obstacle=Obstacle(height=0.05, time=1.37)), progress=False)
     placed_at = s.summary["obstacle_placed_at"]
     at_placement = s.timeseries[s.timeseries["t"] >= placed_at].iloc[0]

@@ -55,7 +55,7 @@ def starts(kind: str, engines: list[str], groups: dict[str, dict[str, str]], see
     check_sweep_values(params)
     bases = []
     for engine in engines:
-        # sweeps make hundreds of runs: their recordings (5-50 MB each) are left out
+        # sweeps make hundreds of runs: their recordings (megabytes each) are left out
         base = RunConfig(
             engine, scenario, seed=seed, dt=dt or 0.001, controller=controller, robot=robot,
             settings=engine_settings(engine, setting_keys, every_engine=len(engines) > 1), recording=False,

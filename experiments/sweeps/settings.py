@@ -1,6 +1,6 @@
 """The settings sweep: per engine, its defaults and each alternative setting of ALTERNATIVES (one
-changed at a time): the flat scenario (shortened to sweep.flat_duration, 20 s: Drake runs at about
-3x real time), the push scenario as the push sweep runs it (the paper's 4.2 N*s at 6 s, 5 s
+changed at a time): the flat scenario (shortened to sweep.flat_duration, 20 s: Drake, the slowest
+engine, runs it for every setting), the push scenario as the push sweep runs it (the paper's 4.2 N*s at 6 s, 5 s
 recovery window) and the lateral push envelope at mid swing (the push sweep's bisection, 90 and
 270 degrees): one row per engine and setting, so that the spread across engines can be set beside
 the spread across one engine's settings."""
@@ -39,7 +39,7 @@ LANDING_PEAKS = ("grf_left_z_peak", "grf_right_z_peak")
 class SettingsSweep(PushSweep):
     directions: tuple[float, ...] = param((90.0, 270.0), "deg", "push directions of the envelope: the robot's left and right")
     phases: tuple[float, ...] = param((0.5,), "", "moments of the gait of the envelope, as push.swing_phase: mid swing")
-    flat_duration: float = param(20.0, "s", "the flat run's simulated time (the paper's 300 s would take Drake 100 s per setting)")
+    flat_duration: float = param(20.0, "s", "the flat run's simulated time (shorter than the paper's 300 s: Drake runs it for every setting)")
 
     LIMITS: ClassVar[dict[str, Range]] = {**PushSweep.LIMITS, "sweep.flat_duration": Range(0, 3600, "s", open_low=True)}
 

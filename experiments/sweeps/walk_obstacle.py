@@ -8,10 +8,9 @@ from scenarios.definitions import SCENARIOS
 from .obstacle import OBSTACLE_SWEPT, ObstacleSweep, obstacle_searches
 from .registry import KINDS, SweepKind
 
-# Walking at 0.3 m/s the feet land about 4.5 cm apart along x, and with the paper's law a landing
-# within a few millimetres of a box edge fell on every engine, so that one box position decided
-# survival by where the steps happened to fall (docs/design.md §4): the sweep tries the box at
-# five places a centimetre apart, over about a step.
+# Walking, the feet land a few centimetres apart along x, and a landing within a few millimetres of
+# a box edge can fail, so that one box position decides survival by where the steps happen to fall
+# (docs/design.md §4): the sweep tries the box at five places a centimetre apart, over about a step.
 WALK_OBSTACLE_OFFSETS = (0.0, 0.01, 0.02, 0.03, 0.04)
 
 KINDS.add(SweepKind(
