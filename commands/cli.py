@@ -114,6 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 FIGURES = (
+    ("disturbance_missed", "{}"), ("invalid_reasons", "{}"),  # what did not happen as asked, and why a figure is not to be trusted
     ("fell", "{}"), ("fall_time", "{}"), ("steps", "{}"), ("step_frequency", "{:.3f} Hz"),
     ("swing_time_mean", "{:.4f} s"), ("swing_time_std", "{:.4f} s"),
     ("com_z_min", "{:.5f} m"), ("com_z_max", "{:.5f} m"), ("com_z_band", "{:.5f} m"),

@@ -6,6 +6,8 @@ browser. The browser is a machine requirement, like the C++ compiler (README.md)
 
 from __future__ import annotations
 
+import base64
+import io
 import os
 import shutil
 import tempfile
@@ -87,7 +89,7 @@ INSPECT = """() => {
   if (document.documentElement.scrollWidth > window.innerWidth + 1)
     problems.push(`the page is ${document.documentElement.scrollWidth} px wide in a ${window.innerWidth} px window`);
   const links = [...document.querySelectorAll('a[href]')].map((a) => a.href);
-  return {problems, images: images.length, tables: tables.length, links};
+  return {problems, images: images.map((img) => img.currentSrc || img.src), tables: tables.length, links};
 }"""
 
 
@@ -98,6 +100,29 @@ def _missing_file(href: str) -> str | None:
         return None
     path = Path(unquote(parts.path))
     return None if path.exists() else str(path)
+
+
+def _truncated(source: str) -> str | None:
+    """Why a raster figure's bytes do not decode whole, or None: the browser shows a PNG cut short
+    blank with its header's size, which its natural size does not tell apart from a whole one."""
+    from PIL import Image, UnidentifiedImageError
+
+    parts = urlsplit(source)
+    if parts.scheme == "data":
+        header, _, payload = source.partition(",")
+        data = base64.b64decode(payload, validate=False) if header.endswith(";base64") else unquote(payload).encode()
+    elif parts.scheme == "file" and Path(unquote(parts.path)).is_file():
+        data = Path(unquote(parts.path)).read_bytes()
+    else:
+        return None  # a missing file is its failed request's problem
+    try:
+        with Image.open(io.BytesIO(data)) as image:
+            image.load()
+    except UnidentifiedImageError:
+        return None  # not a raster format Pillow reads (an SVG): the browser's decoding stands
+    except (OSError, SyntaxError, ValueError) as error:
+        return f"{type(error).__name__}: {error}"
+    return None
 
 
 def check_page(page: Path, screenshots: Path | None = None, params: PageParams = PageParams()) -> PageCheck:
@@ -144,7 +169,11 @@ def _check(context: BrowserContext, page: Path, screenshots: Path | None, params
         at = f" at {width} px"
         check.problems += [f"{problem}{at}" for problem in [*seen, *found["problems"]]]
         check.problems += [f"link to a file that does not exist: {path}{at}" for path in missing]
-        check.images, check.tables = found["images"], found["tables"]
+        if width == params.widths[0]:  # the same bytes at every width
+            for i, source in enumerate(found["images"]):
+                if (why := _truncated(source)) is not None:
+                    check.problems.append(f"image {i + 1} ({source[:60]}) is cut short: {why}{at}")
+        check.images, check.tables = len(found["images"]), found["tables"]
         check.file_links = sum(urlsplit(href).scheme == "file" for href in found["links"])
         if screenshots is not None:
             png = tab.screenshot(full_page=True)

@@ -126,7 +126,7 @@ def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:
     for name in sorted(on_disk - set(runs) - swept):
         notes.append(f"folder runs/{name}/ has no row in {RESULTS_PARQUET}: not in the tables.")
     if not runs:
-        notes.append("no runs in this folder.")
+        notes.append(f"no runs in this folder besides the sweeps' {len(swept)}." if swept else "no runs in this folder.")
     folder = ResultsFolder(out, table, runs, _read_validation(out, notes), notes)
     present = {(r.engine, r.scenario) for r in runs.values()}
     for scenario in folder.scenarios():

@@ -4,6 +4,7 @@ and the check must see it when something does."""
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -76,6 +77,16 @@ def test_the_check_sees_what_a_reader_would_meet(out: Path, checked: PageCheck) 
         assert any(problem in line for line in check.problems), (name, check.problems)
         assert all(line.endswith((" at 1280 px", " at 760 px")) for line in check.problems)
         assert len(check.problems) <= 2 * 3, (name, check.problems)  # that breakage alone (a missing image: 3 ways), at each width
+
+
+def test_a_figure_cut_short_is_seen_though_the_browser_shows_it_blank_at_its_full_size(out: Path, checked: PageCheck) -> None:
+    text = (out / "report" / "index.html").read_text()
+    figure = re.search(r"data:image/png;base64,([A-Za-z0-9+/=]+)", text)
+    assert figure is not None
+    page = broken(out, "truncated", (figure.group(1), figure.group(1)[:2000]))
+    (check,) = check_pages([page])
+    assert [line for line in check.problems if "is cut short" in line] == ["image 1 (data:image/png;base64,"
+                                                                            f"{figure.group(1)[:38]}) is cut short: OSError: image file is truncated at 1280 px"], check.problems
 
 
 def test_a_machine_without_a_browser_is_told_how_to_get_one(out: Path, monkeypatch, capsys) -> None:

@@ -94,9 +94,10 @@ def test_a_box_never_placed_or_never_reached_is_neither_survived_nor_fallen(tmp_
     assert "first_obstacle_height_not_happened" in markdown
 
 
-def test_a_run_whose_box_was_never_placed_is_marked_in_the_report(tmp_path):
+def test_a_run_whose_box_was_never_placed_is_marked_in_the_report(tmp_path, capsys):
     out = tmp_path / "out"
     assert run(out, "--scenario", "obstacle", "--duration", "3", "--set", "obstacle.time=1.5", "--set", "obstacle.height=0.055") == 0
+    assert "disturbance_missed           obstacle never placed" in capsys.readouterr().out  # on the terminal too
     (row,) = pd.read_parquet(out / "results.parquet").to_dict("records")
     assert row["obstacle_placed"] == False and row["obstacle_touchdowns"] == 0  # noqa: E712
     build_report(out)
