@@ -1,6 +1,7 @@
 """The report's links to the folder's own files, relative to the report (DIR/report/), so that the
 folder can be moved or archived whole: each run's recording, summary and time series, the results
-table, the sweeps' tables and the engines overlaid per scenario. Only files that exist are linked."""
+table, the sweeps' tables and the engines overlaid per scenario. Only files that exist are linked;
+a run's file that does not is named as missing."""
 
 from __future__ import annotations
 
@@ -22,8 +23,9 @@ def file_blocks(folder: ResultsFolder) -> list[Block]:
     runs = []
     for name in sorted(folder.runs):
         present = [(out / "runs" / name / file, label) for file, label in RUN_FILES if (out / "runs" / name / file).is_file()]
+        missing = [label for file, label in RUN_FILES if not (out / "runs" / name / file).is_file()]
         if present:
-            runs.append(f"{name}: " + ", ".join(_link(out, path, label) for path, label in present))
+            runs.append(f"{name}: " + ", ".join(_link(out, path, label) for path, label in present) + "".join(f"; no {label}" for label in missing))
     tables = [out / "results.csv"] if (out / "results.csv").is_file() else []
     tables += sorted((out / "sweeps").glob("*.csv")) + sorted((out / "compare").glob("*.rrd"))
     if not runs and not tables:

@@ -107,7 +107,8 @@ class LiveRecording:
         self.seconds += time.perf_counter() - start
 
     def close(self) -> None:
-        """Everything sent (a viewer that stopped listening holds the run up 10 s at most), the stream closed; once."""
+        """Everything sent, the stream closed; once. A viewer that is not listening holds the run up
+        for the flush's time-out and the stream's own attempts to reconnect, then the run stands."""
         if self.closed:
             return
         self.closed = True

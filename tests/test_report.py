@@ -196,3 +196,15 @@ def test_only_an_engine_the_folder_ran_can_miss_a_scenario(run: RunResult, out: 
     assert "run pybullet__push is missing: no pybullet run of scenario push in this folder." in status
     assert "mujoco__push is missing" not in status and "dart" not in status and "drake" not in status
     assert "engines mujoco, pybullet, scenarios flat, push." in markdown
+
+
+def test_a_run_file_that_is_not_there_is_named_missing_not_left_out(tmp_path):
+    from types import SimpleNamespace
+
+    from reports.files import file_blocks
+
+    (tmp_path / "runs" / "r").mkdir(parents=True)
+    for name in ("summary.json", "timeseries.parquet"):
+        (tmp_path / "runs" / "r" / name).write_text("{}")
+    blocks = file_blocks(SimpleNamespace(out=tmp_path, runs={"r": None}))  # type: ignore[arg-type]
+    assert blocks[-1].items == ("r: [summary](../runs/r/summary.json), [time series](../runs/r/timeseries.parquet); no recording",)
