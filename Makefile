@@ -14,7 +14,7 @@ SWEEP := $(BIN)/wbos-bench sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(S
 PORT ?= 8786
 WORKERS ?= 2
 
-.PHONY: venv test bench speed sweep accuracy cluster view clean
+.PHONY: venv lint test bench speed sweep accuracy cluster view clean
 
 KERNEL := core_controller/kernel
 WHEELS := $(VENV)/wheels
@@ -39,9 +39,15 @@ $(STAMP): pyproject.toml constraints.txt requirements/libtsid.txt $(KERNEL)/pypr
 
 venv: $(STAMP)
 
-# The whole suite on every core (pytest-xdist); tests that share a costly module fixture carry one
-# xdist_group, which loadgroup keeps on one worker (tests/conftest.py).
-test: $(STAMP)
+# Lint and types (pyproject.toml's [tool.ruff] and [tool.mypy]): every rule, the formatting, zero type errors.
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+
+# Lint first, then the whole suite on every core (pytest-xdist); tests that share a costly module
+# fixture carry one xdist_group, which loadgroup keeps on one worker (tests/conftest.py).
+test: lint
 	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 # Every engine x scenario at the paper's durations; flat and swing_high again with the previous
@@ -104,4 +110,4 @@ view: $(STAMP)
 	$(BIN)/rerun $(OUT)/runs/*/recording.rrd $(OUT)/compare/*.rrd
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache
+	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache
