@@ -110,5 +110,5 @@ class Backend(ABC):
         """Time step and solver settings, for the run's record."""
         return {"dt": self.dt}
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 (not abstract: an engine with nothing to release keeps it)
         """Release the engine."""

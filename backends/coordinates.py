@@ -45,12 +45,12 @@ def base_velocity_map(q: np.ndarray) -> np.ndarray:
     return T
 
 
-def as_slice(indices: Sequence[int]) -> slice | np.ndarray:
+def as_slice(indices: Sequence[int] | np.ndarray) -> slice | np.ndarray:
     """Consecutive indices as a slice, which numpy reads and writes through about 3x faster than
     through an index array (and without a copy); other indices as they are."""
-    indices = np.asarray(indices)
-    first = int(indices[0]) if len(indices) else 0
-    return slice(first, first + len(indices)) if np.array_equal(indices, np.arange(first, first + len(indices))) else indices
+    array = np.asarray(indices)
+    first = int(array[0]) if len(array) else 0
+    return slice(first, first + len(array)) if np.array_equal(array, np.arange(first, first + len(array))) else array
 
 
 def write_urdf(robot: BipedDescription) -> Path:

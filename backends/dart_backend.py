@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import ctypes
 from importlib import metadata
+from typing import Any
 
 import dartpy as dart
 import numpy as np
@@ -87,7 +88,7 @@ class DartBackend(Backend, Introspection):
         for joint in joints:
             joint.setActuatorType(dart.dynamics.ActuatorType.FORCE)
             joint.setLimitEnforcement(True)
-        self._feet = {side: self.skeleton.getBodyNode(foot_link(side)) for side in SIDES}
+        self._feet: dict[str, Any] = {side: self.skeleton.getBodyNode(foot_link(side)) for side in SIDES}
         self._contacts: list[Contact] = []
         # The feet's collision shapes, held: pybind hands back these same objects for a contact's
         # shape frame, a dict lookup instead of four calls to the body's name.

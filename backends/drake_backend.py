@@ -46,15 +46,19 @@ from __future__ import annotations
 import logging
 import math
 from importlib import metadata
+from typing import Any
 
 import numpy as np
 from pydrake.geometry import (
     AddCompliantHydroelasticProperties,
     AddContactMaterial,
     AddRigidHydroelasticProperties,
-    Box as BoxShape,
+    HalfSpace,
+    ProximityProperties,
+    RoleAssign,
+    SceneGraph,
 )
-from pydrake.geometry import HalfSpace, ProximityProperties, RoleAssign, SceneGraph
+from pydrake.geometry import Box as BoxShape
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.parsing import Parser
@@ -62,8 +66,8 @@ from pydrake.multibody.plant import (
     AddMultibodyPlant,
     ContactResults,
     CoulombFriction,
-    HydroelasticContactInfo,
     ExternallyAppliedSpatialForce,
+    HydroelasticContactInfo,
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import FixedOffsetFrame, JacobianWrtVariable, Joint, SpatialInertia
@@ -110,7 +114,7 @@ class DrakeBackend(Backend, Introspection):
         for joint in joints:  # in ACTUATED_JOINTS order: the actuation vector is tau itself
             plant.AddJointActuator(joint.name(), joint, math.inf)
 
-        self._feet = {side: plant.GetBodyByName(foot_link(side)) for side in SIDES}
+        self._feet: dict[str, Any] = {side: plant.GetBodyByName(foot_link(side)) for side in SIDES}
         self._box_anchors = self._add_contact_world(scene_graph, world)
         plant.Finalize()
         self._diagram = builder.Build()

@@ -17,6 +17,8 @@ torsional friction (carried by the surfaces for that reason) and the foot's time
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -30,7 +32,7 @@ from .settings import MujocoSettings
 ROBOT_GEOM, WORLD_GEOM = 1, 2  # contype bits: feet touch the world, not each other
 
 
-def _name(value: object) -> str:
+def _name(value: Any) -> str:
     """mjINT_RK4 -> rk4: the setting's own spelling."""
     return value.name.partition("_")[2].lower()
 
@@ -88,7 +90,7 @@ class MujocoBackend(Backend, Introspection):
         self._bad_acceleration = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live, read after each step
         mujoco.mj_forward(m, d)
 
-    def _surface(self, geom: object, friction: float) -> None:
+    def _surface(self, geom: Any, friction: float) -> None:
         """A world geom whose contact with a foot has exactly `friction`, the robot's torsional friction
         and the contact time constant: its priority is the higher, so the contact takes its parameters."""
         geom.contype, geom.conaffinity = WORLD_GEOM, ROBOT_GEOM

@@ -26,7 +26,7 @@ class Contact(NamedTuple):  # a tuple: a frozen dataclass costs microseconds to 
 
 
 def feet_contacts(contacts: Iterable[Contact]) -> dict[str, FootContact]:
-    out = {side: FootContact() for side in SIDES}
+    out: dict[str, FootContact] = {side: FootContact() for side in SIDES}
     for contact in contacts:
         foot = out[contact.side]
         foot.in_contact = True

@@ -38,6 +38,7 @@ from __future__ import annotations
 import shutil
 from collections.abc import Sequence
 from importlib import metadata
+from typing import Any
 
 import numpy as np
 import pybullet as p
@@ -61,7 +62,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def _quat_multiply(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
+def _quat_multiply(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> tuple[float, float, float, float]:
     """Hamilton product of xyzw quaternions, in double precision (p.multiplyTransforms loses ~1e-8):
     w_a v_b + w_b v_a + v_a x v_b, w_a w_b - v_a . v_b, on scalars (the same roundings as on arrays)."""
     (ax, ay, az, aw), (bx, by, bz, bw) = a, b
@@ -77,7 +78,7 @@ def _quat_conjugate(a: np.ndarray) -> np.ndarray:
     return np.array([-a[0], -a[1], -a[2], a[3]])
 
 
-def _foot_contact(points: list[tuple]) -> FootContact:
+def _foot_contact(points: list[tuple[Any, ...]]) -> FootContact:
     """One foot's contact from its contact points, summed on scalars (a few numpy calls per point
     cost more than the engine's query)."""
     if not points:
@@ -98,10 +99,10 @@ def _foot_contact(points: list[tuple]) -> FootContact:
         fx, fy, fz = fx + normal * nx + friction[0], fy + normal * ny + friction[1], fz + normal * nz + friction[2]
         px, py, pz = px + normal * sx, py + normal * sy, pz + normal * sz
     if normal_force > 0.0:
-        point = np.array([px / normal_force, py / normal_force, pz / normal_force])
+        centre = np.array([px / normal_force, py / normal_force, pz / normal_force])
     else:
-        point = np.mean([pt[6] for pt in points], axis=0)
-    return FootContact(True, float(normal_force), np.array([fx, fy, fz]), point)
+        centre = np.mean([pt[6] for pt in points], axis=0)
+    return FootContact(True, float(normal_force), np.array([fx, fy, fz]), centre)
 
 
 class PybulletBackend(Backend, Introspection):
@@ -224,7 +225,7 @@ class PybulletBackend(Backend, Introspection):
         self._forces.append((self._link_index[link], np.array(force, dtype=float), np.array(point, dtype=float)))
 
     def contacts(self) -> dict[str, FootContact]:
-        touching: dict[int, list[tuple]] = {}
+        touching: dict[int, list[tuple[Any, ...]]] = {}
         for point in p.getContactPoints(bodyA=self._body, physicsClientId=self._client):  # both feet, one call
             # Bullet keeps manifold points until they separate by its breaking threshold; a point
             # apart (distance > 0) and carrying no force is not a touch.

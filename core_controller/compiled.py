@@ -18,7 +18,7 @@ import numpy as np
 from .controller import ControllerParams, ControlOutput
 from .dynamics import BipedModel
 from .gait import GaitState
-from .robot import ACTUATED_JOINTS, SIDES, foot_link
+from .robot import ACTUATED_JOINTS, SIDES, Side, foot_link
 
 try:
     import wbos_kernel
@@ -41,7 +41,7 @@ class KernelMismatch(ImportError):
 def annotation(hint: Any) -> str:
     """A dataclass field's type as the kernel's FIELDS write it (module.cpp `annotation`)."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         return hint.__name__
     if origin is typing.Literal:
         return f"Literal[{', '.join(repr(a) for a in args)}]"
@@ -60,7 +60,7 @@ def python_fields(cls: type) -> dict[str, str]:
 
 
 @functools.cache
-def mismatches(cls: type, kernel_cls: type) -> tuple[str, ...]:
+def mismatches(cls: type, kernel_cls: Any) -> tuple[str, ...]:
     """Every difference between a dataclass's fields and its C++ twin's, both ways and recursively."""
     python, kernel = python_fields(cls), dict(kernel_cls.FIELDS)
     name = cls.__name__
@@ -83,7 +83,7 @@ def to_kernel(params: Any) -> Any:
     kernel_cls = getattr(wbos_kernel, type(params).__name__, None)
     if kernel_cls is None:
         raise KernelMismatch(f"the compiled kernel has no {type(params).__name__}: rebuild it (make venv)")
-    found = mismatches(type(params), kernel_cls)
+    found = mismatches(type(params), kernel_cls)  # type: ignore[arg-type]  # a class is Hashable; mypy reads type[Any] as not
     if found:
         raise KernelMismatch("the compiled kernel's parameters differ from core_controller's (rebuild it with make venv, "
                              "or declare the field on both sides): " + "; ".join(found))
@@ -112,8 +112,11 @@ class CompiledController:
         )
         self.gait = GaitState(stance=params.first_stance)  # the record of switches the runner reads
         buffer, at = self._kernel.outputs, wbos_kernel.OUTPUT_LAYOUT
-        view = lambda name, n: buffer[at[name] : at[name] + n]  # noqa: E731
-        self._feet = {"left": view("foot_left", 3), "right": view("foot_right", 3)}
+
+        def view(name: str, n: int) -> np.ndarray:
+            return buffer[at[name] : at[name] + n]
+
+        self._feet: dict[Side, np.ndarray] = {"left": view("foot_left", 3), "right": view("foot_right", 3)}
         self._out = ControlOutput(
             tau=view("tau", 6), stance=params.first_stance, switched=False, target_xy=view("target_xy", 2),
             swing_ref=view("swing_ref", 3), swing_pos=view("swing_pos", 3), feet_pos=self._feet,

@@ -60,12 +60,12 @@ class ControlOutput:
     are views into the model's buffers: copy them to keep them past the next step."""
 
     tau: np.ndarray  # in ACTUATED_JOINTS order
-    stance: str
+    stance: Side
     switched: bool
     target_xy: np.ndarray
     swing_ref: np.ndarray
     swing_pos: np.ndarray
-    feet_pos: dict[str, np.ndarray]
+    feet_pos: dict[Side, np.ndarray]
     com_pos: np.ndarray
     com_vel: np.ndarray
     com_acc_cmd: float
@@ -97,7 +97,7 @@ class WalkingController:
         """Ticks whose law found no solution (TSID's QP; WBOS always has one)."""
         return 0 if self._tsid is None else self._tsid.unsolved
 
-    def tasks(self, kin: Kinematics, swing: str, swing_ref: Reference) -> TaskStack:
+    def tasks(self, kin: Kinematics, swing: Side, swing_ref: Reference) -> TaskStack:
         """[z_CoM, torso pitch, roll, swing foot x, y, z] at this state: J, Jdot*v and u (overwritten by the next call)."""
         return self._stack.fill(kin, ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref)))
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
+from .robot import ACTUATED_JOINTS, SIDES, BipedDescription, Side, foot_link
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -38,7 +38,7 @@ class Kinematics:
     torso_rotation: np.ndarray  # world_R_torso
     torso_position: np.ndarray
     torso_angular: PointKinematics  # world angular velocity; pos unused (zeros)
-    feet: dict[str, PointKinematics]
+    feet: dict[Side, PointKinematics]
 
 
 class BipedModel:

@@ -9,16 +9,16 @@ a smooth curve tracked with its velocity and acceleration; x, y move from the li
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import math
+from dataclasses import dataclass, field
 from typing import Literal, get_args
 
 import numpy as np
 
+from .robot import Side
 from .tasks import Reference
 
-OTHER = {"left": "right", "right": "left"}
+OTHER: dict[Side, Side] = {"left": "right", "right": "left"}
 SwingProfile = Literal["paper", "smooth"]
 PROFILES: tuple[SwingProfile, ...] = get_args(SwingProfile)
 
@@ -118,26 +118,26 @@ def swing_reference(t: float, liftoff: np.ndarray, target_xy: np.ndarray, p: Swi
 
 @dataclass
 class GaitState:
-    stance: str = "right"
+    stance: Side = "right"
     liftoff_time: float = 0.0
     liftoff_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
     swing_durations: list[float] = field(default_factory=list)
 
     @property
-    def swing(self) -> str:
+    def swing(self) -> Side:
         return OTHER[self.stance]
 
     def start(self, t: float, swing_foot_pos: np.ndarray) -> None:
         self.liftoff_time, self.liftoff_pos = t, swing_foot_pos.copy()
 
-    def update(self, t: float, swing_in_contact: bool, feet_pos: dict[str, np.ndarray], p: SwingParams) -> bool:
+    def update(self, t: float, swing_in_contact: bool, feet_pos: dict[Side, np.ndarray], p: SwingParams) -> bool:
         """Switch stance on touchdown of the swing foot; returns True when it switched."""
         if not swing_in_contact or t - self.liftoff_time < p.min_swing_time:
             return False
         self.switch(t, feet_pos)
         return True
 
-    def switch(self, t: float, feet_pos: dict[str, np.ndarray]) -> None:
+    def switch(self, t: float, feet_pos: dict[Side, np.ndarray]) -> None:
         """Touchdown of the swing foot at t: it becomes the stance foot, the other one lifts off."""
         self.swing_durations.append(t - self.liftoff_time)
         self.stance = self.swing

@@ -6,10 +6,14 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+from typing import TYPE_CHECKING
 
 from .controller import ControllerParams, WalkingController
 from .dynamics import BipedModel
 from .tsid_law import load_tsid
+
+if TYPE_CHECKING:
+    from .compiled import CompiledController
 
 
 class ControllerUnavailable(RuntimeError):
@@ -36,7 +40,7 @@ def as_run(params: ControllerParams) -> ControllerParams:
     return params if params.law == "wbos" else dataclasses.replace(params, kernel="python")
 
 
-def make_controller(model: BipedModel, params: ControllerParams) -> WalkingController:
+def make_controller(model: BipedModel, params: ControllerParams) -> WalkingController | CompiledController:
     """The controller `params.kernel` names (after `as_run`); both have the same `step` and `gait`."""
     if as_run(params).kernel == "python":
         return WalkingController(model, params)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dynamics import Kinematics
+from .robot import Side
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,7 @@ class TorsoTiltTask(Task):
 class FootPositionTask(Task):
     dim = 3
 
-    def __init__(self, gains: Gains, side: str):
+    def __init__(self, gains: Gains, side: Side):
         super().__init__(gains)
         self.side = side
 

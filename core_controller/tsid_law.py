@@ -21,12 +21,13 @@ import math
 import warnings
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from .dynamics import BipedModel, Kinematics
-from .robot import SIDES
+from .robot import SIDES, Side
 from .tasks import Gains, Reference
 from .wbos import contact_force, project_contact
 
@@ -90,7 +91,7 @@ class Se3Reference:
         self.sample = tsid.TrajectorySample(12, 6)
         self._velocity, self._acceleration = np.zeros(6), np.zeros(6)
 
-    def set(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray):
+    def set(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> Any:
         self.sample.value(pin.SE3(rotation, position))
         self._velocity[:3], self._acceleration[:3] = velocity, acceleration
         self.sample.derivative(self._velocity)
@@ -147,15 +148,15 @@ class TsidLaw:
             task.useLocalFrame(False)
             self._gains(task, swing, 6)
             self.swing_tasks[side] = task
-        self.swing_side: str | None = None
+        self.swing_side: Side | None = None
         self._held = np.zeros(self.robot.na)
 
     @staticmethod
-    def _gains(task, gains: Gains, n: int) -> None:
+    def _gains(task: Any, gains: Gains, n: int) -> None:
         task.setKp(gains.kp * np.ones(n))
         task.setKd(gains.kd * np.ones(n))
 
-    def _stand_on(self, stance: str, swing: str) -> None:
+    def _stand_on(self, stance: Side, swing: Side) -> None:
         if self.swing_side is not None:
             self.formulation.removeRigidContact(self.contacts[swing].name, 0.0)
             self.formulation.removeTask(self.swing_tasks[self.swing_side].name, 0.0)
@@ -165,7 +166,7 @@ class TsidLaw:
         self.swing_side = swing
         self.solver.resize(self.formulation.nVar, self.formulation.nEq, self.formulation.nIn)
 
-    def solve(self, t: float, q: np.ndarray, v: np.ndarray, kin: Kinematics, stance: str, swing: str,
+    def solve(self, t: float, q: np.ndarray, v: np.ndarray, kin: Kinematics, stance: Side, swing: Side,
               swing_ref: Reference) -> tuple[np.ndarray, np.ndarray]:
         """Actuated torques (Pinocchio's order) and the stance force of this tick's QP. `q`, `v` in
         Pinocchio's order; `kin` at the same state (the torso's levelled reference comes from it)."""
