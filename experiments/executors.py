@@ -30,7 +30,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import resource_tracker
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
 import psutil
@@ -44,7 +44,7 @@ from scenarios.runner import failed_summary
 if TYPE_CHECKING:
     from distributed import LocalCluster
 
-Summary = dict[str, object]
+Summary = dict[str, Any]  # JSON data
 Task = Callable[[RunConfig, Path], Summary]  # runs in the worker; must be picklable (module level)
 
 
@@ -448,8 +448,9 @@ class DaskExecutor(Executor):
         # a unique key: Dask would hand back an earlier future of the same key (another sweep's
         # run of the same name on a shared cluster) instead of running this one. A group's past
         # lives in the worker that runs it, for as long as the task runs.
-        future = self.client.submit(run_group, self.task, group, self.out, key=f"{group[0].name}-{uuid.uuid4().hex}")
-        self._groups[future.key] = group
+        key = f"{group[0].name}-{uuid.uuid4().hex}"
+        future = self.client.submit(run_group, self.task, group, self.out, key=key)
+        self._groups[key] = group
         self._futures.add(future)
 
     def completed(self) -> Iterator[tuple[RunConfig, Summary]]:

@@ -25,11 +25,10 @@ from core_controller.controller import ControllerParams
 from core_controller.dynamics import BipedModel
 from core_controller.kernels import ControllerUnavailable, make_controller, require_controller
 from core_controller.robot import SIDES
-
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
 from scenarios.runner import simulate, standing_backend
-from scenarios.timeseries import Q, TAU, TIMING_COLUMNS
+from scenarios.timeseries import TAU, TIMING_COLUMNS, Q
 
 ENGINE_ALONE = "engine alone (replay)"
 BARE_LOOP = "bare loop, compiled kernel"

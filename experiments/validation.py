@@ -108,7 +108,8 @@ def open_loop(engine: str, robot: BipedDescription, model: BipedModel, p: Valida
         q_pin, v_pin = model.to_pinocchio(q, v)
         tau = np.zeros(model.nv)
         for step_tau in torques:
-            qs.append(q_pin.copy()), vs.append(v_pin.copy())
+            qs.append(q_pin.copy())
+            vs.append(v_pin.copy())
             tau[model.v_index] = step_tau
             v_pin = v_pin + p.dt * pin.aba(model.model, model.data, q_pin, v_pin, tau)
             q_pin = pin.integrate(model.model, q_pin, v_pin * p.dt)
@@ -118,7 +119,8 @@ def open_loop(engine: str, robot: BipedDescription, model: BipedModel, p: Valida
         backend.set_state(q, v)
         for step_tau in torques:
             state = model.to_pinocchio(*backend.state())
-            qs.append(state[0]), vs.append(state[1])
+            qs.append(state[0])
+            vs.append(state[1])
             backend.step(step_tau)
     finally:
         backend.close()

@@ -16,6 +16,7 @@ import pickle
 import signal
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from .config import RunConfig
 from .engine_log import engine_log
@@ -24,7 +25,7 @@ from .files import json_text, temporary_name
 from .results import write_run
 from .runner import RunResult, Simulation, failed_summary
 
-Summary = dict[str, object]
+Summary = dict[str, Any]  # JSON data
 BRANCHED = ("force", "direction", "point")  # what of a push sets branches apart; the rest is their shared past
 
 
@@ -45,7 +46,7 @@ def trunk(config: RunConfig) -> str | None:
     tick = branch_point(config)
     if tick is None:
         return None
-    params = config.params()
+    params: dict[str, Any] = config.params()
     params["scenario"]["push"] = {k: v for k, v in params["scenario"]["push"].items() if k not in BRANCHED}
     del params["tag"], params["sweep_id"]
     return json_text({"tick": tick, "params": params}, indent=None)
@@ -117,8 +118,8 @@ def forked(work: Callable[[], Summary]) -> Summary:
         raise BranchDied(f"the branch's process ended with status {status} before its summary")
     kind, value = pickle.loads(data)
     if kind == "error":
-        raise value  # type: ignore[misc]
-    return value  # type: ignore[return-value]
+        raise value
+    return value
 
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h

@@ -93,10 +93,11 @@ class PushSchedule(Disturbance):
 
     def arm(self, step: int, t: float, gait: GaitState) -> None:
         """Fix the start step once the gait reaches push.swing_phase of a swing begun after push.time."""
-        if self.first is not None or gait.liftoff_time < self.push.time:
+        phase = self.push.swing_phase  # None only when `first` is set from the start (__init__)
+        if self.first is not None or phase is None or gait.liftoff_time < self.push.time:
             return
         expected = gait.swing_durations[-1] if gait.swing_durations else self.nominal_swing
-        if t - gait.liftoff_time >= self.push.swing_phase * expected:
+        if t - gait.liftoff_time >= phase * expected:
             self.first = step
 
     def observe(self, step: int, substeps: int, com_velocity: np.ndarray) -> None:
@@ -160,6 +161,7 @@ class ObstaclePlacer(Disturbance):
 
     def over_box(self, foot: np.ndarray) -> bool:
         """The foot's sphere over the box's footprint (on it, above it or against a side)."""
+        assert self.center is not None, "asked only once the box is placed"
         cx, cy, _ = self.center
         return abs(foot[0] - cx) <= self.obstacle.length / 2 + self.foot_radius and abs(foot[1] - cy) <= self.obstacle.width / 2 + self.foot_radius
 
@@ -167,8 +169,9 @@ class ObstaclePlacer(Disturbance):
         return obstacle_figures(ts, self, swing_durations, self.foot_radius)
 
     def box_moves(self) -> list[BoxMove]:
-        moved = self.obstacle.at_next_landing and self.placed_at is not None and self.center is not None
-        return [BoxMove(self.placed_at, 0, self.center)] if moved else []
+        if self.obstacle.at_next_landing and self.placed_at is not None and self.center is not None:
+            return [BoxMove(self.placed_at, 0, self.center)]
+        return []
 
     def missed(self) -> str | None:
         if self.placed_at is None:

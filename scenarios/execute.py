@@ -9,6 +9,7 @@ import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from backends import backend_class
 
@@ -70,7 +71,7 @@ def execute(
     return summary
 
 
-def finish_stream(stream: LiveRecording, summary: dict[str, object], timeseries, config: RunConfig) -> None:
+def finish_stream(stream: LiveRecording, summary: dict[str, Any], timeseries, config: RunConfig) -> None:
     """The rest of the live stream and its cost; a stream that fails is said, and the run stands."""
     try:
         stream.finish(summary, timeseries, config.robot)
@@ -82,7 +83,7 @@ def finish_stream(stream: LiveRecording, summary: dict[str, object], timeseries,
     summary["live_share"] = stream.seconds / float(summary["wall_time"])
 
 
-def record(summary: dict[str, object], timeseries, config: RunConfig, folder: Path) -> None:
+def record(summary: dict[str, Any], timeseries, config: RunConfig, folder: Path) -> None:
     """The run's Rerun recording and layout; a recording that fails is said, not hidden, and the run stands."""
     try:
         seconds = write_recording(folder / "recording.rrd", summary, timeseries, config.robot)

@@ -15,9 +15,10 @@ import secrets
 import shutil
 import socket
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, overload
 
 import numpy as np
 import pandas as pd
@@ -47,7 +48,7 @@ def temporary_name(path: Path) -> Path:
     return path.with_name(f".{path.name}.{HOST}-{os.getpid()}-{secrets.token_hex(4)}.tmp")
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
     """`write(tmp)` fills a temporary file, which then replaces `path`; OutputNotWritable if it cannot."""
     tmp = temporary_name(path)
     with writing(path):
@@ -66,6 +67,12 @@ def write_text(path: Path, text: str) -> Path:
     return atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
+@overload
+def strict(value: dict[Any, Any]) -> dict[str, Any]: ...
+@overload
+def strict(value: Mapping[Any, Any]) -> Mapping[str, Any]: ...
+@overload
+def strict(value: object) -> object: ...
 def strict(value: object) -> object:
     """`value` as plain JSON data: NaN and infinities become null (strict JSON has neither),
     numpy scalars and arrays, tuples and paths their JSON counterparts."""

@@ -11,9 +11,10 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .config import RunConfig
+from .definitions import Push
 from .naming import NOT_PARAMETERS, parameter_key
 from .parameters import flatten
-from .config import RunConfig
 
 MAX_TICKS = 4_000_000  # control ticks of one run: the time series holds one row per tick (1 h at 1 kHz)
 MAX_ENGINE_STEPS = 40_000_000  # engine steps of one run (1 h at 0.1 ms)
@@ -167,22 +168,24 @@ def check_run(config: RunConfig) -> None:
     if obstacle and obstacle.at_next_landing and obstacle.time >= scenario.duration:
         raise ValueError(f"obstacle.time {obstacle.time:g} s is at or past the end of the {scenario.duration:g} s run: the box would never be placed")
     if scenario.push:
-        _check_push(config)
+        _check_push(config, scenario.push)
 
 
-def _check_push(config: RunConfig) -> None:
-    push, duration = config.scenario.push, config.scenario.duration
+def _check_push(config: RunConfig, push: Push) -> None:
+    duration = config.scenario.duration
     links = config.robot.links()
     if push.body not in links:
         raise ValueError(f"push.body {push.body!r} is not a link of the robot; links: {', '.join(links)}")
     # with a swing phase the push waits for a swing after push.time: up to two nominal swings
     wait = 2 * config.resolved_controller().swing.nominal_duration if push.swing_phase is not None else 0.0
     if push.swing_phase is None and push.time < config.control_period:
-        raise ValueError(f"a push at {push.time:g} s has no time before it for the pre-push band that recovery is judged against: push.time >= {config.control_period:g} s")
+        raise ValueError(f"a push at {push.time:g} s has no time before it for the pre-push band that recovery is judged against: "
+                         f"push.time >= {config.control_period:g} s")
     needed = push.time + wait + max(push.recovery_window, push.duration)
     if needed > duration + 1e-9:
         raise ValueError(
-            f"the push at {push.time:g} s{' (plus up to %.2f s to its swing phase)' % wait if wait else ''}, its {push.duration:g} s of force and its "
+            f"the push at {push.time:g} s{f' (plus up to {wait:.2f} s to its swing phase)' if wait else ''}, "
+            f"its {push.duration:g} s of force and its "
             f"{push.recovery_window:g} s recovery window need a run of {needed:g} s, not {duration:g} s: "
             "set push.time, push.recovery_window or the duration"
         )

@@ -49,7 +49,7 @@ class LiveTarget:
 
 def add_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """Rerun's own flags, and --spawn, on a parser or a group of one."""
-    rr.script_add_args(parser)
+    rr.script_add_args(parser)  # type: ignore[arg-type]  # annotated ArgumentParser; it only calls add_argument, as a group has
     parser.add_argument("--spawn", action="store_true", help="Open a Rerun Viewer and stream to it (none of these flags: nothing is streamed)")
 
 
@@ -100,7 +100,10 @@ class LiveRecording:
         """The rest of the recording: the rows not yet sent (the last row among them) and what the whole run gives."""
         start = time.perf_counter()
         poses, series = sampled_rows(ts, summary, self.params)
-        unsent = lambda rows, step: rows[(rows >= self.sent) | (rows % step != 0)]  # the last row is kept off the grid
+
+        def unsent(rows: np.ndarray, step: int) -> np.ndarray:  # the last row is kept off the grid
+            return rows[(rows >= self.sent) | (rows % step != 0)]
+
         log_rows(self.rec, self.engine, ts, unsent(poses, self.pose_step), unsent(series, self.series_step), self.model)
         log_whole_run(self.rec, summary, ts, robot, self.params)
         self.close()

@@ -205,7 +205,8 @@ def obstacle_figures(ts: pd.DataFrame, placer, swing_durations: list[float], foo
         return figures | {"obstacle_touchdowns": 0}
     o = placer.obstacle
     cx, cy, _ = placer.center
-    on, off = [], []
+    on: list[float] = []
+    off: list[float] = []
     for row, swing_time in zip(stance_changes(ts), swing_durations):
         x, y, z = (ts[c].iat[row - 1] for c in ("swing_x", "swing_y", "swing_z"))  # the landing foot
         if ts["t"].iat[row] < placer.placed_at:

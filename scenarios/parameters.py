@@ -28,9 +28,9 @@ def describe(obj: Any, prefix: str = "") -> list[dict[str, str]]:
         key = f"{prefix}{f.name}"
         if dataclasses.is_dataclass(value):
             rows += describe(value, key + ".")
-        elif _optional_dataclass(hints[f.name]) and value is None:
+        elif (optional := _optional_dataclass(hints[f.name])) and value is None:
             rows.append({"key": key, "default": "off", "unit": "", "help": f.metadata.get("help", "") + "; set any of its keys to turn it on"})
-            rows += describe(_optional_dataclass(hints[f.name])(), key + ".")
+            rows += describe(optional(), key + ".")
         else:
             rows.append({"key": key, "default": _show(value), "unit": f.metadata.get("unit", ""), "help": f.metadata.get("help", "")})
     return rows
@@ -64,8 +64,8 @@ def override(obj: Any, assignments: dict[str, str]) -> Any:
         changes[name] = _parse(text, hints[name], name)
     for name, sub in grouped.items():
         current = changes.get(name, getattr(obj, name))
-        if current is None and _optional_dataclass(hints[name]):
-            current = _optional_dataclass(hints[name])()
+        if current is None and (optional := _optional_dataclass(hints[name])):
+            current = optional()
         if not dataclasses.is_dataclass(current):
             raise ValueError(f"parameter {name!r} has no sub-parameters ({', '.join(sub)})")
         changes[name] = override(current, {k: v for k, v in sub.items()})
@@ -75,7 +75,7 @@ def override(obj: Any, assignments: dict[str, str]) -> Any:
 def _optional_dataclass(hint: Any) -> type | None:
     if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
         for arg in typing.get_args(hint):
-            if dataclasses.is_dataclass(arg):
+            if isinstance(arg, type) and dataclasses.is_dataclass(arg):
                 return arg
     return None
 

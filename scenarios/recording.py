@@ -87,11 +87,11 @@ def log_styles(rec: rr.RecordingStream, summary: dict, columns: Iterable[str], m
     color = (*engine_color(engine), params.robot_opacity)
     for name, link in model.description.links().items():
         rec.log(f"{layout.robot(engine)}/{name}", rr.Boxes3D(centers=[link.com], sizes=[link.size], colors=[color], fill_mode="solid"), static=True)
-    for name, (color, radius) in MARKERS.items():
-        rec.log(f"{layout.robot(engine)}/{name}", rr.Points3D.from_fields(colors=[color], radii=[radius]), static=True)
-    for quantity, columns in _series_groups(columns).items():
-        names = [engine] if len(columns) == 1 else [f"{engine} {c.removeprefix(quantity + '_')}" for c in columns]
-        rec.log(layout.series(quantity, engine), rr.SeriesLines(names=names, colors=shades(engine_color(engine), len(columns))), static=True)
+    for name, (marker_color, radius) in MARKERS.items():
+        rec.log(f"{layout.robot(engine)}/{name}", rr.Points3D.from_fields(colors=[marker_color], radii=[radius]), static=True)
+    for quantity, group in _series_groups(columns).items():
+        names = [engine] if len(group) == 1 else [f"{engine} {c.removeprefix(quantity + '_')}" for c in group]
+        rec.log(layout.series(quantity, engine), rr.SeriesLines(names=names, colors=shades(engine_color(engine), len(group))), static=True)
     rec.log(layout.PHASE, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     for axis in layout.PHASE_AXES:
         rec.log(f"{layout.phase_normalized(axis)}/{engine}/now", rr.Points3D.from_fields(colors=[(230, 30, 30)], radii=rr.Radius.ui_points(6.0)), static=True)

@@ -17,6 +17,7 @@ import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any, cast
 
 import pandas as pd
 import pyarrow.parquet as pq
@@ -50,7 +51,7 @@ def check_writable(out: Path) -> None:
         raise OutputNotWritable(f"cannot write to output folder {str(out)!r}: {reason} ({str(target)!r})")
 
 
-def summary_or_problem(folder: Path) -> tuple[dict[str, object] | None, str | None]:
+def summary_or_problem(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
     """The folder's summary.json if it is a run's summary a reader can trust
     (scenarios.summary_check), else None and why not."""
     path = folder / "summary.json"
@@ -64,7 +65,7 @@ def summary_or_problem(folder: Path) -> tuple[dict[str, object] | None, str | No
     return (summary, None) if problem is None else (None, f"{path} is not a run's summary: {problem}")
 
 
-def read_summary(folder: Path) -> dict[str, object] | None:
+def read_summary(folder: Path) -> dict[str, Any] | None:
     return summary_or_problem(folder)[0]
 
 
@@ -82,7 +83,7 @@ def recording_complete(path: Path) -> bool:
     return True
 
 
-def record_or_problem(folder: Path) -> tuple[dict[str, object] | None, str | None]:
+def record_or_problem(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
     """The summary of a folder that holds a whole record, else None and why not: a run's summary,
     and for a successful run every file it names readable to its end (a truncated time series or
     recording is not a run)."""
@@ -98,7 +99,7 @@ def record_or_problem(folder: Path) -> tuple[dict[str, object] | None, str | Non
     return summary, None
 
 
-def verified_summary(folder: Path) -> dict[str, object] | None:
+def verified_summary(folder: Path) -> dict[str, Any] | None:
     return record_or_problem(folder)[0]
 
 
@@ -158,7 +159,7 @@ def _is_whole_success(folder: Path) -> bool:
 def result_row(summary: dict[str, object]) -> dict[str, object]:
     """The flat table row of a summary: nested parts become JSON text or version columns."""
     row = {k: v for k, v in strict(summary).items() if k not in NESTED}
-    for package, version in dict(summary.get("versions") or {}).items():
+    for package, version in cast(dict[str, str], summary.get("versions") or {}).items():
         row[f"version_{package}"] = version
     for key in ("params", "engine_settings"):
         row[f"{key}_json"] = json.dumps(strict(summary.get(key)), sort_keys=True, allow_nan=False)

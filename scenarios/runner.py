@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from importlib import metadata
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -28,6 +28,7 @@ from core_controller.robot import SIDES
 
 from .config import RunConfig
 from .contact_quality import contact_figures
+from .definitions import SensorNoise
 from .disturbances import Disturbance, JointNoise, ObstaclePlacer, PushSchedule, Tick
 from .engine_settings import adapter_arguments
 from .metrics import slip_figures, summarize, walk_figures
@@ -41,14 +42,16 @@ class Controller(Protocol):
     """What the loop needs of a controller, whichever kernel `make_controller` built."""
 
     gait: GaitState
-    unsolved_ticks: int
+
+    @property
+    def unsolved_ticks(self) -> int: ...
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput: ...
 
 
 @dataclass
 class RunResult:
-    summary: dict[str, object]
+    summary: dict[str, Any]  # JSON data
     timeseries: pd.DataFrame
 
 
@@ -63,11 +66,11 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-def calibrate_noise(config: RunConfig) -> tuple[float, float]:
+def calibrate_noise(config: RunConfig, noise: SensorNoise) -> tuple[float, float]:
     """Max |q| and max |qdot| over the joints in a noise-free run of the same engine: the paper's
     noise levels are fractions of these."""
     quiet = dataclasses.replace(
-        config.scenario, duration=config.scenario.noise.calibration_duration, noise=None, push=None, obstacle=None
+        config.scenario, duration=noise.calibration_duration, noise=None, push=None, obstacle=None
     )
     ts = simulate(dataclasses.replace(config, scenario=quiet), progress=False).timeseries
     q_columns = [c for c in ts.columns if c.startswith("q_")]
@@ -99,11 +102,13 @@ DISTURBANCES = ("push", "obstacle", "noise")  # the scenario's fields, in the or
 
 def disturbance(kind: str, config: RunConfig, model: BipedModel) -> Disturbance:
     scenario = config.scenario
-    if kind == "push":
+    if kind == "push" and scenario.push is not None:
         return PushSchedule(scenario.push, config.dt, model.mass, config.resolved_controller().swing.nominal_duration)
-    if kind == "obstacle":
+    if kind == "obstacle" and scenario.obstacle is not None:
         return ObstaclePlacer(scenario.obstacle, config.robot.foot_radius)
-    return JointNoise(scenario.noise, *calibrate_noise(config), config.seed)
+    if kind == "noise" and scenario.noise is not None:
+        return JointNoise(scenario.noise, *calibrate_noise(config, scenario.noise), config.seed)
+    raise ValueError(f"scenario {scenario.name!r} has no {kind}")
 
 
 def disturbances(config: RunConfig, model: BipedModel) -> list[Disturbance]:
@@ -151,7 +156,7 @@ class Simulation:
         config, scenario, model, controller = self.config, self.config.scenario, self.model, self.controller
         self._bar.close()
         loop = self.loop.result()
-        engine = {"version": self.backend.version(), "settings": self.backend.settings()}
+        engine: dict[str, object] = {"version": self.backend.version(), "settings": self.backend.settings()}
         ts = loop.series.frame()
         swings = controller.gait.swing_durations
         figures = summarize(ts, swings, config.resolved_controller().com_height, scenario.settle_time, scenario.ground_friction)

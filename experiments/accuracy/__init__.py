@@ -6,13 +6,13 @@ state contracts. Writes DIR/accuracy/<table>.{parquet,csv}; the report reads the
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 from tqdm import tqdm
@@ -88,7 +88,7 @@ def cases(engines: list[str], p: AccuracyParams) -> list[Case]:
     return [Case(e, s, dt) for e in engines for s in settings[e] for dt in p.steps]
 
 
-Row = dict[str, object]
+Row = dict[str, Any]  # a table row
 
 
 def _case_columns(case: Case) -> Row:
@@ -158,11 +158,11 @@ def run_accuracy(engines: list[str], out: Path, p: AccuracyParams = AccuracyPara
         ]
         futures = {pool.submit(guarded, columns, task, *args): table for table, columns, task, args in tasks}
         walks, walk_failures = {}, {}
-        for future in as_completed(walk_futures):
+        for walk_future in as_completed(walk_futures):
             try:
-                walks[walk_futures[future]] = future.result()
+                walks[walk_futures[walk_future]] = walk_future.result()
             except Exception as error:
-                walk_failures[walk_futures[future]] = f"failed: the walk that starts the windows: {type(error).__name__}: {error}"
+                walk_failures[walk_futures[walk_future]] = f"failed: the walk that starts the windows: {type(error).__name__}: {error}"
         bar.total = len(tasks) + len(cases(engines, p)) + (len(walks) > 1)
         bar.refresh()
         for case in sorted(cases(engines, p), key=lambda c: c.dt):  # the finest steps, the longest tasks, first

@@ -6,6 +6,7 @@ is its integration error (or a joint limit it hit, which the measure refuses as 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -13,6 +14,7 @@ import pinocchio as pin
 from backends import World
 from core_controller.dynamics import BipedModel
 from core_controller.robot import ACTUATED_JOINTS, BipedDescription
+
 from .stepping import Case, Trajectory, open_engine, step_open_loop, trajectory_gates
 
 LIMIT_CLEARANCE = 0.01  # [rad] nearer a joint limit than this, an engine may be enforcing it
@@ -92,7 +94,7 @@ def _measure(case: Case, robot: BipedDescription, world: World, p: FlightParams,
     return trajectory, invariants(model, trajectory, world.gravity), failed
 
 
-def free_flight(case: Case, robot: BipedDescription, p: FlightParams, duration: float) -> dict[str, object]:
+def free_flight(case: Case, robot: BipedDescription, p: FlightParams, duration: float) -> dict[str, Any]:
     """Zero gravity, torques zero: drift of p, L about the CoM and the kinetic energy, relative."""
     trajectory, inv, failed = _measure(case, robot, World(gravity=0.0), p, duration)
     return {
@@ -106,7 +108,7 @@ def free_flight(case: Case, robot: BipedDescription, p: FlightParams, duration: 
     }
 
 
-def free_fall(case: Case, robot: BipedDescription, p: FlightParams, duration: float) -> dict[str, object]:
+def free_fall(case: Case, robot: BipedDescription, p: FlightParams, duration: float) -> dict[str, Any]:
     """Under gravity, no contact, torques zero: drift of the mechanical energy, relative to the
     largest kinetic energy of the fall."""
     trajectory, inv, failed = _measure(case, robot, World(), p, duration)

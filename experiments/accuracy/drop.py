@@ -8,6 +8,7 @@ resting penetration, rest jitter and bounce."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -15,6 +16,7 @@ from backends import World
 from core_controller.dynamics import BipedModel
 from core_controller.poses import frame_poses
 from core_controller.robot import ACTUATED_JOINTS, SIDES, BipedDescription, foot_link
+
 from .stepping import Case, open_engine, step_open_loop, trajectory_gates
 
 TIPPED = 0.001  # [m] of CoM travel along x: beyond it the robot is no longer resting on the symmetric equilibrium
@@ -37,7 +39,7 @@ def straight_standing(robot: BipedDescription, height: float) -> np.ndarray:
     return q
 
 
-def drop_and_rest(case: Case, robot: BipedDescription, p: DropParams) -> dict[str, object]:
+def drop_and_rest(case: Case, robot: BipedDescription, p: DropParams) -> dict[str, Any]:
     q0 = straight_standing(robot, p.height)
 
     def hold(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

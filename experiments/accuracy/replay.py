@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -60,7 +61,7 @@ def series_in_fresh_process(engines: list[str], duration: float) -> dict[str, pd
         return {engine: pd.read_parquet(Path(folder) / f"{engine}.parquet") for engine in engines}
 
 
-def determinism(engines: list[str], duration: float) -> list[dict[str, object]]:
+def determinism(engines: list[str], duration: float) -> list[dict[str, Any]]:
     """L0 per engine: twice in this process, once in a fresh one."""
     others = series_in_fresh_process(engines, duration)
     rows = []
@@ -81,7 +82,7 @@ def _state_error(model: BipedModel, a: tuple[np.ndarray, np.ndarray], b: tuple[n
     return float(np.linalg.norm(pin.difference(model.model, qa, qb))), float(np.abs(a[1] - b[1]).max())
 
 
-def state_contract(engine: str, robot: BipedDescription, samples: int, walk_time: float, seed: int) -> dict[str, object]:
+def state_contract(engine: str, robot: BipedDescription, samples: int, walk_time: float, seed: int) -> dict[str, Any]:
     """L1: the largest round-trip error over random states; then, from a state reached walking
     (engine warm, in contact), the error of one step from that state restored, in the same engine
     and in a fresh one, against the step the engine took itself."""

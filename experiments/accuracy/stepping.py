@@ -117,7 +117,9 @@ def step_open_loop(
     for k in range(steps + 1):
         q, v = engine.state()
         if k % every == 0 or k == steps:
-            times.append(k * dt), qs.append(q.copy()), vs.append(v.copy())
+            times.append(k * dt)
+            qs.append(q.copy())
+            vs.append(v.copy())
         if k == steps:
             break
         tau = torque(k * dt, q, v)

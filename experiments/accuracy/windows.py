@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -21,6 +22,7 @@ from scenarios.definitions import get_scenario
 from scenarios.disturbances import Disturbance
 from scenarios.metrics import stance_changes
 from scenarios.runner import closed_loop, standing_backend
+
 from .stepping import Case, Torque, Trajectory, open_engine, step_open_loop, trajectory_gates
 
 KINDS = ("at_touchdown", "mid_swing", "before_touchdown")
@@ -112,7 +114,7 @@ class WindowParams:
     sample_period: float  # [s]
 
 
-def local_error(case: Case, robot: BipedDescription, walk: Walk, p: WindowParams) -> dict[str, object]:
+def local_error(case: Case, robot: BipedDescription, walk: Walk, p: WindowParams) -> dict[str, Any]:
     """Mean and largest configuration error at dt against dt / refinement, over every window and
     per kind of start (mean), and the engine's real-time factor stepping the windows at dt."""
     model, failed = BipedModel(robot), []
@@ -126,10 +128,10 @@ def local_error(case: Case, robot: BipedDescription, walk: Walk, p: WindowParams
             failed += trajectory_gates(model, coarse) + trajectory_gates(model, fine)
             errors[kind].append(configuration_error(model, coarse, fine))
             seconds, simulated = seconds + coarse.step_seconds, simulated + coarse.duration
-    every = np.concatenate([e for kind in KINDS for e in errors[kind]])
+    pooled = np.concatenate([e for kind in KINDS for e in errors[kind]])
     return {
-        "local_error_mean": float(every.mean()),
-        "local_error_max": float(every.max()),
+        "local_error_mean": float(pooled.mean()),
+        "local_error_max": float(pooled.max()),
         **{f"local_error_{kind}": float(np.concatenate(errors[kind]).mean()) for kind in KINDS},
         "real_time_factor": simulated / seconds if seconds > 0 else float("nan"),
         "valid": not failed,
@@ -137,7 +139,7 @@ def local_error(case: Case, robot: BipedDescription, walk: Walk, p: WindowParams
     }
 
 
-def cross_engine(engines: list[str], robot: BipedDescription, walks: list[Walk], dt: float, p: WindowParams) -> list[dict[str, object]]:
+def cross_engine(engines: list[str], robot: BipedDescription, walks: list[Walk], dt: float, p: WindowParams) -> list[dict[str, Any]]:
     """For each pair of engines at their defaults and step dt: the mean and largest configuration
     error between them over the windows of every walk (each engine's walk starts windows on all)."""
     model = BipedModel(robot)

@@ -19,7 +19,6 @@ from tqdm import tqdm
 from core_controller.controller import ControllerParams
 from core_controller.kernels import require_controller
 from core_controller.robot import BipedDescription
-
 from scenarios.config import RunConfig
 from scenarios.engine_settings import engine_settings
 from scenarios.files import json_text, writing

@@ -30,7 +30,8 @@ COM = ("com_x", "com_y", "com_z")
 class DtSweep:
     steps: tuple[float, ...] = param(
         (0.00025, 0.0005, 0.001, 0.002, 0.004), "s",
-        "engine time steps under the controller at controller.rate (those longer than its period run it at the step's rate); the finest is the reference",
+        "engine time steps under the controller at controller.rate (those longer than its period run it at the step's rate); "
+        "the finest is the reference",
     )
 
     LIMITS: ClassVar[dict[str, Range]] = {"sweep.steps": Range(1e-5, 0.01, "s")}

@@ -25,6 +25,7 @@ class NoiseSweep:
 
 def noise_searches(base: RunConfig, params: NoiseSweep) -> list[Search]:
     noise = base.scenario.noise
+    assert noise is not None, "the noise sweep's base scenario has noise"
 
     def at(scale: float) -> RunConfig:
         scaled = None

@@ -32,6 +32,7 @@ class ObstacleSweep:
 
 def obstacle_searches(base: RunConfig, params: ObstacleSweep) -> list[Search]:
     obstacle = base.scenario.obstacle
+    assert obstacle is not None, "the obstacle sweeps' base scenarios have a box"
     if obstacle.at_next_landing and any(params.offsets):
         raise ValueError("sweep.offsets move a box that stands at a fixed place (walk-obstacle); this sweep's box is placed under the next landing")
 

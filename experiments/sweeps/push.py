@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import ClassVar
 
 from core_controller.robot import BipedDescription
-
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Push
 from scenarios.limits import Range
@@ -96,9 +95,11 @@ class PushSearch(Search):
     def config(self, impulse: float) -> RunConfig:
         angle = math.radians(self.direction)
         direction = (round(math.cos(angle), 12) + 0.0, round(math.sin(angle), 12) + 0.0, 0.0)
+        base_push = self.base.scenario.push
+        assert base_push is not None, "a push search's base scenario has a push (push_searches)"
         push = dataclasses.replace(
-            self.base.scenario.push,
-            force=impulse / self.base.scenario.push.duration,
+            base_push,
+            force=impulse / base_push.duration,
             direction=direction,
             point=far_side_point(direction, self.base.robot),
             swing_phase=self.phase,
@@ -116,6 +117,7 @@ class PushSearch(Search):
     def record(self, summary: Summary) -> None:
         # applied in full, and judged: a push cut short or never applied proves nothing
         valid = summary["status"] == "ok" and summary.get("push_complete") is True and summary.get("recovered") is not None
+        assert self.waiting is not None, "a summary comes only for the probe proposed"
         probe = Probe(self.waiting, valid and summary["recovered"] is True, valid, bool(summary["fell"]))
         self.probes.append(probe)
         self.bisection.record(probe.impulse, probe.recovered)  # an invalid probe counts as not recovered
@@ -152,6 +154,7 @@ class PushSearch(Search):
 
 def push_searches(base: RunConfig, params: PushSweep) -> list[Search]:
     push = base.scenario.push
+    assert push is not None, "the push sweeps' base scenarios have a push"
     scenario = dataclasses.replace(base.scenario, duration=push.time + params.swing_allowance + push.recovery_window)
     base = dataclasses.replace(base, scenario=scenario)
     return [

@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 from filelock import FileLock
@@ -37,7 +38,7 @@ class SweepIdTaken(ValueError):
 class SweepRecord:
     sweep_id: str
     kind: str
-    parameters: dict[str, object]  # everything that determines its runs but the engine: its own, the scenario's, the controller's, ...
+    parameters: dict[str, Any]  # everything that determines its runs but the engine: its own, the scenario's, the controller's, ...
     engines: dict[str, dict[str, object]]  # engine -> its settings
     finished: list[str] = field(default_factory=list)  # engines whose table rows are complete
 
@@ -68,7 +69,7 @@ def _show(value: object) -> str:
 
 
 def record(sweep_id: str, kind: str, parameters: dict[str, object], engines: dict[str, dict[str, object]]) -> SweepRecord:
-    return SweepRecord(sweep_id, kind, strict(parameters), strict(engines))  # type: ignore[arg-type]
+    return SweepRecord(sweep_id, kind, strict(parameters), strict(engines))
 
 
 def folder(out: Path) -> Path:
@@ -142,7 +143,7 @@ def _claim(out: Path, sweep: SweepRecord) -> tuple[SweepRecord, bool]:
         _write(out, sweep)
         return sweep, False
     differences = there.differences(sweep) if there is not None else ["its table is there, with no record of its parameters (an earlier version's)"]
-    if differences:
+    if differences or there is None:  # None comes with a difference above; said for the type checker
         raise SweepIdTaken(
             f"sweep id {sweep.sweep_id} names another sweep in {folder(out)}: " + "; ".join(differences)
             + ". Choose another --sweep-id, or pass --keep-apart to run this one under an id of its own"
@@ -171,7 +172,7 @@ def to_resume(out: Path, sweep: SweepRecord) -> SweepRecord | None:
     newest not finished on every engine asked for, else the newest."""
     found = list(same_sweeps(out, sweep))
     unfinished = [s for s in found if not set(sweep.engines) <= set(s.finished)]
-    return (unfinished or found or [None])[0]
+    return (unfinished or found)[0] if found else None
 
 
 def write_sweep_table(out: Path, sweep_id: str, table: pd.DataFrame) -> pd.DataFrame:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, cast
 
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS
@@ -81,7 +81,7 @@ class SettingSearch(Search):
     def rows(self, out: Path) -> list[dict[str, object]]:
         flat, push = self.summaries[self.flat.name], self.summaries[self.push.name]
         ok = flat["status"] == "ok"
-        envelope = {f"recovered_impulse_dir{s.direction:g}": s.rows(out)[0]["largest_recovered_impulse"] for s in self.envelope}
+        envelope = {f"recovered_impulse_dir{s.direction:g}": cast(float, s.rows(out)[0]["largest_recovered_impulse"]) for s in self.envelope}
         return [{
             "engine": self.flat.engine,
             "setting": self.setting,
@@ -106,11 +106,13 @@ class SettingSearch(Search):
 def settings_searches(base: RunConfig, params: SettingsSweep) -> list[Search]:
     """Per setting of the engine (its defaults first): flat, push and the envelope (push_searches)."""
     flat_scenario = dataclasses.replace(SCENARIOS["flat"], duration=params.flat_duration)
-    push_scenario = dataclasses.replace(base.scenario, duration=base.scenario.push.time + base.scenario.push.recovery_window)
+    push = base.scenario.push
+    assert push is not None, "the settings sweep's base scenario has a push"
+    push_scenario = dataclasses.replace(base.scenario, duration=push.time + push.recovery_window)
     searches: list[Search] = []
     for key, value in ((None, None), *ALTERNATIVES[base.engine]):
         setting = DEFAULT_SETTING if key is None else f"{key}={value}"
-        at = dataclasses.replace(base, settings=engine_settings(base.engine, {} if key is None else {key: value}), tag=setting)
+        at = dataclasses.replace(base, settings=engine_settings(base.engine, {} if key is None or value is None else {key: value}), tag=setting)
         envelope = [s for s in push_searches(at, params) if isinstance(s, PushSearch)]
         searches.append(SettingSearch(
             setting,
