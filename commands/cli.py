@@ -19,12 +19,12 @@ from core_controller.kernels import ControllerUnavailable, require_controller
 from core_controller.robot import BipedDescription
 from experiments.matrix import run_matrix
 from reports.browser import BrowserUnavailable
+from scenarios import live
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Scenario, get_scenario
 from scenarios.engine_settings import PREFIX, SETTINGS, engine_settings
 from scenarios.files import write_table
 from scenarios.interrupts import stopping_on_signals
-from scenarios import live
 from scenarios.limits import LIMITS, check_run
 from scenarios.parameters import describe, override
 from scenarios.results import OutputNotWritable, check_writable, complete_summary

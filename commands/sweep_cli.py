@@ -10,7 +10,6 @@ from pathlib import Path
 
 from backends import EngineUnavailable, resolve_engines
 from core_controller.kernels import ControllerUnavailable
-
 from experiments.executors import DaskExecutor, Executor, ExecutorUnavailable, LocalExecutor, check_scheduler_address
 from experiments.sweeps.driver import identity, plan, record_throughput, run_sweep, starts
 from experiments.sweeps.record import SweepRecord, claim, table_stem, to_resume

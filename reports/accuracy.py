@@ -151,18 +151,19 @@ def landing_attribution(rows: Sequence[Row], drop: pd.DataFrame | None) -> str |
     gives most: the deepest stance penetration in the walk and in the drop."""
     runs = _reference_runs(rows, "flat")
     peaks = {e: max(_number(r.get("grf_left_z_peak")) or 0.0, _number(r.get("grf_right_z_peak")) or 0.0) for e, r in runs.items()}
-    depth = {e: _number(r.get("contact_penetration_mean")) for e, r in runs.items()}
-    depth = {e: d for e, d in depth.items() if d is not None}
+    penetration = {e: _number(r.get("contact_penetration_mean")) for e, r in runs.items()}
+    depth = {e: d for e, d in penetration.items() if d is not None}
     if len(peaks) < 2 or set(depth) != set(peaks):
         return None
-    softest = min(peaks, key=peaks.get)
-    deepest = max(depth, key=depth.get)
+    softest = min(peaks, key=peaks.__getitem__)
+    deepest = max(depth, key=depth.__getitem__)
     drop_depth = {e: d for e in peaks if (d := _at_default(drop, e, 0.001, "peak_penetration")) is not None}
     text = (f"Landing-force peak, flat ground: {softest} lands with the lowest peak ({peaks[softest]:.0f} N, against "
             f"{_others(peaks, softest, 1, '{:.0f}')} N on the others). In stance its foot sits {1e3 * depth[softest]:.2f} mm deep "
             f"(mean penetration; the others {_others(depth, softest, 1e3, '{:.2f}')} mm)")
     if len(drop_depth) == len(peaks):
-        text += f", and dropped 5 cm it sinks {1e3 * drop_depth[softest]:.2f} mm at the impact (the others {_others(drop_depth, softest, 1e3, '{:.2f}')} mm)"
+        text += (f", and dropped 5 cm it sinks {1e3 * drop_depth[softest]:.2f} mm at the impact "
+                 f"(the others {_others(drop_depth, softest, 1e3, '{:.2f}')} mm)")
     if deepest == softest:
         return text + ": the softest contact, which spreads the landing over more time and so lowers its peak."
     return text + f": not the deepest ({deepest} sinks deepest), so its low peak is not explained by a softer contact alone."
@@ -177,7 +178,7 @@ def envelope_attribution(settings: pd.DataFrame | None, local: pd.DataFrame | No
     if len(defaults) < 2:
         return None
     envelope = dict(zip(defaults["engine"], defaults["recovered_impulse"].astype(float)))
-    smallest = min(envelope, key=envelope.get)
+    smallest = min(envelope, key=envelope.__getitem__)
     own = settings[(settings["engine"] == smallest) & (settings["setting"] != DEFAULT_SETTING)].dropna(subset=["recovered_impulse"])
     if own.empty:
         return None
@@ -186,7 +187,8 @@ def envelope_attribution(settings: pd.DataFrame | None, local: pd.DataFrame | No
               ((r["setting"], r) for r in local[(local["engine"] == smallest) & np.isclose(local["dt"], 0.001) & local["valid"].astype(bool)].to_dict("records"))}
     base, alternative = errors.get(DEFAULT_SETTING), errors.get(str(best["setting"]))
     text = (f"Push envelope at mid swing (settings sweep): {smallest} at its defaults recovers {envelope[smallest]:.1f} N*s, against "
-            f"{_others(envelope, smallest, 1, '{:.1f}')} N*s on the others; with {best['setting']} it recovers {float(best['recovered_impulse']):.1f} N*s")
+            f"{_others(envelope, smallest, 1, '{:.1f}')} N*s on the others; "
+            f"with {best['setting']} it recovers {float(best['recovered_impulse']):.1f} N*s")
     if base is None or alternative is None:
         return text + "; no local error of both settings at 1 ms to compare."
     ratio = base / alternative
@@ -205,13 +207,16 @@ def model_attribution(local: pd.DataFrame | None, cross: pd.DataFrame | None) ->
     if not own:
         return None
     pairs = {f"{r['a']}-{r['b']}": float(r["error_mean"]) for r in cross.to_dict("records")}
-    closest, farthest = min(pairs, key=pairs.get), max(pairs, key=pairs.get)
+    closest, farthest = min(pairs, key=pairs.__getitem__), max(pairs, key=pairs.__getitem__)
     largest_own = max(own.values())
     text = (f"The engines against each other at {1e3 * dt:g} ms: {pairs[closest]:.2e} ({closest}) to {pairs[farthest]:.2e} ({farthest}) "
-            f"mean configuration error over the windows, against each engine's own local error there of {min(own.values()):.2e}-{largest_own:.2e}")
+            "mean configuration error over the windows, "
+            f"against each engine's own local error there of {min(own.values()):.2e}-{largest_own:.2e}")
     if min(pairs.values()) > 2 * largest_own:
-        return text + ": every pair differs by more than its integration error, so the engines disagree in their models (contact, friction), not in how they integrate."
-    return text + f": pairs within twice the integration error ({', '.join(p for p, v in pairs.items() if v <= 2 * largest_own)}) agree as far as their integration lets them be told apart."
+        return text + (": every pair differs by more than its integration error, "
+                       "so the engines disagree in their models (contact, friction), not in how they integrate.")
+    return text + (f": pairs within twice the integration error ({', '.join(p for p, v in pairs.items() if v <= 2 * largest_own)}) "
+                   "agree as far as their integration lets them be told apart.")
 
 
 def conservation_blocks(table: pd.DataFrame, engines: Sequence[str]) -> list[Block]:

@@ -82,7 +82,8 @@ INSPECT = """() => {
   });
   document.querySelectorAll('pre, code, p, li').forEach((box) => {
     if (box.scrollWidth > box.clientWidth + 1 && getComputedStyle(box).display !== 'inline')
-      problems.push(`a ${box.tagName.toLowerCase()} box overflows by ${box.scrollWidth - box.clientWidth} px: ${box.textContent.slice(0, 80)}`);
+      problems.push(`a ${box.tagName.toLowerCase()} box overflows by ${box.scrollWidth - box.clientWidth} px: `
+                    + box.textContent.slice(0, 80));
   });
   if (document.documentElement.scrollWidth > window.innerWidth + 1)
     problems.push(`the page is ${document.documentElement.scrollWidth} px wide in a ${window.innerWidth} px window`);
@@ -135,9 +136,10 @@ def _check(context: BrowserContext, page: Path, screenshots: Path | None, params
         tab = context.new_page()
         tab.set_viewport_size({"width": width, "height": params.height})
         seen: list[str] = []
-        tab.on("pageerror", lambda error: seen.append(f"script error: {error.message}"))
-        tab.on("console", lambda message: seen.append(f"console error: {message.text}") if message.type == "error" else None)
-        tab.on("requestfailed", lambda request: seen.append(f"request failed: {request.url[:120]} ({request.failure})"))
+        # the handlers live as long as this tab, which closes before the loop rebinds `seen`
+        tab.on("pageerror", lambda error: seen.append(f"script error: {error.message}"))  # noqa: B023
+        tab.on("console", lambda message: seen.append(f"console error: {message.text}") if message.type == "error" else None)  # noqa: B023
+        tab.on("requestfailed", lambda request: seen.append(f"request failed: {request.url[:120]} ({request.failure})"))  # noqa: B023
         tab.goto(page.resolve().as_uri(), wait_until="load", timeout=1000 * params.timeout)
         found = tab.evaluate(INSPECT)
         missing = [path for path in map(_missing_file, found["links"]) if path is not None]
@@ -148,7 +150,7 @@ def _check(context: BrowserContext, page: Path, screenshots: Path | None, params
         check.file_links = sum(urlsplit(href).scheme == "file" for href in found["links"])
         if screenshots is not None:
             png = tab.screenshot(full_page=True)
-            check.screenshots.append(atomic_write(screenshots / f"{page.stem}-{width}.png", lambda tmp: tmp.write_bytes(png)))
+            check.screenshots.append(atomic_write(screenshots / f"{page.stem}-{width}.png", lambda tmp: tmp.write_bytes(png)))  # noqa: B023 (called at once)
         tab.close()
     return check
 

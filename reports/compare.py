@@ -22,17 +22,16 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
+from scenarios.files import write_text
 from scenarios.naming import NOT_PARAMETERS, parameter_key
 from scenarios.parameters import flatten
-from scenarios.files import write_text
 from scenarios.timeseries import TIMING_COLUMNS
 
-from .paper import number
 from .document import NA, Block, Bullets, Heading, Paragraph, Table, fmt, to_html, to_markdown
 from .folder import ResultsFolder, load
+from .paper import number
 from .sweeps.section import sweep_figures, sweep_tables
 
 TITLE = "wbos-bench: what changed between two results folders"
@@ -137,7 +136,8 @@ def match_runs(old: Iterable[Row], new: Iterable[Row]) -> tuple[list[tuple[Row, 
         for _, i, j in candidates:
             if i not in used_old and j not in used_new:
                 pairs.append((olds[i], news[j]))
-                used_old.add(i), used_new.add(j)
+                used_old.add(i)
+                used_new.add(j)
         only_old += [a for i, a in enumerate(olds) if i not in used_old]
         only_new += [b for j, b in enumerate(news) if j not in used_new]
     return sorted(pairs, key=lambda p: str(p[1].get("run"))), only_old, only_new
@@ -255,9 +255,11 @@ def compare(old_out: Path, new_out: Path) -> Comparison:
     old_sweeps, new_sweeps = sweep_figures(Path(old_out)), sweep_figures(Path(new_out))
     for key in sorted(old_sweeps.keys() & new_sweeps.keys()):
         sweep_id, engine, figure = key
-        a, b = old_sweeps[key], new_sweeps[key]
-        if not (_missing(a) and _missing(b)):
-            result.changes.append(Change(f"sweep {sweep_id}", f"sweep {sweep_id}", f"{engine}: {figure}", a, b, "exact", not _same(a, b)))
+        old_value, new_value = old_sweeps[key], new_sweeps[key]
+        if not (_missing(old_value) and _missing(new_value)):
+            result.changes.append(
+                Change(f"sweep {sweep_id}", f"sweep {sweep_id}", f"{engine}: {figure}", old_value, new_value, "exact", not _same(old_value, new_value))
+            )
     for sweep_id in sorted({k[0] for k in old_sweeps} ^ {k[0] for k in new_sweeps}):
         (result.only_old if any(k[0] == sweep_id for k in old_sweeps) else result.only_new).append(f"sweep {sweep_id}")
     result.versions = _versions(old_rows, new_rows)
@@ -293,7 +295,8 @@ def blocks(result: Comparison) -> list[Block]:
     found: list[Block] = [
         Paragraph(
             f"Old: `{result.old}`. New: `{result.new}`. {len(result.pairs)} run(s) matched, {len(flagged)} change(s) beyond "
-            f"their threshold, {len(result.only_old)} run(s) or sweep(s) only in the old folder, {len(result.only_new)} only in the new one."
+            f"their threshold, {len(result.only_old)} run(s) or sweep(s) only in the old folder, "
+            f"{len(result.only_new)} only in the new one."
         ),
         Paragraph(f"Old machine: {result.machines[0]}. New machine: {result.machines[1]}. Timings are {timing}."),
         Paragraph(

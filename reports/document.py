@@ -8,6 +8,7 @@ import html
 import math
 import re
 from dataclasses import dataclass
+from typing import SupportsFloat, cast
 
 import numpy as np
 import pandas as pd
@@ -59,7 +60,7 @@ def fmt(value: object, spec: str = "{:.4g}") -> str:
         return "yes" if value else "no"
     if isinstance(value, (int, float)) or hasattr(value, "dtype"):  # numpy scalars too
         try:
-            return spec.format(float(value))
+            return spec.format(float(cast(SupportsFloat, value)))
         except (TypeError, ValueError):
             return str(value)
     return str(value)

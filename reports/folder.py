@@ -58,6 +58,13 @@ class Run:
         except Exception:  # missing, truncated or unreadable: the run is reported without plots
             return None
 
+    @property
+    def series(self) -> pd.DataFrame:
+        """The time series of a run that is plotted, which has one (ResultsFolder.runs_of)."""
+        if self.timeseries is None:
+            raise ValueError(f"run {self.name}: no readable time series to plot")
+        return self.timeseries
+
 
 @dataclass
 class ResultsFolder:
@@ -127,13 +134,13 @@ def load(out: Path, columns: tuple[str, ...] | None = None) -> ResultsFolder:
         notes.append(f"folder runs/{name}/ has no row in {RESULTS_PARQUET}: not in the tables.")
     if not runs:
         notes.append("no runs in this folder.")
-    folder = ResultsFolder(out, table, runs, _read_validation(out, notes), notes)
+    results = ResultsFolder(out, table, runs, _read_validation(out, notes), notes)
     present = {(r.engine, r.scenario) for r in runs.values()}
-    for scenario in folder.scenarios():
-        for engine in folder.engines():
+    for scenario in results.scenarios():
+        for engine in results.engines():
             if (engine, scenario) not in present:
                 notes.append(f"run {engine}__{scenario} is missing: no {engine} run of scenario {scenario} in this folder.")
-    return folder
+    return results
 
 
 def _read_table(out: Path, notes: list[str]) -> pd.DataFrame:

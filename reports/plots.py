@@ -5,7 +5,7 @@ state, so building a report leaves nothing open."""
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,7 +58,7 @@ def settle_time(run: Run) -> float:
 
 
 def _settled(run: Run) -> pd.DataFrame:
-    ts = run.timeseries
+    ts = run.series
     settled = ts[ts["t"] >= settle_time(run)]
     return settled if len(settled) else ts
 
@@ -68,7 +68,7 @@ def _legend(ax: Axes) -> None:
         ax.legend(fontsize="small", loc="best")
 
 
-def phase_portraits(groups: dict[str, Sequence[Run]], params: PlotParams) -> bytes:
+def phase_portraits(groups: Mapping[str, Sequence[Run]], params: PlotParams) -> bytes:
     """Fig. 3: CoM velocity against position per axis, one row per scenario (the paper: without
     and with sensing noise), after the settling time."""
     fig = Figure(layout="constrained", figsize=(13, 3.6 * len(groups)))
@@ -85,12 +85,12 @@ def phase_portraits(groups: dict[str, Sequence[Run]], params: PlotParams) -> byt
     return _png(fig, params)
 
 
-def swing_time_histograms(groups: dict[str, Sequence[Run]], params: PlotParams) -> bytes:
+def swing_time_histograms(groups: Mapping[str, Sequence[Run]], params: PlotParams) -> bytes:
     """Fig. 4: swing times per swing height, with the paper's mean."""
     fig = Figure(layout="constrained", figsize=(6.5 * len(groups), 3.8))
     axes = fig.subplots(1, len(groups), squeeze=False)[0]
     for ax, (scenario, runs) in zip(axes, groups.items()):
-        durations = {run.engine: swing_times(run.timeseries)[1] for run in runs}
+        durations = {run.engine: swing_times(run.series)[1] for run in runs}
         every = np.concatenate([d for d in durations.values() if len(d)] or [np.zeros(0)])
         # Padded by at least 2 ms: one engine's swings can all be the same to a few ulps.
         pad = max(0.002, 0.05 * float(np.ptp(every))) if len(every) else 0.0
@@ -120,7 +120,7 @@ def z_com(runs: Sequence[Run], params: PlotParams) -> bytes:
     axes = fig.subplots(3, 2, sharey="row", width_ratios=[2, 1])
     start, end = _window(runs, params)
     for run in runs:
-        ts, color = run.timeseries, engine_color_hex(run.engine)
+        ts, color = run.series, engine_color_hex(run.engine)
         data = ts.assign(com_az=np.gradient(ts["com_vz"].to_numpy(), ts["t"].to_numpy()))
         for whole, zoom, column in zip(axes[:, 0], axes[:, 1], ("com_z", "com_vz", "com_az")):
             thinned = _thin(data, params)
@@ -152,7 +152,7 @@ def grf_y(runs: Sequence[Run], params: PlotParams) -> bytes:
     axes = fig.subplots(3, 1, sharex=True)
     start, end = _window(runs, params)
     for run in runs:
-        ts, color = run.timeseries, engine_color_hex(run.engine)
+        ts, color = run.series, engine_color_hex(run.engine)
         acceleration = np.gradient(ts["com_vy"].to_numpy(), ts["t"].to_numpy())
         window = (ts["t"] >= start) & (ts["t"] <= end)
         data = ts[window]
@@ -185,7 +185,7 @@ def push_time(run: Run) -> float | None:
     push = (((run.summary or {}).get("params") or {}).get("scenario") or {}).get("push") or {}
     if paper.number(push, "time") is not None:
         return paper.number(push, "time")
-    ts = run.timeseries
+    ts = run.series
     columns = [c for c in ("push_x", "push_y", "push_z") if c in ts]
     acting = ts[(ts[columns] != 0).any(axis=1)] if columns else ts.iloc[:0]
     return float(acting["t"].iloc[0]) if len(acting) else None
@@ -196,7 +196,7 @@ def push_phase(runs: Sequence[Run], params: PlotParams) -> bytes:
     fig = Figure(layout="constrained", figsize=(7.5, 6))
     ax = fig.subplots()
     for run in runs:
-        ts, color, t0 = run.timeseries, engine_color_hex(run.engine), push_time(run)
+        ts, color, t0 = run.series, engine_color_hex(run.engine), push_time(run)
         if t0 is None:
             continue
         before = ts[(ts["t"] >= t0 - 5.0) & (ts["t"] < t0)]
@@ -217,7 +217,7 @@ def swing_time_per_step(runs: Sequence[Run], params: PlotParams, title: str) -> 
     ax = fig.subplots()
     for run in runs:
         color = engine_color_hex(run.engine)
-        touchdown, swing = swing_times(run.timeseries)
+        touchdown, swing = swing_times(run.series)
         ax.plot(touchdown, swing, ".", ms=3, color=color, label=f"{_label(run)}: {len(swing)} swings")
         placed = paper.number(run.row, "obstacle_placed_at")
         if placed is not None:
@@ -236,10 +236,10 @@ def speed_tracking(runs: Sequence[Run], params: PlotParams) -> bytes:
     for run in runs:
         color = engine_color_hex(run.engine)
         command = tuple((run.summary or {}).get("walk_velocity_commanded") or (0.0, 0.0))
-        ends, velocities = stride_velocities(run.timeseries, 0.0)
+        ends, velocities = stride_velocities(run.series, 0.0)
         speed_ax.plot(ends, along_command(velocities, command)[0], ".-", ms=2, lw=0.6, color=color, label=_label(run))
         speed_ax.axhline(float(np.hypot(*command)), color=color, ls="--", lw=0.8)
-        ts = _thin(run.timeseries, params)
+        ts = _thin(run.series, params)
         path_ax.plot(ts["com_x"], ts["com_y"], lw=0.8, color=color, label=run.engine)
     speed_ax.set(title="speed per stride along the command (dashed: commanded)", xlabel="t [s]", ylabel="[m/s]")
     path_ax.set(title="CoM path", xlabel="x [m]", ylabel="y [m]")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import rerun as rr
@@ -44,7 +45,7 @@ def write_comparisons(out: Path) -> list[Path]:
 
 def robot_from_params(params: dict) -> BipedDescription:
     """The run's robot from its summary's params (JSON turned tuples into lists)."""
-    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in (params.get("robot") or {}).items()}
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in (params.get("robot") or {}).items()}
     return BipedDescription(**fields)
 
 

@@ -8,9 +8,9 @@ key is "n/a"; a missing run or file is said, not raised.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pandas as pd
@@ -19,11 +19,11 @@ from scenarios.files import write_text
 from scenarios.results import check_writable
 
 from . import accuracy, controllers, paper, plots
-from .seeds import seed_table
 from .document import NA, Block, Bullets, Code, Heading, Image, Paragraph, Table, fmt, to_html, to_markdown
 from .files import file_blocks
 from .folder import ResultsFolder, Run, invalid, load, preference
 from .reproduce import DIR, commands
+from .seeds import seed_table
 from .sweeps.section import sweep_blocks, sweep_tables
 
 TITLE = "wbos-bench: one WBOS controller, four physics engines, and the paper"
@@ -48,6 +48,11 @@ def published(row: Row, value: object, spec: str) -> str:
     return "invalid" if invalid(row) else fmt(value, spec)
 
 
+def _scaled(row: Row, key: str, scale: float) -> float | None:
+    value = paper.number(row, key)
+    return None if value is None else scale * value
+
+
 Column = tuple[str, Callable[[Row], object], str]
 RESULT_COLUMNS: tuple[Column, ...] = (
     ("outcome", outcome, "{}"),
@@ -58,7 +63,7 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("swing std [s]", lambda r: r.get("swing_time_std"), "{:.4f}"),
     ("z_CoM min [m]", lambda r: r.get("com_z_min"), "{:.4f}"),
     ("z_CoM max [m]", lambda r: r.get("com_z_max"), "{:.4f}"),
-    ("z_CoM band [mm]", lambda r: None if paper.number(r, "com_z_band") is None else 1000 * paper.number(r, "com_z_band"), "{:.2f}"),
+    ("z_CoM band [mm]", lambda r: _scaled(r, "com_z_band", 1000), "{:.2f}"),
     ("CoM xy excursion [m]", lambda r: r.get("com_xy_max_excursion"), "{:.3f}"),
     ("GRF eq. (13) pulling", lambda r: r.get("grf_model_pulling_fraction"), "{:.2%}"),
     ("GRF eq. (13) outside friction cone", lambda r: r.get("grf_model_outside_cone_fraction"), "{:.2%}"),
@@ -69,7 +74,7 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("obstacle placed, reached", lambda r: None if paper.flag(r, "obstacle_placed") is None else
      f"{fmt(paper.flag(r, 'obstacle_placed'))}, {fmt(paper.flag(r, 'obstacle_reached'))}", "{}"),
     ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),
-    ("slip per step [mm]", lambda r: None if paper.number(r, "slip_per_step_mean") is None else 1000 * paper.number(r, "slip_per_step_mean"), "{:.2f}"),
+    ("slip per step [mm]", lambda r: _scaled(r, "slip_per_step_mean", 1000), "{:.2f}"),
     ("slip total [m]", lambda r: r.get("slip_distance"), "{:.3f}"),
 )
 SPEED_COLUMNS: tuple[Column, ...] = (
@@ -156,7 +161,7 @@ def _validation_table(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.apply(lambda column: column.map(fmt)).astype(str)
 
 
-def _distinct(values: dict[str, object]) -> str:
+def _distinct(values: Mapping[str, object]) -> str:
     """One value if every run agrees, else each value with the runs that have it."""
     groups: dict[str, list[str]] = {}
     for run, value in values.items():
@@ -181,7 +186,7 @@ def environment_blocks(folder: ResultsFolder) -> list[Block]:
     engine_table = pd.DataFrame(
         [{"engine": e, "version and settings": _distinct(v)} for e, v in engines.items() if v], columns=["engine", "version and settings"]
     )
-    machines = {n: r["machine"] + (f", {r['cpu_cores']:.0f} cores, {r['os']}" if paper.number(r, "cpu_cores") and isinstance(r.get("os"), str) else "")
+    machines = {n: str(r["machine"]) + (f", {r['cpu_cores']:.0f} cores, {r['os']}" if paper.number(r, "cpu_cores") and isinstance(r.get("os"), str) else "")
                 for n, r in rows.items() if isinstance(r.get("machine"), str)}
     return [
         Heading("Versions and machine"),
@@ -194,7 +199,7 @@ def environment_blocks(folder: ResultsFolder) -> list[Block]:
 @dataclass(frozen=True)
 class PaperPlot:
     scenarios: tuple[str, ...]  # drawn when any of them has a run with a time series
-    draw: Callable[[dict[str, list[Run]], plots.PlotParams], bytes]
+    draw: Callable[[Mapping[str, Sequence[Run]], plots.PlotParams], bytes]
     caption: str  # {window} is the zoom window's length
 
 
@@ -308,7 +313,7 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
     blocks: list[Block] = [
         Paragraph(
             f"Results folder `{folder.out}`, {len(folder.table)} runs, engines {', '.join(folder.engines()) or NA}, "
-            f"scenarios {', '.join(folder.scenarios()) or NA}. Built {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}."
+            f"scenarios {', '.join(folder.scenarios()) or NA}. Built {datetime.now(UTC):%Y-%m-%d %H:%M UTC}."
         ),
         *attention_blocks(folder),
         Heading("Results: engine x scenario"),
@@ -323,7 +328,8 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         Table(run_table(folder, RESULT_COLUMNS), "One row per run (results.parquet)"),
         *seed_blocks(folder),
         Heading("Against the paper"),
-        Table(paper_table(folder), "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance (n/a: no such run, or a figure the run does not have)"),
+        Table(paper_table(folder), "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance "
+                                   "(n/a: no such run, or a figure the run does not have)"),
         *previous_default_blocks(folder),
         *figure_blocks(folder, params),
         *sweeps,

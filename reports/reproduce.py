@@ -9,9 +9,9 @@ from collections.abc import Iterable, Mapping
 
 from backends import ENGINES
 from core_controller.controller import ControllerParams
+from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS
 from scenarios.naming import differences
-from scenarios.config import RunConfig
 
 from .folder import ResultsFolder
 
@@ -60,10 +60,10 @@ def commands(folder: ResultsFolder) -> list[str]:
     if everything <= set(by_options) and all(set(ENGINES) <= set(by_options[key]) for key in everything):
         lines.append(f"wbos-bench run --engine all --scenario all --out {DIR}")  # the whole matrix at its defaults
         by_options = {key: engines for key, engines in by_options.items() if key not in everything}
-    for (scenario, options), engines in sorted(by_options.items()):
+    for (scenario, flags), engines in sorted(by_options.items()):
         targets: Iterable[str] = ["all"] if set(ENGINES) <= set(engines) else sorted(engines)
         for engine in targets:
-            lines.append(" ".join(["wbos-bench run", f"--engine {engine}", f"--scenario {scenario}", *options, f"--out {DIR}"]))
+            lines.append(" ".join(["wbos-bench run", f"--engine {engine}", f"--scenario {scenario}", *flags, f"--out {DIR}"]))
     if folder.validation:
         lines.append(f"wbos-bench validate --out {DIR}")
     lines.append(f"wbos-bench report {DIR}")

@@ -11,7 +11,7 @@ import pytest
 from core_controller.dynamics import BipedModel
 from core_controller.robot import STANDARD_GRAVITY, BipedDescription
 from experiments.accuracy import AccuracyParams, fall_height
-from experiments.accuracy.conservation import FlightParams, free_fall, free_flight, tumbling_state
+from experiments.accuracy.conservation import free_fall, free_flight, tumbling_state
 from experiments.accuracy.drop import drop_and_rest
 from experiments.accuracy.replay import first_difference, flat_series
 from experiments.accuracy.stepping import REFERENCE, Case

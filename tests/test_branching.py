@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import pytest
@@ -26,7 +27,8 @@ PUSH = get_scenario("push")
 WALL = {"wall_time", "real_time_factor", "recording_seconds", "recording_share", *(f"{c}_{s}" for c in TIMING_COLUMNS for s in ("median", "p99"))}
 
 
-def push_run(engine: str, force: float, direction: tuple[float, float, float], **push: object) -> RunConfig:
+def push_run(engine: str, force: float, direction: tuple[float, float, float], **push: Any) -> RunConfig:
+    assert PUSH.push is not None
     timed = dataclasses.replace(PUSH.push, **{"time": 1.2, "swing_phase": 0.5, "recovery_window": 0.6, **push}, force=force, direction=direction)
     return RunConfig(engine, dataclasses.replace(PUSH, duration=2.2, settle_time=0.5, push=timed))
 

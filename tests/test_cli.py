@@ -10,10 +10,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+import backends
 from commands.cli import main
 from core_controller.kernels import make_controller
 from scenarios import runner
-import backends
 
 
 def run(tmp_path: Path, *args: str) -> int:

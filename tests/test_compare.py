@@ -49,6 +49,7 @@ def test_a_changed_gain_is_matched_run_by_run_and_its_changes_flagged(folders: d
     flagged = {(c.new_run.split("__")[0], c.figure) for c in result.flagged}
     assert ("mujoco", "com_z_band") in flagged and ("pybullet", "com_z_band") in flagged
     band = next(c for c in result.changes if c.figure == "com_z_band" and c.new_run.startswith("mujoco"))
+    assert isinstance(band.new, float) and isinstance(band.old, float)
     assert band.change.startswith(f"{band.new - band.old:+.4g}")
 
     out = tmp_path / "changes"

@@ -183,7 +183,7 @@ def test_rotate_into_base_is_the_transposed_rotation_of_the_normalized_quaternio
 @pytest.fixture(scope="module")
 def replays() -> dict[str, dict[str, object]]:
     """L0 for every engine at once: one fresh interpreter for all (docs/design.md §9)."""
-    return {row["engine"]: row for row in determinism(sorted(ENGINES), 1.0)}
+    return {str(row["engine"]): row for row in determinism(sorted(ENGINES), 1.0)}
 
 
 @pytest.mark.slow

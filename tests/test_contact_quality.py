@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -29,7 +30,7 @@ def test_gap_normal_and_friction_are_those_of_the_nearest_surface() -> None:
     ])
     gap, normal, friction, following = surface_contact(centers, np.zeros(len(centers)), WORLD, [], RADIUS)
     np.testing.assert_allclose(gap, [0.005, -0.002, -0.001, 0.0, 0.01], atol=1e-12)
-    np.testing.assert_allclose(normal, [[0, 0, 1], [0, 0, 1], [0, 0, 1], [0.6, 0, 0.8], [0, 0, 1]], atol=1e-12)
+    np.testing.assert_allclose(normal, [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, 0.0, 1.0]], atol=1e-12)
     np.testing.assert_allclose(friction, [0.8, 0.8, 0.4, 0.4, 0.8])
     np.testing.assert_allclose(following[2:], [0.049, 0.046, 0.03], atol=1e-12)  # the ground under the box; the box beside
 
@@ -41,7 +42,7 @@ def test_a_box_counts_where_it_stood_at_each_tick() -> None:
     np.testing.assert_allclose(gap, [0.05, 0.05, 0.0], atol=1e-12)  # above the ground until the box came, after t = 1
 
 
-def scores(force: list[list[float]], gap: list[float], friction: float = 0.5, following: float = np.inf) -> dict[str, object]:
+def scores(force: list[list[float]], gap: list[float], friction: float = 0.5, following: float = np.inf) -> dict[str, Any]:
     n = len(force)
     return contact_scores(np.array(gap), np.tile([0.0, 0.0, 1.0], (n, 1)), np.full(n, friction), np.full(n, following), np.array(force, float))
 

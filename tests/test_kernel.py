@@ -9,14 +9,14 @@ import sys
 
 import numpy as np
 import pytest
-import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 
+import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 from backends import ENGINES, World, backend_class
 from core_controller.compiled import CompiledController
 from core_controller.controller import ControllerParams, WalkingController
-from core_controller.wbos import WbosParams
 from core_controller.kernels import make_controller
 from core_controller.robot import SIDES
+from core_controller.wbos import WbosParams
 
 from .conftest import random_state
 from .test_wbos import N_ACTUATED, constrained_dynamics, states, walking_tasks
@@ -25,7 +25,7 @@ from .test_wbos import N_ACTUATED, constrained_dynamics, states, walking_tasks
 @pytest.mark.parametrize("stance", SIDES)
 def test_compiled_wbos_makes_the_tasks_accelerate_as_commanded(model, stance):
     swing = "right" if stance == "left" else "left"
-    for q, v, kin, M, rng in states(model, 20, seed=11):
+    for _q, _v, kin, M, rng in states(model, 20, seed=11):
         J, dJv = walking_tasks(kin, swing)
         u = rng.normal(scale=5.0, size=N_ACTUATED)
         foot = kin.feet[stance]

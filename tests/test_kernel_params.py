@@ -10,8 +10,8 @@ import typing
 from typing import Any
 
 import pytest
-import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 
+import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 from core_controller import compiled
 from core_controller.compiled import KernelMismatch, mismatches, python_fields, to_kernel
 from core_controller.controller import ControllerParams
@@ -22,7 +22,7 @@ from core_controller.kernels import ControllerUnavailable, require_controller
 def differences(python: Any, kernel: Any, path: str) -> list[str]:
     """Every field whose value differs between a parameters dataclass and its C++ twin, both ways,
     recursively; a field on one side only is a difference."""
-    ours, theirs = python_fields(type(python)), kernel.FIELDS
+    ours, theirs = python_fields(type(python)), kernel.FIELDS  # type: ignore[arg-type]  # a class is Hashable; mypy reads type[Any] as not
     found = [f"{path}.{name}: in C++ only" for name in theirs if name not in ours]
     for name in ours:
         if name not in theirs:
@@ -53,7 +53,7 @@ def changed(params: Any) -> Any:
     """`params` with every field the kernel mirrors set to another valid value."""
     hints = typing.get_type_hints(type(params))
     changes = {}
-    for name in python_fields(type(params)):
+    for name in python_fields(type(params)):  # type: ignore[arg-type]  # as above
         value, hint = getattr(params, name), hints[name]
         if dataclasses.is_dataclass(value):
             changes[name] = changed(value)

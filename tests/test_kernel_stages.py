@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 
+import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 from core_controller.compiled import to_kernel
 from core_controller.controller import ControllerParams, WalkingController
-from core_controller.gait import PROFILES, GaitState, SwingParams, swing_reference
-from core_controller.planner import REACH_ORIGINS, PlannerParams, StrideVelocity, foot_target, reach_origin
+from core_controller.gait import PROFILES, GaitState, SwingParams, SwingProfile, swing_reference
+from core_controller.planner import REACH_ORIGINS, PlannerParams, ReachOrigin, StrideVelocity, foot_target, reach_origin
 from core_controller.robot import ACTUATED_JOINTS, SIDES, foot_link
 from core_controller.tasks import Gains, Reference
 from core_controller.wbos import contact_force, guarded_torques, project_contact
@@ -52,7 +52,7 @@ def test_kinematics(model, kernel_model):
                 assert_close(theirs[field], getattr(ours, field), KINEMATICS, f"{point}.{field}")
 
 
-def random_swing(rng: np.random.Generator, profile: str) -> SwingParams:
+def random_swing(rng: np.random.Generator, profile: SwingProfile) -> SwingParams:
     return SwingParams(
         height=rng.uniform(0.05, 0.4), omega=rng.uniform(15.0, 40.0), touchdown_depth=rng.uniform(0.0, 0.2),
         velocity_feedforward=bool(rng.integers(2)), step_down_speed=rng.choice([0.0, rng.uniform(0.1, 0.5)]),
@@ -92,7 +92,7 @@ def test_gait_switches_stance_on_touchdown_after_the_minimum_swing():
     assert 100 < switches < 500  # both early touchdowns (ignored) and switches
 
 
-def random_planner(rng: np.random.Generator, origin: str) -> PlannerParams:
+def random_planner(rng: np.random.Generator, origin: ReachOrigin) -> PlannerParams:
     gains = rng.choice([0.0, rng.uniform(0.05, 0.3)], size=2)
     return PlannerParams(
         step_width=rng.uniform(0.0, 0.15), max_reach=rng.uniform(0.88, 1.1), min_vertical_acceleration=rng.uniform(-0.95, -0.5),

@@ -48,10 +48,10 @@ def read_only(root: Path, monkeypatch) -> None:
     """What the kernel does under a read-only mount at `root`: creating, opening for writing or
     renaming anything there fails with EROFS, access() denies writing and statvfs says ST_RDONLY
     (a real mount needs privileges a test cannot count on)."""
-    def refuses(path: object) -> bool:
+    def refuses(path: str | bytes | os.PathLike[str]) -> bool:
         return Path(os.fsdecode(path)).absolute().is_relative_to(root)
 
-    def fail(path: object) -> None:
+    def fail(path: str | bytes | os.PathLike[str]) -> None:
         raise OSError(errno.EROFS, os.strerror(errno.EROFS), os.fsdecode(path))
 
     real_open, real_mkdir, real_replace, real_access, real_statvfs = os.open, os.mkdir, os.replace, os.access, os.statvfs

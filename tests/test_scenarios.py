@@ -213,7 +213,8 @@ def test_a_run_holds_the_memory_of_its_simulated_time_not_of_its_requested_durat
     allocated for the hour). A process of its own measures its child alone."""
     run = [sys.executable, "-m", "commands", "run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "3600",
            "--set", "controller.fall.min_com_height=1.2", "--out", str(tmp_path)]
-    measure = f"import resource, subprocess, sys; subprocess.run({run!r}, check=True, capture_output=True); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    measure = (f"import resource, subprocess, sys; subprocess.run({run!r}, check=True, capture_output=True); "
+               "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
     peak_kib = int(subprocess.run([sys.executable, "-c", measure], capture_output=True, text=True, check=True, cwd=ROOT).stdout)
     summary = pd.read_parquet(tmp_path / "results.parquet").iloc[0]
     assert summary["fell"] and summary["fall_time"] == 0.0

@@ -17,7 +17,6 @@ from reports.sweeps.section import sweep_blocks
 from reports.sweeps.settings import largest_moves, spread_table
 from scenarios.engine_settings import SETTINGS
 from scenarios.files import write_table
-from scenarios.engine_settings import SETTINGS
 
 
 def test_one_search_per_engine_and_setting_each_changing_one_setting():

@@ -104,7 +104,7 @@ def test_a_registry_holds_what_the_modules_of_its_package_add_in_their_order(tmp
         (package / f"{name}.py").write_text(f"from . import ENTRIES, Entry\n\nENTRIES.add(Entry({name!r}, {order}))\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     try:
-        import kinds_of_a_test
+        import kinds_of_a_test  # type: ignore[import-not-found]  # the package this test wrote
 
         entries = kinds_of_a_test.ENTRIES
         assert list(entries) == ["c", "b", "a"] and entries["a"].order == 30 and len(entries) == 3

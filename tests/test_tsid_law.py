@@ -13,7 +13,8 @@ import pytest
 
 from backends import ENGINES
 from core_controller.controller import ControllerParams
-from core_controller.robot import ACTUATED_JOINTS, STANDARD_GRAVITY
+from core_controller.dynamics import Kinematics
+from core_controller.robot import ACTUATED_JOINTS, STANDARD_GRAVITY, Side
 from core_controller.tasks import ComHeightTask, FootPositionTask, Reference, TaskStack, TorsoTiltTask
 from core_controller.tsid_law import TsidLaw, TsidParams, level_rotation
 from core_controller.wbos import contact_force, project_contact, wbos_torques
@@ -24,7 +25,8 @@ from scenarios.runner import simulate
 from .test_wbos import N_ACTUATED, constrained_dynamics
 
 GAINS = ControllerParams()
-STANCE, SWING = "right", "left"
+STANCE: Side = "right"
+SWING: Side = "left"
 
 
 @dataclasses.dataclass
@@ -33,7 +35,7 @@ class Tick:
 
     q: np.ndarray
     v: np.ndarray
-    kin: object
+    kin: Kinematics
     M: np.ndarray
     com_height: float
     swing_ref: Reference

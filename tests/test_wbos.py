@@ -43,7 +43,7 @@ def states(model, count: int, seed: int):
 @pytest.mark.parametrize("stance", ["left", "right"])
 def test_single_support_tasks_accelerate_as_commanded(model, stance):
     swing = "right" if stance == "left" else "left"
-    for q, v, kin, M, rng in states(model, 20, seed=1 if stance == "left" else 2):
+    for _q, _v, kin, M, rng in states(model, 20, seed=1 if stance == "left" else 2):
         J, dJv = walking_tasks(kin, swing)
         u = rng.normal(scale=5.0, size=6)
         c_foot = kin.feet[stance]
@@ -54,7 +54,7 @@ def test_single_support_tasks_accelerate_as_commanded(model, stance):
 
 
 def test_square_solve_equals_general_pseudo_inverse_form(model):
-    for q, v, kin, M, rng in states(model, 10, seed=3):
+    for _q, _v, kin, _M, rng in states(model, 10, seed=3):
         J, dJv = walking_tasks(kin, "left")
         u = rng.normal(scale=5.0, size=6)
         c = project_contact(kin.A_inv, kin.feet["right"].J)
@@ -64,7 +64,7 @@ def test_square_solve_equals_general_pseudo_inverse_form(model):
 
 
 def test_double_support_phi_has_rank_five_and_posture_tasks_hold(model):
-    for q, v, kin, M, rng in states(model, 20, seed=4):
+    for _q, _v, kin, M, rng in states(model, 20, seed=4):
         J_c = np.vstack([kin.feet["left"].J, kin.feet["right"].J])
         dJc_v = np.concatenate([kin.feet["left"].dJv, kin.feet["right"].dJv])
         c = project_contact(kin.A_inv, J_c)
@@ -80,7 +80,7 @@ def test_double_support_phi_has_rank_five_and_posture_tasks_hold(model):
 
 def test_contact_force_is_the_constraint_force_of_the_dynamics(model):
     """Eq. (13) gives the same force as the KKT solution, for any torque."""
-    for q, v, kin, M, rng in states(model, 10, seed=5):
+    for _q, _v, kin, M, rng in states(model, 10, seed=5):
         foot = kin.feet["left"]
         tau = rng.normal(scale=20.0, size=N_ACTUATED)
         _, f = constrained_dynamics(M, kin.nle, foot.J, foot.dJv, tau)
@@ -91,7 +91,7 @@ def test_the_guard_slows_the_tasks_just_enough_to_keep_the_stance_force_at_its_f
     """Torques at s u, s from pushing_scale, give tasks accelerating as s u and a normal force at the
     floor, in the KKT dynamics; a floor the tasks meet leaves them whole, one out of reach stops them."""
     guarded = 0
-    for q, v, kin, M, rng in states(model, 20, seed=6):
+    for _q, _v, kin, M, rng in states(model, 20, seed=6):
         J, dJv = walking_tasks(kin, "right")
         foot, c = kin.feet["left"], project_contact(kin.A_inv, kin.feet["left"].J)
         u = rng.normal(scale=20.0, size=6)
@@ -113,7 +113,7 @@ def test_the_guard_slows_the_tasks_just_enough_to_keep_the_stance_force_at_its_f
 
 def test_model_quantities_match_pinocchio_references(model):
     """A^-1 and the drift terms Jdot*v against independent computations (finite differences)."""
-    for q, v, kin, M, rng in states(model, 5, seed=6):
+    for q, v, kin, M, _rng in states(model, 5, seed=6):
         np.testing.assert_allclose(kin.A_inv @ M, np.eye(model.nv), atol=1e-9)
         foot_J, foot_dJv = kin.feet["left"].J.copy(), kin.feet["left"].dJv.copy()
         com_J, com_dJv = kin.com.J.copy(), kin.com.dJv.copy()

@@ -14,8 +14,8 @@ from matplotlib.figure import Figure
 
 from scenarios.style import engine_color_hex
 
-from ..document import Block, Image, Table, fmt
 from .. import plots
+from ..document import Block, Image, Table, fmt
 from .section import Figures, Section, Sweeps
 
 LADDER_COLUMNS = ("engine", "survived", "status", "fell", "fall_time")

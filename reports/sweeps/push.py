@@ -9,10 +9,12 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.projections.polar import PolarAxes
 from matplotlib.ticker import MaxNLocator
 
 from core_controller.controller import ControllerParams
@@ -95,7 +97,7 @@ def push_envelope(table: pd.DataFrame, moments: Sequence[str] | None = None) -> 
     fig = Figure(layout="constrained", figsize=(max(5.5, 4.3 * len(moments)), 5.2))
     limit = max(float(table["largest_recovered_impulse"].max()), PAPER_IMPULSE) * 1.1
     for i, moment in enumerate(moments):
-        ax = fig.add_subplot(1, len(moments), i + 1, projection="polar")
+        ax = cast(PolarAxes, fig.add_subplot(1, len(moments), i + 1, projection="polar"))
         ax.set_theta_zero_location("N")
         for engine, group in table[table["moment"] == moment].groupby("engine", sort=True):
             group = group.sort_values("direction_deg")
@@ -141,11 +143,13 @@ def push_blocks(out: Path, sweeps: Sweeps, params: plots.PlotParams) -> list[Blo
             Image(
                 plots._png(push_envelope(table), params),
                 f"{sweep_id} (options: {variant}): the largest impulse recovered per push direction and moment of the swing, "
-                "engines overlaid; hollow ring: recovered at the sweep's cap (at least that); dashed: the paper's 4.2 N*s, pushed at 90 deg.",
+                "engines overlaid; hollow ring: recovered at the sweep's cap (at least that); "
+                "dashed: the paper's 4.2 N*s, pushed at 90 deg.",
             ),
             Table(
                 envelope_table(table).map(fmt),
-                f"{sweep_id} (options: {variant}): largest recovered impulse [N*s], the smallest over the moments of the gait, beside the paper's",
+                f"{sweep_id} (options: {variant}): largest recovered impulse [N*s], "
+                "the smallest over the moments of the gait, beside the paper's",
             ),
         ]
     if len(sweeps) > 1:

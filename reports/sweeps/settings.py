@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import SupportsFloat, cast
 
 import pandas as pd
 
@@ -26,13 +27,13 @@ FIGURES = {
 
 
 def _number(value: object) -> float | None:
-    return None if value is None or (isinstance(value, float) and math.isnan(value)) else float(value)
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else float(cast(SupportsFloat, value))
 
 
 def _range(values: dict[str, float], scale: float) -> str:
     if not values:
         return "n/a"
-    low, high = min(values, key=values.get), max(values, key=values.get)
+    low, high = min(values, key=values.__getitem__), max(values, key=values.__getitem__)
     return f"{scale * values[low]:.4g} ({low}) .. {scale * values[high]:.4g} ({high}): {scale * (values[high] - values[low]):.3g}"
 
 
@@ -104,7 +105,8 @@ def settings_blocks(out: Path, sweeps: Sweeps, params: plots.PlotParams) -> list
                 f"(one changed at a time; flat runs of {flat} s, push as the push sweep's, envelope at mid swing, 90 and 270 deg): "
                 "low (who) .. high (who): spread",
             ),
-            Table(largest_moves(table).map(fmt), f"{sweep_id}: the settings that move a figure most from their engine's default (the real-time factor left out: it moves with the machine's load)"),
+            Table(largest_moves(table).map(fmt), f"{sweep_id}: the settings that move a figure most from their engine's default "
+                                                 "(the real-time factor left out: it moves with the machine's load)"),
             Table(rows_table(table).map(fmt), f"{sweep_id}: every engine and setting"),
         ]
     return blocks
