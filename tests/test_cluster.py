@@ -84,4 +84,4 @@ def test_a_sweep_on_a_real_cluster_survives_a_killed_worker(cluster: tuple[str, 
     tables = [pd.read_parquet(out / "sweeps" / "push-envelope-same.parquet").drop(columns=list(TIMING), errors="ignore")
               for out in (tmp_path / "local", remote)]
     pd.testing.assert_frame_equal(tables[0], tables[1], check_exact=True)
-    assert "branching:" in output and "0 runs continued" not in output  # the branched groups ran on the cluster too
+    assert "branching:" in output and "branching: 0 runs continued" not in output  # the branched groups ran on the cluster too
