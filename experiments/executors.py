@@ -437,7 +437,12 @@ class DaskExecutor(Executor):
 
     @property
     def description(self) -> str:
-        where = "LocalCluster" if self.cluster else f"scheduler {self.client.scheduler.address}"
+        if self.cluster:
+            where = "LocalCluster"
+        else:
+            scheduler = self.client.scheduler
+            assert scheduler is not None, "the client connected in __init__"
+            where = f"scheduler {scheduler.address}"
         return f"dask {where}, {len(self.client.nthreads())} worker(s), {self.threads} thread(s)"
 
     def _start(self) -> None:

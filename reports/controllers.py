@@ -5,7 +5,7 @@ WBOS tick, and the sentence that answers the paper's claim about cost (section V
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import pandas as pd
 
@@ -46,7 +46,7 @@ def _without_controller(params_json: object) -> str | None:
     return json.dumps(params, sort_keys=True)
 
 
-def groups(rows: list[Row]) -> list[list[Row]]:
+def groups(rows: Sequence[Row]) -> list[list[Row]]:
     """Completed runs that differ only in the controller, where one of them is not WBOS; in the
     order the rows come."""
     found: dict[str, list[Row]] = {}
@@ -70,7 +70,7 @@ def _reference(runs: list[Row], kernel_name: str) -> Row | None:
     return next((r for r in runs if law(r) == REFERENCE_LAW and kernel(r) == kernel_name), None)
 
 
-def comparison(rows: list[Row]) -> pd.DataFrame:
+def comparison(rows: Sequence[Row]) -> pd.DataFrame:
     """One row per run of each group: its figures, its tick, and the tick's ratios to WBOS's."""
     records = []
     for runs in groups(rows):

@@ -33,7 +33,7 @@ def copy_with(flat_run: Path, out: Path, name: str, changes: dict[str, object]) 
 def test_the_report_names_summaries_of_the_wrong_types_and_leaves_them_out(flat_run, tmp_path, capsys):
     out = tmp_path / "out"
     copy_with(flat_run, out, "mujoco__flat", {})
-    bad = {"mujoco__flat__seed=1": {"fell": "no"}, "mujoco__flat__seed=2": {"seed": "one"},
+    bad: dict[str, dict[str, object]] = {"mujoco__flat__seed=1": {"fell": "no"}, "mujoco__flat__seed=2": {"seed": "one"},
            "mujoco__flat__seed=3": {"params": {"controller": 5}}}
     for name, changes in bad.items():
         copy_with(flat_run, out, name, changes)

@@ -91,7 +91,7 @@ def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch
                 out.tau[:] = float("nan")
             return out
 
-        controller.step = nan_after_half_a_second
+        controller.step = nan_after_half_a_second  # type: ignore[method-assign]  # this one controller's, for the test
         return controller
 
     monkeypatch.setattr(runner, "make_controller", controller_that_blows_up)

@@ -62,9 +62,9 @@ def test_torque_is_held_over_the_substeps_and_the_push_acts_at_each_step(monkeyp
         steps.append(np.array(tau))
         step(self, tau)
 
-    def push_and_log(self: MujocoBackend, *force_and_point: np.ndarray) -> None:
+    def push_and_log(self: MujocoBackend, link: str, force: np.ndarray, point: np.ndarray) -> None:
         pushes.append(len(steps))
-        apply_force(self, *force_and_point)
+        apply_force(self, link, force, point)
 
     monkeypatch.setattr(MujocoBackend, "step", step_and_log)
     monkeypatch.setattr(MujocoBackend, "apply_force", push_and_log)

@@ -61,6 +61,7 @@ def test_the_default_run_keeps_its_name_and_the_compiled_kernel():
 )
 def test_a_bad_law_is_refused_before_anything_runs(tmp_path, capsys, args, message):
     target = tmp_path / "out"
+    code: int | str | None
     try:
         code = main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", *args, "--out", str(target)])
     except SystemExit as exit_info:

@@ -17,6 +17,7 @@ from experiments.sweeps.dt import DtGrid
 from scenarios.interrupts import interrupts_deferred, stopping_on_signals
 from scenarios.results import ResultsAppender, results_lock
 
+from .conftest import searches_of
 from .results_rows import row
 
 
@@ -45,8 +46,7 @@ def test_a_signal_inside_a_deferred_block_is_raised_at_its_end_with_the_lock_rel
 def test_an_interrupt_after_a_run_is_handed_back_and_before_its_row_keeps_the_row(tmp_path: Path):
     out = tmp_path / "out"
     _, searches = plan("dt", ["mujoco"], parse_assignments(["duration=0.3", "settle_time=0", "sweep.steps=0.002"]), sweep_id="handed")
-    grid = searches[0]
-    assert isinstance(grid, DtGrid)
+    grid = searches_of(DtGrid, searches)[0]
     with pytest.raises(KeyboardInterrupt), ResultsAppender(out) as results, LocalExecutor(out, 1, run_quietly) as executor:
         with rows_of_stopped_runs(executor, results, out):
             executor.submit(grid.configs[0])

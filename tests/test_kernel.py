@@ -64,7 +64,7 @@ def test_both_kernels_agree_on_random_states_with_every_option(model, profile, f
     scales = []
     for i in range(300):
         q, v = random_state(model.description, rng)
-        contact = {side: bool(rng.integers(2)) for side in SIDES}
+        contact: dict[str, bool] = {side: bool(rng.integers(2)) for side in SIDES}
         out = compiled.step(0.01 * i, q, v, contact)
         assert_same_tick(python.step(0.01 * i, q, v, contact), out)
         scales.append(out.task_scale)
@@ -90,7 +90,7 @@ def test_both_kernels_give_the_same_ticks_in_a_closed_loop(model, engine):
     for k in range(2000):
         q, v = backend.state()
         contacts = backend.contacts()
-        contact = {side: contacts[side].in_contact for side in SIDES}
+        contact: dict[str, bool] = {side: contacts[side].in_contact for side in SIDES}
         expected, out = python.step(k * 0.001, q, v, contact), compiled.step(k * 0.001, q, v, contact)
         assert_same_tick(expected, out)
         assert not out.fell
@@ -137,7 +137,7 @@ def test_compiled_frame_poses_are_the_python_ones(model):
     links = list(model.description.links())
     q_pin = model.configurations(q)
     expected = model.frame_poses([model.model.getFrameId(name) for name in links], q_pin)
-    assert poses.wbos_kernel is wbos_kernel  # the compiled one is what runs read
+    assert poses.wbos_kernel is wbos_kernel  # type: ignore[attr-defined]  # the compiled one is what runs read
     np.testing.assert_allclose(poses.frame_poses(model, links, q_pin), expected, rtol=0, atol=1e-12)
     assert poses.frame_poses(model, links, q_pin[:0]).shape == (len(links), 0, 4, 4)
     with pytest.raises(ValueError, match="13 values"):

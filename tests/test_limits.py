@@ -55,6 +55,7 @@ def test_a_bad_run_value_is_refused_with_exit_2_and_nothing_written(tmp_path, ca
     out = tmp_path / "out"
     scenario = [] if "--scenario" in args else ["--scenario", "flat"]
     where = [] if "--out" in args else ["--out", str(out)]
+    code: int | str | None
     try:
         code = main(["run", "--no-progress", "--engine", "mujoco", *scenario, *args, *where])
     except SystemExit as error:  # argparse's own refusals

@@ -73,7 +73,7 @@ def test_hip_centred_reach_steps_further_than_the_paper_planner():
     far_left = np.array([0.0, 1.0])
     assert clamp_to_reach(far_left, hip, 0.0, 0.88)[1] > clamp_to_reach(far_left, torso, 0.0, 0.88)[1] + 0.09
     with pytest.raises(ValueError, match="reach_origin"):
-        PlannerParams(reach_origin="knee")
+        PlannerParams(reach_origin="knee")  # type: ignore[arg-type]  # the wrong value under test
 
 
 def test_step_down_keeps_reaching_down_after_its_time_and_is_off_by_default():

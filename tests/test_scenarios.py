@@ -76,6 +76,7 @@ def test_the_unilateral_guard_walks_over_a_5_cm_box_whose_edge_fells_the_paper_l
     # PyBullet, the box 1.50 m ahead: a foot lands on its front edge and slides down the face, where
     # the paper's law pulls on the ground and flings the leg (docs/design.md §3.2)
     base = get_scenario("walk_obstacle")
+    assert base.obstacle is not None
     scenario = dataclasses.replace(base, duration=9.0, obstacle=dataclasses.replace(base.obstacle, height=0.05))
     guarded = simulate(RunConfig("pybullet", scenario), progress=False).summary
     paper = simulate(RunConfig("pybullet", scenario, controller=ControllerParams(wbos=WbosParams(min_normal_force=None))), progress=False).summary
@@ -161,7 +162,7 @@ def test_scenarios_command_lists_keys_defaults_and_units(capsys):
 def test_recovery_is_judged_on_the_push_windows():
     with pytest.raises(ValueError, match="recovery_hold"):
         Push(recovery_hold=0.0)
-    assert check_run(RunConfig("mujoco", override(get_scenario("push"), {"push.baseline_window": "10"}))) is None
+    check_run(RunConfig("mujoco", override(get_scenario("push"), {"push.baseline_window": "10"})))  # accepted: no error
 
 
 def test_matrix_keeps_going_past_a_run_that_raises(tmp_path, monkeypatch):

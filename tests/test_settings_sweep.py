@@ -9,6 +9,7 @@ import pytest
 
 from commands.arguments import parse_assignments
 from experiments.sweeps.driver import plan
+from experiments.sweeps.dt import DtGrid
 from experiments.sweeps.record import SWEEPS
 from experiments.sweeps.settings import ALTERNATIVES, DEFAULT_SETTING, SettingSearch
 from reports.document import Table
@@ -18,9 +19,12 @@ from reports.sweeps.settings import largest_moves, spread_table
 from scenarios.engine_settings import SETTINGS
 from scenarios.files import write_table
 
+from .conftest import searches_of
+
 
 def test_one_search_per_engine_and_setting_each_changing_one_setting():
-    _, searches = plan("settings", ["mujoco", "drake"], parse_assignments([]), sweep_id="t")
+    _, planned = plan("settings", ["mujoco", "drake"], parse_assignments([]), sweep_id="t")
+    searches = searches_of(SettingSearch, planned)
     assert [(s.flat.engine, s.setting) for s in searches] == [
         (engine, setting) for engine in ("mujoco", "drake") for setting in (DEFAULT_SETTING, *(f"{k}={v}" for k, v in ALTERNATIVES[engine]))
     ]
@@ -30,7 +34,8 @@ def test_one_search_per_engine_and_setting_each_changing_one_setting():
         assert len(changed) == (0 if search.setting == DEFAULT_SETTING else 1)
         assert search.flat.settings == search.push.settings and all(e.base.settings == search.flat.settings for e in search.envelope)
         assert search.flat.scenario.duration == 20.0 and search.flat.scenario.push is None
-        assert search.push.scenario.push.time == 6.0 and search.push.scenario.duration == 11.0
+        push = search.push.scenario.push
+        assert push is not None and push.time == 6.0 and search.push.scenario.duration == 11.0
         assert sorted(e.direction for e in search.envelope) == [90.0, 270.0] and {e.phase for e in search.envelope} == {0.5}
     names = [c.name for s in searches for c in (s.flat, s.push)]
     assert len(set(names)) == len(names)
@@ -53,12 +58,13 @@ def summaries_of(search: SettingSearch, figures: dict[str, float], threshold: fl
 
 
 def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
-    _, searches = plan("settings", ["mujoco", "pybullet"], parse_assignments(["sweep.tolerance=1"]), sweep_id="t")
+    _, planned = plan("settings", ["mujoco", "pybullet"], parse_assignments(["sweep.tolerance=1"]), sweep_id="t")
+    searches = searches_of(SettingSearch, planned)
     for i, search in enumerate(searches):
         moved = search.setting == "contact_timeconst=0.002"  # the one that moves the landing peak
         figures = {"swing_time_mean": 0.22, "com_z_band": 0.002, "real_time_factor": 5.0, "peak": 2700.0 if moved else 650.0 + i}
         summaries_of(search, figures, threshold=10.0 if search.flat.engine == "mujoco" else 6.0)
-    table = pd.DataFrame([row for s in searches for row in s.rows(None)])
+    table = pd.DataFrame([row for s in searches for row in s.rows(tmp_path)])
     assert len(table) == 2 + len(ALTERNATIVES["mujoco"]) + len(ALTERNATIVES["pybullet"])
     assert set(table["landing_force_peak"][table["setting"] == "contact_timeconst=0.002"]) == {2700.0}
     assert all(9.0 <= x <= 10.0 for x in table["recovered_impulse"][table["engine"] == "mujoco"])
@@ -75,9 +81,10 @@ def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
 
 
 def test_other_sweeps_take_engine_settings_as_runs_do():
-    _, searches = plan("dt", ["mujoco"], parse_assignments(["engine.cone=pyramidal", "sweep.steps=0.001"]), sweep_id="t")
-    assert searches[0].configs[0].settings.cone == "pyramidal"
-    _, searches = plan("dt", ["mujoco", "dart"], parse_assignments(["engine.cone=pyramidal", "sweep.steps=0.001"]), sweep_id="t")
+    _, planned = plan("dt", ["mujoco"], parse_assignments(["engine.cone=pyramidal", "sweep.steps=0.001"]), sweep_id="t")
+    assert searches_of(DtGrid, planned)[0].configs[0].settings.cone == "pyramidal"
+    _, planned = plan("dt", ["mujoco", "dart"], parse_assignments(["engine.cone=pyramidal", "sweep.steps=0.001"]), sweep_id="t")
+    searches = searches_of(DtGrid, planned)
     assert [s.configs[0].settings == SETTINGS[e]() for s, e in zip(searches, ("mujoco", "dart"))] == [False, True]
     with pytest.raises(ValueError, match="engine.cone is a setting of mujoco, not of dart"):
         plan("dt", ["dart"], parse_assignments(["engine.cone=pyramidal"]), sweep_id="t")

@@ -4,6 +4,7 @@ and the `slippery` scenario is the flat one on ground of friction 0.3."""
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -35,7 +36,7 @@ def foot_bottom(model: BipedModel, radius: float) -> np.ndarray:
 
 def test_a_sliding_foot_slips_its_travel_and_a_rolling_one_not(robot):
     model = BipedModel(robot)
-    slid = slip_figures(series(model, lambda i: pin.SE3(np.eye(3), np.array([1e-4 * i, 0.0, 0.0]))), model, robot.foot_radius)
+    slid: dict[str, Any] = slip_figures(series(model, lambda i: pin.SE3(np.eye(3), np.array([1e-4 * i, 0.0, 0.0]))), model, robot.foot_radius)
     assert slid["slip_distance"] == pytest.approx(1e-4 * (TICKS - 1), rel=1e-9)
     assert slid["slip_per_step_mean"] == slid["slip_distance"]  # one stance phase
     bottom = foot_bottom(model, robot.foot_radius)
@@ -46,7 +47,7 @@ def test_a_sliding_foot_slips_its_travel_and_a_rolling_one_not(robot):
         advance = np.array([0.0, -robot.foot_radius * 2e-3 * i, 0.0])  # a sphere rolled by theta about x moves -R theta along y
         return pin.SE3(rotation, centre + advance - rotation @ centre)
 
-    rolling = slip_figures(series(model, rolled), model, robot.foot_radius)
+    rolling: dict[str, Any] = slip_figures(series(model, rolled), model, robot.foot_radius)
     assert rolling["slip_distance"] < 1e-3 * slid["slip_distance"]
     # the rolled robot did move: without the rolling term this would count as slip
     assert np.hypot(*(rolled(TICKS - 1).translation[:2])) > 0.05 * slid["slip_distance"]

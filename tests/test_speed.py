@@ -28,6 +28,8 @@ def test_the_figures_of_one_engine_are_consistent():
     loops = {loop.name: loop for loop in speed.measure("mujoco", 0.3, 0.0005)}
     alone, python, bare = loops[speed.ENGINE_ALONE], loops["closed loop, python kernel"], loops[speed.BARE_LOOP]
     assert "exactly" in alone.note  # two engine steps per control tick, replayed as the closed loop ran them
+    assert python.engine_share is not None and bare.engine_share is not None
+    assert alone.us_per_tick is not None and python.us_per_tick is not None and bare.us_per_tick is not None
     assert 0.0 < python.engine_share < 1.0 and 0.0 < bare.engine_share < 1.0
     assert bare.note == ""  # it walked the whole time, two engine steps per tick
     assert bare.real_time_factor == pytest.approx(1e6 * 0.001 / bare.us_per_tick)
@@ -46,7 +48,8 @@ def test_a_missing_compiled_kernel_is_said_for_its_figure_and_the_rest_is_measur
     loops = {loop.name: loop for loop in speed.measure("mujoco", 0.2, 0.001)}
     for name in ("closed loop, compiled kernel", speed.BARE_LOOP):  # the bare loop runs the compiled tick
         assert loops[name].us_per_tick is None and "NOT MEASURED" in loops[name].note and "not built" in loops[name].note
-    assert loops[speed.ENGINE_ALONE].us_per_tick > 0 and loops["closed loop, python kernel"].us_per_tick > 0
+    alone, python = loops[speed.ENGINE_ALONE].us_per_tick, loops["closed loop, python kernel"].us_per_tick
+    assert alone is not None and alone > 0 and python is not None and python > 0
     assert "NOT MEASURED" in speed.report("mujoco", 0.2, 0.001, list(loops.values()))
 
 

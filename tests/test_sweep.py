@@ -16,6 +16,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import dask
 import numpy as np
@@ -26,6 +27,7 @@ from commands import sweep_cli
 from commands.arguments import parse_assignments
 from experiments.executors import DaskExecutor, LocalExecutor, run_quietly
 from experiments.sweeps.driver import plan, run_sweep
+from experiments.sweeps.dt import DtGrid
 from experiments.sweeps.push import PAPER_IMPULSE, PushSweep, far_side_point
 from experiments.sweeps.search import Bisection
 from reports.sweeps.dt import speed_accuracy
@@ -34,6 +36,8 @@ from reports.sweeps.obstacle import BOX_HEIGHT
 from reports.sweeps.push import controller_variant, envelope_comparison, envelope_table, push_envelope
 from scenarios.config import RunConfig
 from scenarios.definitions import Push
+
+from .conftest import searches_of
 
 # A push bisection of a few 1.6 s runs: pushed 0.8 s in, 0.4 s to recover, tolerance 2 N*s.
 TINY_PUSH = [
@@ -66,7 +70,7 @@ def test_bisection_brackets_the_threshold_within_tolerance(threshold):
     if threshold >= params.cap:
         assert search.censored and search.lo == params.cap
     else:
-        assert search.lo <= threshold < search.hi and search.hi - search.lo <= params.tolerance
+        assert search.hi is not None and search.lo <= threshold < search.hi and search.hi - search.lo <= params.tolerance
 
 
 def test_bisection_ladder_doubles_from_first_high_to_the_cap():
@@ -120,7 +124,7 @@ def test_walk_obstacle_sweep_tries_the_box_at_several_places():
     first = [ladder.proposals() for ladder in ladders]
     assert [len(p) for p in first] == [1] * 5  # one ladder per place, each proposing its lowest level
     assert first[0][0].scenario.obstacle is None and first[0][0].tag == "obstacle_h0cm"  # no box: one run for every place
-    boxes = [p[0].scenario.obstacle for p in first[1:]]
+    boxes = [box for p in first[1:] if (box := p[0].scenario.obstacle) is not None]
     assert [b.x for b in boxes] == [1.51, 1.52, 1.53, 1.54] and all(b.height == 0.03 for b in boxes)
     assert [p[0].tag for p in first[1:]] == [f"obstacle_h3cm_x+{cm}cm" for cm in (1, 2, 3, 4)]
     assert len({p[0].name for p in first}) == 5
@@ -142,7 +146,7 @@ def test_the_report_shows_every_ladder_sweep_whatever_ended_it(tmp_path):
     from reports.plots import PlotParams
     from reports.sweeps.section import sweep_blocks
 
-    endings = {  # kind, --set, the summaries its levels get
+    endings: dict[str, tuple[list[str], list[dict[str, Any]]]] = {  # kind, --set, the summaries its levels get
         "obstacle": (["sweep.heights=0.02,0.2"], [{"fell": False, "obstacle_placed_at": 5.0},
                                                   {"fell": False, "obstacle_placed_at": None, "disturbance_missed": "obstacle never placed"}]),
         "walk-obstacle": (["sweep.heights=0.02,0.03", "sweep.offsets=0,0.01"], [{"fell": False, "obstacle_placed_at": 0.0}, {"fell": True, "fall_time": 7.1}]),
@@ -174,7 +178,8 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
         placed = 5.0 if config.scenario.obstacle else None
         obstacle.record({"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None, "obstacle_placed_at": placed})
     assert obstacle.proposals() == [] and obstacle.runs_left() == 0
-    assert seen[0].scenario.obstacle is None and seen[2].scenario.obstacle.height == 0.04
+    box = seen[2].scenario.obstacle
+    assert seen[0].scenario.obstacle is None and box is not None and box.height == 0.04
     assert [c.tag for c in seen] == ["obstacle_h0cm", "obstacle_h2cm", "obstacle_h4cm"]
     assert all(c.sweep_id == "obstacle-height-x" for c in seen)
     assert [r["survived"] for r in obstacle.rows(Path())] == [True, True, False]
@@ -191,12 +196,13 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
     assert config.scenario.walk_velocity == (0.6, 0.0) and config.scenario.duration == 30.0 and config.tag == "speed_0.6mps"
     _, (walk_obstacle,) = plan("walk-obstacle", ["dart"], parse_assignments(["sweep.heights=0.05", "sweep.offsets=0"]), sweep_id="x")
     (config,) = walk_obstacle.proposals()
-    assert config.scenario.walk_velocity == (0.3, 0.0) and config.scenario.obstacle.height == 0.05 and not config.scenario.obstacle.at_next_landing
+    box = config.scenario.obstacle
+    assert config.scenario.walk_velocity == (0.3, 0.0) and box is not None and box.height == 0.05 and not box.at_next_landing
     _, (noise,) = plan("noise", ["dart"], parse_assignments(["sweep.scales=0,2"]), sweep_id="x")
     quiet, = noise.proposals()
     noise.record({"run": quiet.name, "status": "ok", "fell": False})
     loud, = noise.proposals()
-    assert quiet.scenario.noise is None
+    assert quiet.scenario.noise is None and loud.scenario.noise is not None
     assert (loud.scenario.noise.position_fraction, loud.scenario.noise.velocity_fraction) == (0.14, 0.2)
 
 
@@ -247,7 +253,7 @@ def test_a_dying_worker_loses_only_its_run(tmp_path, kind):
     out = tmp_path / "out"
     task = functools.partial(crash, markers=tmp_path)
     sweep_id, searches = plan("dt", ["mujoco"], parse_assignments(["duration=0.3", "settle_time=0", "sweep.steps=0.001,0.002,0.004"]), sweep_id="crash")
-    names = {config.tag: config.name for config in searches[0].configs}
+    names = {config.tag: config.name for config in searches_of(DtGrid, searches)[0].configs}
     executor = LocalExecutor(out, 2, task) if kind == "local" else DaskExecutor(out, workers=1, task=task)
     with executor:
         outcome = run_sweep(sweep_id, searches, executor, out, progress=False)
@@ -363,8 +369,8 @@ def test_envelope_figures_and_table_from_sweep_tables():
                        "reference_dt": [0.00025] * 3, "controller_at_step_rate": [False, False, True]})
     for fig in (push_envelope(push, ["mid"]), survival_curve(ladder, BOX_HEIGHT), speed_accuracy(dt)):
         assert _png(fig).startswith(b"\x89PNG")
-    rings = [c for ax in speed_accuracy(dt).axes for c in ax.collections if not c.get_facecolor().any()]
-    assert [ring.get_offsets().tolist() for ring in rings] == [[[4.0, 6.0]], [[6.0, 2e-2]]]  # the 4 ms point, in both panels
+    rings = [c for ax in speed_accuracy(dt).axes for c in ax.collections if not np.asarray(c.get_facecolor()).any()]
+    assert [np.asarray(ring.get_offsets()).tolist() for ring in rings] == [[[4.0, 6.0]], [[6.0, 2e-2]]]  # the 4 ms point, in both panels
     wider = push.assign(largest_recovered_impulse=push["largest_recovered_impulse"] + 3.0)
     both = envelope_comparison([("push-envelope-ref", push), ("push-envelope-hip", wider)]).set_index("direction_deg")
     assert both.loc[90.0, "mujoco (push-envelope-hip)"] - both.loc[90.0, "mujoco (push-envelope-ref)"] == pytest.approx(3.0)
