@@ -76,6 +76,7 @@ def test_the_unilateral_guard_walks_over_a_5_cm_box_whose_edge_fells_the_paper_l
     # PyBullet, the box 1.50 m ahead: a foot lands on its front edge and slides down the face, where
     # the paper's law pulls on the ground and flings the leg (docs/design.md §3.2)
     base = get_scenario("walk_obstacle")
+    assert base.obstacle is not None
     scenario = dataclasses.replace(base, duration=9.0, obstacle=dataclasses.replace(base.obstacle, height=0.05))
     guarded = simulate(RunConfig("pybullet", scenario), progress=False).summary
     paper = simulate(RunConfig("pybullet", scenario, controller=ControllerParams(wbos=WbosParams(min_normal_force=None))), progress=False).summary
@@ -161,7 +162,7 @@ def test_scenarios_command_lists_keys_defaults_and_units(capsys):
 def test_recovery_is_judged_on_the_push_windows():
     with pytest.raises(ValueError, match="recovery_hold"):
         Push(recovery_hold=0.0)
-    assert check_run(RunConfig("mujoco", override(get_scenario("push"), {"push.baseline_window": "10"}))) is None
+    check_run(RunConfig("mujoco", override(get_scenario("push"), {"push.baseline_window": "10"})))  # accepted: no error
 
 
 def test_matrix_keeps_going_past_a_run_that_raises(tmp_path, monkeypatch):
@@ -213,7 +214,8 @@ def test_a_run_holds_the_memory_of_its_simulated_time_not_of_its_requested_durat
     allocated for the hour). A process of its own measures its child alone."""
     run = [sys.executable, "-m", "commands", "run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "3600",
            "--set", "controller.fall.min_com_height=1.2", "--out", str(tmp_path)]
-    measure = f"import resource, subprocess, sys; subprocess.run({run!r}, check=True, capture_output=True); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    measure = (f"import resource, subprocess, sys; subprocess.run({run!r}, check=True, capture_output=True); "
+               "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
     peak_kib = int(subprocess.run([sys.executable, "-c", measure], capture_output=True, text=True, check=True, cwd=ROOT).stdout)
     summary = pd.read_parquet(tmp_path / "results.parquet").iloc[0]
     assert summary["fell"] and summary["fall_time"] == 0.0
