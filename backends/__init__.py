@@ -54,4 +54,14 @@ def resolve_engines(choice: str, skip_missing: bool) -> list[str]:
     return engines
 
 
-__all__ = ["Backend", "Box", "EngineUnavailable", "FootContact", "SimulationDiverged", "World", "backend_class", "resolve_engines", "ENGINES"]
+__all__ = [
+    "Backend",
+    "Box",
+    "EngineUnavailable",
+    "FootContact",
+    "SimulationDiverged",
+    "World",
+    "backend_class",
+    "resolve_engines",
+    "ENGINES",
+]

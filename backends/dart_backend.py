@@ -18,11 +18,11 @@ friction (no such contact row or surface property in 6.20; DART issue #473), so 
 adds the robot's `foot_torsional_friction` as a Coulomb torque about the contact normal
 (`_torsional_friction`; `torsional_friction=False` shows DART without it), bounded by the last
 step's contact forces, which `set_state` clears: the first step from a restored state has none.
-Collision detector (`DartSettings.collision_detector`): ODE by default. ODE, FCL and DART's own give the same sphere-box contacts (on a face and
-on an edge); Bullet misses the sphere resting on a box edge. Penetration is corrected down to
-`contact_slop`, not to zero (see `_set_contact_error_allowance`). The ground is a static box whose
-top face is z = 0. Only the feet have collision shapes and self-collision is off, so the feet
-touch the world, not each other.
+Collision detector (`DartSettings.collision_detector`): ODE by default. ODE, FCL and DART's own
+give the same sphere-box contacts (on a face and on an edge); Bullet misses the sphere resting on
+a box edge. Penetration is corrected down to `contact_slop`, not to zero (see
+`_set_contact_error_allowance`). The ground is a static box whose top face is z = 0. Only the feet
+have collision shapes and self-collision is off, so the feet touch the world, not each other.
 """
 
 from __future__ import annotations
@@ -191,7 +191,9 @@ class DartBackend(Backend, Introspection):
         for side, (load, axis) in axes.items():
             body = self._feet[side]
             j = axis @ self.skeleton.getAngularJacobian(body)  # spin rate about the normal = j v
-            torque = spin_stopping_torque(float(j @ velocities), float(j @ inverse_mass @ j), load, self.robot.foot_torsional_friction, self.dt)
+            torque = spin_stopping_torque(
+                float(j @ velocities), float(j @ inverse_mass @ j), load, self.robot.foot_torsional_friction, self.dt
+            )
             if torque is not None:
                 body.addExtTorque(torque * axis, False)
 
@@ -258,9 +260,7 @@ def _set_contact_error_allowance(depth: float) -> None:
     setter(depth)
 
 
-def _static_box(
-    name: str, center: tuple[float, float, float], size: tuple[float, float, float], friction: float
-) -> dart.dynamics.Skeleton:
+def _static_box(name: str, center: tuple[float, float, float], size: tuple[float, float, float], friction: float) -> dart.dynamics.Skeleton:
     skeleton = dart.dynamics.Skeleton(name)
     joint, body = skeleton.createWeldJointAndBodyNodePair()
     joint.setTransformFromParentBodyNode(dart.math.Isometry3(np.eye(3), np.asarray(center, float)))

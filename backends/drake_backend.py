@@ -103,7 +103,9 @@ class DrakeBackend(Backend, Introspection):
         self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
         builder = DiagramBuilder()
         config = MultibodyPlantConfig(
-            time_step=dt, contact_model=CONTACT_MODELS[settings.contact_model], discrete_contact_approximation=settings.discrete_solver,
+            time_step=dt,
+            contact_model=CONTACT_MODELS[settings.contact_model],
+            discrete_contact_approximation=settings.discrete_solver,
             use_sampled_output_ports=False,
         )
         plant, scene_graph = AddMultibodyPlant(config, builder)
@@ -277,7 +279,11 @@ class DrakeBackend(Backend, Introspection):
             "plant_contact_model": self.plant.get_contact_model().name,
             "discrete_solver": self.plant.get_discrete_contact_approximation().name.removeprefix("k").lower(),
             "point_contact": "Drake's defaults: 1e6 N/m per geometry, Hunt-Crossley 50 s/m (SAP: relaxation 0.1 s)",
-            **({"hydroelastic_modulus": HYDROELASTIC_MODULUS, "hydroelastic_resolution": HYDROELASTIC_RESOLUTION} if self.contact_model == "hydroelastic" else {}),
+            **(
+                {"hydroelastic_modulus": HYDROELASTIC_MODULUS, "hydroelastic_resolution": HYDROELASTIC_RESOLUTION}
+                if self.contact_model == "hydroelastic"
+                else {}
+            ),
             "friction": "the surface's coefficient (the feet's combined to it)",
             "torsional_friction": "added by the adapter (Drake's point contact has none)" if self.torsional_friction else "none",
         }

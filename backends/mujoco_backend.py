@@ -169,9 +169,14 @@ class MujocoBackend(Backend, Introspection):
 
     def settings(self) -> dict[str, object]:
         return {
-            "dt": self.dt, "integrator": _name(mujoco.mjtIntegrator(self.model.opt.integrator)), "solver": "Newton",
-            "cone": _name(mujoco.mjtCone(self.model.opt.cone)), "impratio": float(self.model.opt.impratio), "foot_condim": 4,
-            "contact_solref": [self.contact_timeconst, 1.0], "friction": "the surface's (surfaces have the higher priority)",
+            "dt": self.dt,
+            "integrator": _name(mujoco.mjtIntegrator(self.model.opt.integrator)),
+            "solver": "Newton",
+            "cone": _name(mujoco.mjtCone(self.model.opt.cone)),
+            "impratio": float(self.model.opt.impratio),
+            "foot_condim": 4,
+            "contact_solref": [self.contact_timeconst, 1.0],
+            "friction": "the surface's (surfaces have the higher priority)",
         }
 
     def _to_pinocchio_coordinates(self) -> tuple[np.ndarray, np.ndarray]:

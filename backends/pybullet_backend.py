@@ -158,8 +158,13 @@ class PybulletBackend(Backend, Introspection):
 
     def _static(self, body: int, friction: float) -> None:
         p.changeDynamics(
-            body, BASE, lateralFriction=friction, spinningFriction=self.robot.foot_torsional_friction, rollingFriction=0.0,
-            restitution=0.0, physicsClientId=self._client,
+            body,
+            BASE,
+            lateralFriction=friction,
+            spinningFriction=self.robot.foot_torsional_friction,
+            rollingFriction=0.0,
+            restitution=0.0,
+            physicsClientId=self._client,
         )
 
     def _com_state(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -203,7 +208,11 @@ class PybulletBackend(Backend, Introspection):
         ox, oy, oz = r[0] * wx + r[3] * wy + r[6] * wz, r[1] * wx + r[4] * wy + r[7] * wz, r[2] * wx + r[5] * wy + r[8] * wz  # R^T omega
         lx, ly, lz = r[0] * vx + r[3] * vy + r[6] * vz, r[1] * vx + r[4] * vy + r[7] * vz, r[2] * vx + r[5] * vy + r[8] * vz
         q, v = np.empty(7 + len(joints)), np.empty(6 + len(joints))
-        q[:3] = com[0] - (r[0] * cx + r[1] * cy + r[2] * cz), com[1] - (r[3] * cx + r[4] * cy + r[5] * cz), com[2] - (r[6] * cx + r[7] * cy + r[8] * cz)
+        q[:3] = (
+            com[0] - (r[0] * cx + r[1] * cy + r[2] * cz),
+            com[1] - (r[3] * cx + r[4] * cy + r[5] * cz),
+            com[2] - (r[6] * cx + r[7] * cy + r[8] * cz),
+        )
         q[3:7], q[7:] = quat, [s[0] for s in joints]
         # The origin's velocity: the CoM's less omega x (CoM offset), in the base frame.
         v[:6] = lx - (oy * cz - oz * cy), ly - (oz * cx - ox * cz), lz - (ox * cy - oy * cx), ox, oy, oz
@@ -288,7 +297,9 @@ class PybulletBackend(Backend, Introspection):
         g[3:6] = self._masses[0] * up  # the torso CoM's Jacobian is the identity on u's linear part
         for link in self._links[1:]:
             # calculateJacobian takes the point in the URDF link frame (not about the CoM, as documented).
-            J, _ = p.calculateJacobian(self._body, link, list(self._com_local[link + 1]), q_joints, zeros, zeros, physicsClientId=self._client)
+            J, _ = p.calculateJacobian(
+                self._body, link, list(self._com_local[link + 1]), q_joints, zeros, zeros, physicsClientId=self._client
+            )
             g += self._masses[link + 1] * np.array(J).T @ up
         return self._velocity_map().T @ g
 

@@ -41,7 +41,9 @@ class PybulletSettings:
 
 @dataclass(frozen=True)
 class DartSettings:
-    lcp_solver: str = _setting("dantzig", "", "the contact LCP's solver: dantzig (pivoting, PGS where it fails) or pgs (projected Gauss-Seidel alone)")
+    lcp_solver: str = _setting(
+        "dantzig", "", "the contact LCP's solver: dantzig (pivoting, PGS where it fails) or pgs (projected Gauss-Seidel alone)"
+    )
     collision_detector: str = _setting("ode", "", "collision detector: ode, fcl, dart or bullet")
 
     def __post_init__(self) -> None:

@@ -14,17 +14,27 @@ from . import arguments
 
 def register(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     accuracy = commands.add_parser(
-        "accuracy", help="which engine is right: conservation, drop and rest, local error, engines against each other, replay", formatter_class=formatter,
+        "accuracy",
+        help="which engine is right: conservation, drop and rest, local error, engines against each other, replay",
+        formatter_class=formatter,
         description="Per engine, at every time step of the dt sweep and every setting of the settings sweep, on the project's biped: "
         "momentum and energy drift without contact, penetration, jitter and bounce of a drop, the local error of short open-loop "
         "windows against the same engine at a sixteenth of the step, the engines against each other, and the replay and state "
         "contracts (docs/design.md §9). Writes DIR/accuracy/<table>.{parquet,csv}; `wbos-bench report` shows them.",
     )
-    accuracy.add_argument("--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
+    accuracy.add_argument(
+        "--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all"
+    )
     accuracy.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder (writes DIR/accuracy/)")
     accuracy.add_argument("--workers", type=arguments.positive_int, help="processes (default: one per core)")
-    accuracy.add_argument("--set", action="append", default=[], metavar="accuracy.KEY=VALUE", dest="assignments",
-                          help="a parameter of the measures, e.g. accuracy.steps=0.001,0.002 or accuracy.settings=false")
+    accuracy.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="accuracy.KEY=VALUE",
+        dest="assignments",
+        help="a parameter of the measures, e.g. accuracy.steps=0.001,0.002 or accuracy.settings=false",
+    )
     accuracy.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -45,6 +55,8 @@ def command_accuracy(args: argparse.Namespace) -> int:
     for name, table in outcome.tables.items():
         print(f"\n{name}\n{table.to_string(index=False)}")
     invalid = sum(int((t["valid"] == False).sum()) for t in outcome.tables.values() if "valid" in t)  # noqa: E712 (a column of bools and NaN)
-    print(f"\naccuracy: {sum(len(t) for t in outcome.tables.values())} rows in {outcome.wall_time:.1f} s"
-          f"{f', {invalid} invalid' if invalid else ''}; written to {args.out / ACCURACY}")
+    print(
+        f"\naccuracy: {sum(len(t) for t in outcome.tables.values())} rows in {outcome.wall_time:.1f} s"
+        f"{f', {invalid} invalid' if invalid else ''}; written to {args.out / ACCURACY}"
+    )
     return 0

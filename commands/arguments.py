@@ -54,7 +54,9 @@ def seeds(text: str) -> list[int]:
         if last < first or last > SEED_MAX:
             raise argparse.ArgumentTypeError(f"bad seed range {part!r}: LOW-HIGH with LOW <= HIGH <= {SEED_MAX}")
         if len(seeds) + last - first + 1 > MAX_SEEDS:  # checked before the range is expanded
-            raise argparse.ArgumentTypeError(f"{text!r} asks for more than {MAX_SEEDS} seeds, one run each: at most {MAX_SEEDS} in one command")
+            raise argparse.ArgumentTypeError(
+                f"{text!r} asks for more than {MAX_SEEDS} seeds, one run each: at most {MAX_SEEDS} in one command"
+            )
         seeds |= dict.fromkeys(range(first, last + 1))
     return list(seeds)
 
@@ -66,7 +68,9 @@ def engines(text: str) -> str:
     names = list(dict.fromkeys(part.strip() for part in text.split(",")))
     unknown = [name for name in names if name not in ENGINES]
     if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown engine {', '.join(map(repr, unknown)) or repr(text)}: one or more of {', '.join(sorted(ENGINES))}, or all")
+        raise argparse.ArgumentTypeError(
+            f"unknown engine {', '.join(map(repr, unknown)) or repr(text)}: one or more of {', '.join(sorted(ENGINES))}, or all"
+        )
     return ",".join(names)
 
 
@@ -75,7 +79,9 @@ def scenarios(text: str) -> list[str]:
     names = list(SCENARIOS) if text.strip() == "all" else list(dict.fromkeys(part.strip() for part in text.split(",")))
     unknown = [name for name in names if name not in SCENARIOS]
     if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown scenario {', '.join(map(repr, unknown)) or repr(text)}: one or more of {', '.join(SCENARIOS)}, or all")
+        raise argparse.ArgumentTypeError(
+            f"unknown scenario {', '.join(map(repr, unknown)) or repr(text)}: one or more of {', '.join(SCENARIOS)}, or all"
+        )
     return names
 
 
@@ -84,7 +90,9 @@ def laws(text: str) -> list[str]:
     names = list(LAWS) if text.strip() == "all" else [part.strip() for part in text.split(",")]
     unknown = [name for name in names if name not in LAWS]
     if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown control law {', '.join(unknown) or repr(text)}: one or more of {', '.join(LAWS)}, or all")
+        raise argparse.ArgumentTypeError(
+            f"unknown control law {', '.join(unknown) or repr(text)}: one or more of {', '.join(LAWS)}, or all"
+        )
     return list(dict.fromkeys(names))
 
 

@@ -46,42 +46,75 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wbos-bench", description="WBOS passive-foot biped across physics engines.", formatter_class=_Help)
+    parser = argparse.ArgumentParser(
+        prog="wbos-bench", description="WBOS passive-foot biped across physics engines.", formatter_class=_Help
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run a scenario on an engine", formatter_class=_Help)
     run.add_argument("--engine", required=True, type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
-    run.add_argument("--scenario", required=True, type=arguments.scenarios, metavar="SCENARIOS", help="a scenario, a list (flat,push) or all")
-    run.add_argument("--controller", type=arguments.laws, metavar="LAWS",
-                     help="control laws, one run per law: wbos, tsid, a list (wbos,tsid) or all (none: controller.law, wbos unless set)")
+    run.add_argument(
+        "--scenario", required=True, type=arguments.scenarios, metavar="SCENARIOS", help="a scenario, a list (flat,push) or all"
+    )
+    run.add_argument(
+        "--controller",
+        type=arguments.laws,
+        metavar="LAWS",
+        help="control laws, one run per law: wbos, tsid, a list (wbos,tsid) or all (none: controller.law, wbos unless set)",
+    )
     run.add_argument("--duration", type=arguments.positive_float, help="simulated seconds (none: the scenario's)")
-    run.add_argument("--seed", type=arguments.seeds, default=[0], metavar="SEEDS",
-                     help=f"random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed, at most {arguments.MAX_SEEDS}")
+    run.add_argument(
+        "--seed",
+        type=arguments.seeds,
+        default=[0],
+        metavar="SEEDS",
+        help=f"random seed of the sensor noise: one (3), a list (0,3,7) or a range (0-9); one run per seed, at most {arguments.MAX_SEEDS}",
+    )
     run.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]")
     run.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     run.add_argument(
-        "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="assignments",
         help="override a parameter (repeatable): a scenario key (push.force=3000, obstacle.height=0.05), "
         "controller.KEY, robot.KEY or engine.KEY (an engine's own setting); `wbos-bench scenarios` lists them. A disturbance's "
         "key turns it on in a scenario without it; with several scenarios it sets it only in the scenarios that have it, and with "
         "several engines an engine.KEY sets it only in the engines that have it",
     )
     run.add_argument("--workers", type=arguments.positive_int, help="parallel runs (none: one per core)")
-    run.add_argument("--resume", action="store_true", help="skip runs whose folders are complete with the same parameters, "
-                     "and add the rows of complete folders that have none (rebuilding an unreadable results table)")
+    run.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip runs whose folders are complete with the same parameters, "
+        "and add the rows of complete folders that have none (rebuilding an unreadable results table)",
+    )
     run.add_argument("--no-progress", action="store_true", help="no progress bars")
-    live.add_arguments(run.add_argument_group("live view", "stream each run to Rerun while it runs (Rerun's own flags); "
-                                              "with none of them nothing is streamed or spawned"))
+    live.add_arguments(
+        run.add_argument_group(
+            "live view", "stream each run to Rerun while it runs (Rerun's own flags); with none of them nothing is streamed or spawned"
+        )
+    )
     commands.add_parser("scenarios", help="list every scenario and parameter: key, default, unit, range, meaning", formatter_class=_Help)
-    report = commands.add_parser("report", help="the comparison report: DIR/report/index.html and DIR/report/report.md", formatter_class=_Help)
+    report = commands.add_parser(
+        "report", help="the comparison report: DIR/report/index.html and DIR/report/report.md", formatter_class=_Help
+    )
     report.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
-    report.add_argument("folder", type=arguments.out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)")
-    report.add_argument("--check", action="store_true", help="then open it in headless Chromium: exit status 1 on a script or console error, "
-                        "a failed request, a figure not decoded, a table without rows, a dead file link or an overflowing box; "
-                        "full-page screenshots into DIR/report/screenshots/")
+    report.add_argument(
+        "folder", type=arguments.out_folder, nargs="?", metavar="DIR", help="the results folder, as --out (the older spelling)"
+    )
+    report.add_argument(
+        "--check",
+        action="store_true",
+        help="then open it in headless Chromium: exit status 1 on a script or console error, "
+        "a failed request, a figure not decoded, a table without rows, a dead file link or an overflowing box; "
+        "full-page screenshots into DIR/report/screenshots/",
+    )
     record.add_arguments(commands.add_parser("record", help=record.HELP, formatter_class=_Help))
     compare = commands.add_parser(
-        "compare", help="what changed between two results folders: per figure the old value, the new one, the change, flagged beyond its noise",
+        "compare",
+        help="what changed between two results folders: per figure the old value, the new one, the change, flagged beyond its noise",
         formatter_class=_Help,
     )
     compare.add_argument("old", type=arguments.out_folder, metavar="OLD", help="the results folder before")
@@ -90,7 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--fail-on-change", action="store_true", help="exit status 1 when a change beyond its threshold is found")
     sweep_cli.register(commands, _Help)
     speed = commands.add_parser(
-        "speed", help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel and the TSID law",
+        "speed",
+        help="per engine, in a process of its own: the engine stepping alone, the closed loop with each kernel and the TSID law",
         description="The flat scenario per engine, one engine after the other: the engine stepping alone (a closed-loop run's "
         "torques replayed, no controller), the closed loop with the compiled kernel, with the Python kernel and with the TSID law: "
         "microseconds per control tick, real-time factor, where the time goes, and the ratios. Timings are this machine's.",
@@ -98,13 +132,23 @@ def build_parser() -> argparse.ArgumentParser:
     speed.add_argument("--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     speed.add_argument("--duration", type=arguments.positive_float, default=10.0, help="simulated seconds per measurement")
     speed.add_argument("--dt", type=arguments.positive_float, default=0.001, help="engine time step [s]; the controller runs at 1 kHz")
-    speed.add_argument("--flat-duration", type=arguments.positive_float, default=300.0,
-                       help="[s] of the compiled closed loop whose real-time factor MuJoCo and PyBullet are checked against (the flat scenario's)")
-    validate = commands.add_parser("validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop", formatter_class=_Help)
-    validate.add_argument("--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
+    speed.add_argument(
+        "--flat-duration",
+        type=arguments.positive_float,
+        default=300.0,
+        help="[s] of the compiled closed loop whose real-time factor MuJoCo and PyBullet are checked against (the flat scenario's)",
+    )
+    validate = commands.add_parser(
+        "validate", help="cross-engine validation: model agreement, open-loop divergence, closed loop", formatter_class=_Help
+    )
+    validate.add_argument(
+        "--engine", default="all", type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all"
+    )
     validate.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder (writes DIR/validation/)")
     validate.add_argument(
-        "--duration", type=arguments.positive_float, default=20.0,
+        "--duration",
+        type=arguments.positive_float,
+        default=20.0,
         help="closed-loop flat run per engine [s], when DIR has no flat run of that engine to reuse",
     )
     validate.add_argument("--configurations", type=arguments.positive_int, default=10, help="random configurations for model agreement")
@@ -114,22 +158,42 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 FIGURES = (
-    ("disturbance_missed", "{}"), ("invalid_reasons", "{}"),  # what did not happen as asked, and why a figure is not to be trusted
-    ("fell", "{}"), ("fall_time", "{}"), ("steps", "{}"), ("step_frequency", "{:.3f} Hz"),
-    ("swing_time_mean", "{:.4f} s"), ("swing_time_std", "{:.4f} s"),
-    ("com_z_min", "{:.5f} m"), ("com_z_max", "{:.5f} m"), ("com_z_band", "{:.5f} m"),
-    ("com_xy_max_excursion", "{:.3f} m"), ("grf_model_pulling_fraction", "{:.4f}"), ("grf_model_outside_cone_fraction", "{:.4f}"),
-    ("push_impulse_applied", "{:.3f} N*s"), ("momentum_change_along_push", "{:.3f} N*s"),
-    ("push_peak_excursion", "{:.3f} m"), ("push_peak_velocity", "{:.3f} m/s"), ("steps_to_recover", "{}"), ("recovered", "{}"),
-    ("obstacle_placed_at", "{:.3f} s"), ("obstacle_touchdowns", "{}"),
-    ("swing_time_on_obstacle_mean", "{:.4f} s"), ("swing_time_off_obstacle_mean", "{:.4f} s"),
-    ("slip_distance", "{:.4f} m"), ("slip_per_step_mean", "{:.5f} m"),
-    ("noise_position_amplitude", "{:.4f} rad"), ("noise_velocity_amplitude", "{:.4f} rad/s"),
+    ("disturbance_missed", "{}"),
+    ("invalid_reasons", "{}"),  # what did not happen as asked, and why a figure is not to be trusted
+    ("fell", "{}"),
+    ("fall_time", "{}"),
+    ("steps", "{}"),
+    ("step_frequency", "{:.3f} Hz"),
+    ("swing_time_mean", "{:.4f} s"),
+    ("swing_time_std", "{:.4f} s"),
+    ("com_z_min", "{:.5f} m"),
+    ("com_z_max", "{:.5f} m"),
+    ("com_z_band", "{:.5f} m"),
+    ("com_xy_max_excursion", "{:.3f} m"),
+    ("grf_model_pulling_fraction", "{:.4f}"),
+    ("grf_model_outside_cone_fraction", "{:.4f}"),
+    ("push_impulse_applied", "{:.3f} N*s"),
+    ("momentum_change_along_push", "{:.3f} N*s"),
+    ("push_peak_excursion", "{:.3f} m"),
+    ("push_peak_velocity", "{:.3f} m/s"),
+    ("steps_to_recover", "{}"),
+    ("recovered", "{}"),
+    ("obstacle_placed_at", "{:.3f} s"),
+    ("obstacle_touchdowns", "{}"),
+    ("swing_time_on_obstacle_mean", "{:.4f} s"),
+    ("swing_time_off_obstacle_mean", "{:.4f} s"),
+    ("slip_distance", "{:.4f} m"),
+    ("slip_per_step_mean", "{:.5f} m"),
+    ("noise_position_amplitude", "{:.4f} rad"),
+    ("noise_velocity_amplitude", "{:.4f} rad/s"),
     ("control_rate", "{:g} Hz"),
     *((f"{column}_{stat}", "{:.1f} us") for column in TIMING_COLUMNS for stat in ("median", "p99")),
     ("real_time_factor", "{:.2f}"),
-    ("wall_time", "{:.1f} s"), ("recording_seconds", "{:.2f} s"), ("recording_share", "{:.1%} of the run's wall time"),
-    ("live_seconds", "{:.2f} s"), ("live_share", "{:.1%} of the run's wall time"),
+    ("wall_time", "{:.1f} s"),
+    ("recording_seconds", "{:.2f} s"),
+    ("recording_share", "{:.1%} of the run's wall time"),
+    ("live_seconds", "{:.2f} s"),
+    ("live_share", "{:.1%} of the run's wall time"),
 )
 
 
@@ -148,7 +212,11 @@ def scenario_assignments(scenario: Scenario, assignments: dict[str, str], every_
     is for the scenarios that have that disturbance; it turns it on in none of the others."""
     if not every_scenario:
         return assignments
-    return {k: v for k, v in assignments.items() if k.partition(".")[0] not in DISTURBANCES or getattr(scenario, k.partition(".")[0]) is not None}
+    return {
+        k: v
+        for k, v in assignments.items()
+        if k.partition(".")[0] not in DISTURBANCES or getattr(scenario, k.partition(".")[0]) is not None
+    }
 
 
 def make_configs(args: argparse.Namespace) -> list[RunConfig]:
@@ -172,7 +240,9 @@ def make_configs(args: argparse.Namespace) -> list[RunConfig]:
             scenario = dataclasses.replace(scenario, duration=args.duration)
         configs += [
             RunConfig(e, scenario, seed=seed, dt=args.dt, controller=c, robot=robot, settings=settings[e])
-            for c in controllers for seed in args.seed for e in engines
+            for c in controllers
+            for seed in args.seed
+            for e in engines
         ]
     for config in configs:
         check_run(config)
@@ -203,13 +273,19 @@ def command_run(args: argparse.Namespace) -> int:
 def command_scenarios(args: argparse.Namespace) -> int:
     for scenario in SCENARIOS.values():
         print(f"{scenario.name}: {scenario.description}")
-    rows = describe(Scenario()) + [
-        {**r, "key": f"{prefix}.{r['key']}"}
-        for prefix, obj in (("controller", ControllerParams()), ("robot", BipedDescription()))
-        for r in describe(obj)
-    ] + [
-        {**r, "key": f"{PREFIX}{r['key']}", "help": f"{engine}: {r['help']}"} for engine, settings in SETTINGS.items() for r in describe(settings())
-    ]
+    rows = (
+        describe(Scenario())
+        + [
+            {**r, "key": f"{prefix}.{r['key']}"}
+            for prefix, obj in (("controller", ControllerParams()), ("robot", BipedDescription()))
+            for r in describe(obj)
+        ]
+        + [
+            {**r, "key": f"{PREFIX}{r['key']}", "help": f"{engine}: {r['help']}"}
+            for engine, settings in SETTINGS.items()
+            for r in describe(settings())
+        ]
+    )
     width = max(len(r["key"]) for r in rows)
     print("\nparameters (`--set KEY=VALUE`; defaults of the base scenario, each scenario's own are in its description):")
     for r in rows:
@@ -219,7 +295,11 @@ def command_scenarios(args: argparse.Namespace) -> int:
     print("\nscenario defaults that differ from the base:")
     base = {r["key"]: r["default"] for r in describe(Scenario())}
     for scenario in SCENARIOS.values():
-        changed = [f"{r['key']}={r['default']}" for r in describe(scenario) if base.get(r["key"]) != r["default"] and r["key"] not in ("name", "description")]
+        changed = [
+            f"{r['key']}={r['default']}"
+            for r in describe(scenario)
+            if base.get(r["key"]) != r["default"] and r["key"] not in ("name", "description")
+        ]
         print(f"  {scenario.name}: {', '.join(changed) or '(none)'}")
     return 0
 
@@ -238,8 +318,10 @@ def browser_check(page: Path) -> int:
     check = check_page(page, page.parent / "screenshots")
     for problem in check.problems:
         print(f"{page}: {problem}", file=sys.stderr)
-    print(f"{page} in headless Chromium: {len(check.problems)} problem(s); {check.images} figure(s), {check.tables} table(s), "
-          f"{check.file_links} link(s) to files; screenshots {', '.join(map(str, check.screenshots))}")
+    print(
+        f"{page} in headless Chromium: {len(check.problems)} problem(s); {check.images} figure(s), {check.tables} table(s), "
+        f"{check.file_links} link(s) to files; screenshots {', '.join(map(str, check.screenshots))}"
+    )
     return 1 if check.problems else 0
 
 
@@ -293,14 +375,26 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         with stopping_on_signals():
-            return {"run": command_run, "validate": command_validate, "scenarios": command_scenarios, "report": command_report, "sweep": sweep_cli.command_sweep, "speed": command_speed,
-                    "accuracy": accuracy_cli.command_accuracy, "record": record.command_record, "compare": command_compare}[args.command](args)
+            return {
+                "run": command_run,
+                "validate": command_validate,
+                "scenarios": command_scenarios,
+                "report": command_report,
+                "sweep": sweep_cli.command_sweep,
+                "speed": command_speed,
+                "accuracy": accuracy_cli.command_accuracy,
+                "record": record.command_record,
+                "compare": command_compare,
+            }[args.command](args)
     except (ValueError, EngineUnavailable, ControllerUnavailable, OutputNotWritable, BrowserUnavailable) as error:
         print(f"wbos-bench: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as interrupt:
-        print(f"\nwbos-bench: interrupted ({interrupt.args[0] if interrupt.args else 'SIGINT'}): the runs that ended are kept, "
-              "with their rows; the same command with --resume runs the rest", file=sys.stderr)
+        print(
+            f"\nwbos-bench: interrupted ({interrupt.args[0] if interrupt.args else 'SIGINT'}): the runs that ended are kept, "
+            "with their rows; the same command with --resume runs the rest",
+            file=sys.stderr,
+        )
         return 130
     except BrokenPipeError:  # `wbos-bench scenarios | head`: the reader has all it wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit

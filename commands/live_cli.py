@@ -20,8 +20,10 @@ def live_target(args: argparse.Namespace, runs: int) -> tuple[LiveTarget | None,
     if sink is None:
         return None, None
     if sink == "save" and runs > 1:
-        raise ValueError(f"--save PATH holds one run's stream and {runs} runs were asked for: every run writes its own "
-                         "recording.rrd; to watch several, --connect to a viewer or --serve")
+        raise ValueError(
+            f"--save PATH holds one run's stream and {runs} runs were asked for: every run writes its own "
+            "recording.rrd; to watch several, --connect to a viewer or --serve"
+        )
     if sink == "serve":
         # One server for every run, here: script_setup would start one per process (and open a browser even when headless).
         server = rr.RecordingStream("wbos-bench")

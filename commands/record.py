@@ -16,7 +16,9 @@ HELP = "write the Rerun recordings of run folders, and per scenario one recordin
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("folders", nargs="*", type=Path, metavar="RUN_FOLDER", help="run folders to (re)record, e.g. out/runs/mujoco__flat")
-    parser.add_argument("--compare", type=Path, metavar="DIR", help="then merge DIR/runs/*/recording.rrd per scenario into DIR/compare/<scenario>.rrd")
+    parser.add_argument(
+        "--compare", type=Path, metavar="DIR", help="then merge DIR/runs/*/recording.rrd per scenario into DIR/compare/<scenario>.rrd"
+    )
 
 
 def command_record(args: argparse.Namespace) -> int:

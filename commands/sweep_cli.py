@@ -19,9 +19,13 @@ from scenarios.results import RESULTS_CSV, OutputNotWritable
 from . import arguments
 
 
-def register(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter] = argparse.ArgumentDefaultsHelpFormatter) -> None:
+def register(
+    commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter] = argparse.ArgumentDefaultsHelpFormatter
+) -> None:
     sweep = commands.add_parser(
-        "sweep", help="map the controller's limits: push envelope, obstacle height, noise level, time step, engine settings", formatter_class=formatter,
+        "sweep",
+        help="map the controller's limits: push envelope, obstacle height, noise level, time step, engine settings",
+        formatter_class=formatter,
         description="Each point is an ordinary run (DIR/runs, DIR/results) tagged with the point and the sweep id; "
         "the derived figures go to DIR/sweeps/<sweep id>.{parquet,csv}.",
     )
@@ -29,23 +33,44 @@ def register(commands: argparse._SubParsersAction, formatter: type[argparse.Help
     sweep.add_argument("--engine", required=True, type=arguments.engines, metavar="ENGINES", help="an engine, a list (mujoco,dart) or all")
     sweep.add_argument("--out", type=arguments.out_folder, default=Path("out"), help="results folder")
     sweep.add_argument("--executor", choices=("local", "dask"), help="local process pool (default) or Dask (default with --scheduler)")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a running Dask scheduler (else a LocalCluster is started); DIR must be shared with its workers")
+    sweep.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="a running Dask scheduler (else a LocalCluster is started); DIR must be shared with its workers",
+    )
     sweep.add_argument("--workers", type=arguments.positive_int, help="processes of the local pool or LocalCluster (default: one per core)")
-    sweep.add_argument("--sweep-id", help="names the sweep: <kind prefix>-ID, one sweep per id: an id of a sweep with other parameters "
-                       "is refused (none: a new unique id; with --resume: the newest sweep in DIR with the same parameters)")
-    sweep.add_argument("--resume", action="store_true", help="continue an interrupted sweep: its complete runs are not made again, the table is the same")
-    sweep.add_argument("--keep-apart", action="store_true", help="an --sweep-id that names a sweep with other parameters is not refused: "
-                       "this sweep gets <kind prefix>-ID-<hash of its parameters> instead")
+    sweep.add_argument(
+        "--sweep-id",
+        help="names the sweep: <kind prefix>-ID, one sweep per id: an id of a sweep with other parameters "
+        "is refused (none: a new unique id; with --resume: the newest sweep in DIR with the same parameters)",
+    )
+    sweep.add_argument(
+        "--resume", action="store_true", help="continue an interrupted sweep: its complete runs are not made again, the table is the same"
+    )
+    sweep.add_argument(
+        "--keep-apart",
+        action="store_true",
+        help="an --sweep-id that names a sweep with other parameters is not refused: "
+        "this sweep gets <kind prefix>-ID-<hash of its parameters> instead",
+    )
     sweep.add_argument("--connect-timeout", type=arguments.positive_float, default=5.0, help="[s] to reach a Dask scheduler")
     sweep.add_argument(
-        "--set", action="append", default=[], metavar="KEY=VALUE", dest="assignments",
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="assignments",
         help=f"a scenario, controller.KEY or robot.KEY parameter as for `run`, or the sweep's own sweep.KEY ({_own_keys()})",
     )
     sweep.add_argument("--seed", type=arguments.non_negative_int, default=0, help="random seed of the sensor noise")
     sweep.add_argument("--dt", type=arguments.positive_float, help="engine time step [s] (default 0.001; not for the dt sweep)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sweep.add_argument("--no-branch", action="store_true", help="make every run from t = 0, even where runs share a past "
-                       "(by default such runs continue from one simulation of it: scenarios.branching; the same table either way)")
+    sweep.add_argument(
+        "--no-branch",
+        action="store_true",
+        help="make every run from t = 0, even where runs share a past "
+        "(by default such runs continue from one simulation of it: scenarios.branching; the same table either way)",
+    )
 
 
 def _own_keys() -> str:
@@ -117,8 +142,13 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     figures = outcome.throughput(not args.no_branch, description)
     record_throughput(args.out, sweep_id, figures)
-    print(f"{figures['sim_time']:.0f} simulated s, {figures['sim_seconds_per_wall_second'] or 0:.1f} per wall second; "
-          + (f"branching: {figures['branched_runs']} runs continued a shared past, {figures['saved_share']:.0%} of the simulated time saved"
-             if not args.no_branch else "not branched (--no-branch)"))
+    print(
+        f"{figures['sim_time']:.0f} simulated s, {figures['sim_seconds_per_wall_second'] or 0:.1f} per wall second; "
+        + (
+            f"branching: {figures['branched_runs']} runs continued a shared past, {figures['saved_share']:.0%} of the simulated time saved"
+            if not args.no_branch
+            else "not branched (--no-branch)"
+        )
+    )
     print(f"sweep table {table_stem(args.out, sweep_id)}.csv; runs in {args.out / RESULTS_CSV}")
     return 0 if not failed else 1

@@ -85,8 +85,10 @@ def to_kernel(params: Any) -> Any:
         raise KernelMismatch(f"the compiled kernel has no {type(params).__name__}: rebuild it (make venv)")
     found = mismatches(type(params), kernel_cls)  # type: ignore[arg-type]  # a class is Hashable; mypy reads type[Any] as not
     if found:
-        raise KernelMismatch("the compiled kernel's parameters differ from core_controller's (rebuild it with make venv, "
-                             "or declare the field on both sides): " + "; ".join(found))
+        raise KernelMismatch(
+            "the compiled kernel's parameters differ from core_controller's (rebuild it with make venv, "
+            "or declare the field on both sides): " + "; ".join(found)
+        )
     target = kernel_cls()
     for name in kernel_cls.FIELDS:
         value, current = getattr(params, name), getattr(target, name)
@@ -107,8 +109,12 @@ class CompiledController:
         robot = wbos_kernel.RobotGeometry()
         robot.hip_width, robot.max_torque = desc.hip_width, desc.max_torque
         self._kernel = wbos_kernel.WalkingController(
-            desc.to_urdf(), list(ACTUATED_JOINTS), [foot_link(side) for side in SIDES], "torso",
-            to_kernel(params), robot,
+            desc.to_urdf(),
+            list(ACTUATED_JOINTS),
+            [foot_link(side) for side in SIDES],
+            "torso",
+            to_kernel(params),
+            robot,
         )
         self.gait = GaitState(stance=params.first_stance)  # the record of switches the runner reads
         buffer, at = self._kernel.outputs, wbos_kernel.OUTPUT_LAYOUT
@@ -118,9 +124,18 @@ class CompiledController:
 
         self._feet: dict[Side, np.ndarray] = {"left": view("foot_left", 3), "right": view("foot_right", 3)}
         self._out = ControlOutput(
-            tau=view("tau", 6), stance=params.first_stance, switched=False, target_xy=view("target_xy", 2),
-            swing_ref=view("swing_ref", 3), swing_pos=view("swing_pos", 3), feet_pos=self._feet,
-            com_pos=view("com_pos", 3), com_vel=view("com_vel", 3), com_acc_cmd=0.0, grf_model=view("grf_model", 3), fell=False,
+            tau=view("tau", 6),
+            stance=params.first_stance,
+            switched=False,
+            target_xy=view("target_xy", 2),
+            swing_ref=view("swing_ref", 3),
+            swing_pos=view("swing_pos", 3),
+            feet_pos=self._feet,
+            com_pos=view("com_pos", 3),
+            com_vel=view("com_vel", 3),
+            com_acc_cmd=0.0,
+            grf_model=view("grf_model", 3),
+            fell=False,
         )
         self._buffer, self._acc_index, self._scale_index = buffer, at["com_acc_cmd"], at["task_scale"]
         self._started = False

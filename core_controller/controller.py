@@ -85,8 +85,19 @@ class WalkingController:
         self._tilt_ref = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
         dims = (self.com_task.dim, self.tilt_task.dim, FootPositionTask.dim)
         self._stack = TaskStack.zeros(sum(dims), model.nv)
-        self._tsid = (TsidLaw(model, params.tsid, params.com_gains, params.posture_gains, params.swing_gains,
-                              params.com_height, model.description.max_torque) if params.law == "tsid" else None)
+        self._tsid = (
+            TsidLaw(
+                model,
+                params.tsid,
+                params.com_gains,
+                params.posture_gains,
+                params.swing_gains,
+                params.com_height,
+                model.description.max_torque,
+            )
+            if params.law == "tsid"
+            else None
+        )
         self._com_zdd = 0.0
         self.stride_velocity = StrideVelocity()
         self._walk_velocity = np.asarray(params.planner.commanded_velocity, float)
@@ -99,7 +110,9 @@ class WalkingController:
 
     def tasks(self, kin: Kinematics, swing: Side, swing_ref: Reference) -> TaskStack:
         """[z_CoM, torso pitch, roll, swing foot x, y, z] at this state: J, Jdot*v and u (overwritten by the next call)."""
-        return self._stack.fill(kin, ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref)))
+        return self._stack.fill(
+            kin, ((self.com_task, self._com_ref), (self.tilt_task, self._tilt_ref), (self.foot_tasks[swing], swing_ref))
+        )
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput:
         """One tick. q, v in Pinocchio's conventions, joints in ACTUATED_JOINTS order."""
@@ -120,8 +133,17 @@ class WalkingController:
         home = self._home_xy + (t - self._start_time) * self._walk_velocity  # moves when walking
         origin = reach_origin(kin.torso_position, kin.torso_rotation, SIDE_SIGN[swing], self.model.description.hip_width, p.planner)
         target = foot_target(
-            com.pos[:2], com.vel[:2], self.stride_velocity.value, home, com.pos[2], self._com_zdd, SIDE_SIGN[swing],
-            heading(kin.torso_rotation), origin, feet_pos[stance], p.planner,
+            com.pos[:2],
+            com.vel[:2],
+            self.stride_velocity.value,
+            home,
+            com.pos[2],
+            self._com_zdd,
+            SIDE_SIGN[swing],
+            heading(kin.torso_rotation),
+            origin,
+            feet_pos[stance],
+            p.planner,
         )
         swing_ref = swing_reference(t - self.gait.liftoff_time, self.gait.liftoff_pos, target, p.swing)
 
@@ -132,7 +154,9 @@ class WalkingController:
         if self._tsid is None:
             limit = self.model.description.max_torque
             c = project_contact(kin.A_inv, stance_foot.J)
-            tau, scale = guarded_torques(c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated, p.wbos.min_normal_force)
+            tau, scale = guarded_torques(
+                c, kin.nle, stance_foot.dJv, tasks.J, tasks.dJv, tasks.u, self.model.n_actuated, p.wbos.min_normal_force
+            )
             np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)  # in place: np.clip's wrapper costs more than the clamp
             grf = contact_force(c, kin.nle, stance_foot.dJv, tau)
         else:  # torques inside the limits by a constraint, the force TSID's (eq. 13 of the torques)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-
 _IDENTITY = {n: np.eye(n) for n in range(1, 13)}  # built once: np.eye costs more than a copy
 
 

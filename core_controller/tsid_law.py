@@ -105,8 +105,9 @@ class TsidLaw:
     the cone with torques in the limits holds the foot, as before a fall) is counted in `unsolved`;
     it sends the last solved tick's torques again and reports eq. (13) of them."""
 
-    def __init__(self, model: BipedModel, params: TsidParams, com: Gains, posture: Gains, swing: Gains,
-                 com_height: float, max_torque: float):
+    def __init__(
+        self, model: BipedModel, params: TsidParams, com: Gains, posture: Gains, swing: Gains, com_height: float, max_torque: float
+    ):
         self.params, self.unsolved = params, 0
         tsid = load_tsid()
         self._torso_ref, self._swing_ref = Se3Reference(tsid), Se3Reference(tsid)
@@ -166,8 +167,9 @@ class TsidLaw:
         self.swing_side = swing
         self.solver.resize(self.formulation.nVar, self.formulation.nEq, self.formulation.nIn)
 
-    def solve(self, t: float, q: np.ndarray, v: np.ndarray, kin: Kinematics, stance: Side, swing: Side,
-              swing_ref: Reference) -> tuple[np.ndarray, np.ndarray]:
+    def solve(
+        self, t: float, q: np.ndarray, v: np.ndarray, kin: Kinematics, stance: Side, swing: Side, swing_ref: Reference
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Actuated torques (Pinocchio's order) and the stance force of this tick's QP. `q`, `v` in
         Pinocchio's order; `kin` at the same state (the torso's levelled reference comes from it)."""
         if swing != self.swing_side:

@@ -92,7 +92,13 @@ def pushing_scale(f_z: float, f_z_at_rest: float, min_force: float) -> float:
 
 
 def guarded_torques(
-    c: ContactProjection, nle: np.ndarray, dJc_v: np.ndarray, J: np.ndarray, dJ_v: np.ndarray, u: np.ndarray, n_actuated: int,
+    c: ContactProjection,
+    nle: np.ndarray,
+    dJc_v: np.ndarray,
+    J: np.ndarray,
+    dJ_v: np.ndarray,
+    u: np.ndarray,
+    n_actuated: int,
     min_force: float | None,
 ) -> tuple[np.ndarray, float]:
     """`wbos_torques` for the tasks at s u, with the unilateral guard's s (1 when off or untouched)."""
@@ -113,5 +119,5 @@ def contact_force(c: ContactProjection, nle: np.ndarray, dJc_v: np.ndarray, tau:
 
     The paper's F_c is the same expression with the opposite sign (the foot on the ground)."""
     generalized = -nle.copy()
-    generalized[-tau.shape[0]:] += tau
+    generalized[-tau.shape[0] :] += tau
     return -(c.Jbar_c.T @ generalized + c.Lambda_c @ dJc_v)

@@ -1,1 +1,2 @@
-"""Experiments: many runs (a matrix, sweeps over a parameter, executors that run them in processes or on Dask), the speed measurement, and the cross-engine validation."""
+"""Experiments: many runs (a matrix, sweeps over a parameter, executors that run them in processes
+or on Dask), the speed measurement, the accuracy measurements and the cross-engine validation."""

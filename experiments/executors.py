@@ -367,13 +367,17 @@ def await_scheduler(address: str, timeout: float) -> None:
                 raise ExecutorUnavailable(f"the peer at {address} does not speak Dask's protocol: not a Dask scheduler")
             handshake = loads(unpack_frames(receive(connection, size)), deserialize=False)
     except TimeoutError:
-        raise ExecutorUnavailable(f"the peer at {address} accepted but did not answer as a Dask scheduler within {timeout:g} s (--connect-timeout)") from None
+        raise ExecutorUnavailable(
+            f"the peer at {address} accepted but did not answer as a Dask scheduler within {timeout:g} s (--connect-timeout)"
+        ) from None
     except OSError as error:
         raise ExecutorUnavailable(f"cannot reach the Dask scheduler at {address}: {error}") from error
     except ExecutorUnavailable:
         raise
     except Exception as error:  # frames that are not Dask's: msgpack and distributed raise several kinds
-        raise ExecutorUnavailable(f"the peer at {address} does not speak Dask's protocol ({type(error).__name__}): not a Dask scheduler") from None
+        raise ExecutorUnavailable(
+            f"the peer at {address} does not speak Dask's protocol ({type(error).__name__}): not a Dask scheduler"
+        ) from None
     if not isinstance(handshake, dict) or "compression" not in handshake:
         raise ExecutorUnavailable(f"the peer at {address} answered, but not with a Dask handshake: not a Dask scheduler")
 
@@ -408,7 +412,12 @@ class DaskExecutor(Executor):
     deaths in a row; the sweep goes on either way."""
 
     def __init__(
-        self, out: Path, scheduler: str | None = None, workers: int | None = None, task: Task = run_quietly, connect_timeout: float = 5.0,
+        self,
+        out: Path,
+        scheduler: str | None = None,
+        workers: int | None = None,
+        task: Task = run_quietly,
+        connect_timeout: float = 5.0,
         branch: bool = False,
     ):
         from distributed import Client, as_completed  # the local pool never pays for importing Dask
@@ -506,4 +515,15 @@ class DaskExecutor(Executor):
         psutil.wait_procs(alive, timeout=5)
 
 
-__all__ = ["Executor", "ExecutorUnavailable", "LocalExecutor", "DaskExecutor", "await_scheduler", "check_scheduler_address", "local_cluster", "rows_of_stopped_runs", "run_group", "run_quietly"]
+__all__ = [
+    "Executor",
+    "ExecutorUnavailable",
+    "LocalExecutor",
+    "DaskExecutor",
+    "await_scheduler",
+    "check_scheduler_address",
+    "local_cluster",
+    "rows_of_stopped_runs",
+    "run_group",
+    "run_quietly",
+]

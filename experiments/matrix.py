@@ -39,7 +39,11 @@ def run_matrix(
                 results.add(summaries[-1])
         return summaries
     task = run_quietly if live is None else functools.partial(run_streamed, live=live)
-    with ResultsAppender(out) as results, LocalExecutor(out, workers, task) as pool, tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar:
+    with (
+        ResultsAppender(out) as results,
+        LocalExecutor(out, workers, task) as pool,
+        tqdm(total=len(configs), desc="runs", unit="run", disable=not progress) as bar,
+    ):
         with rows_of_stopped_runs(pool, results, out):
             for config in sorted(configs, key=lambda c: -c.scenario.duration):  # longest first packs the cores best
                 pool.submit(config)

@@ -90,8 +90,14 @@ def time_engine_alone(run: RunConfig, ts: pd.DataFrame) -> Loop:
         departure = float(np.abs(backend.state()[0] - recorded).max())
     ticks = len(torques) - 1
     us = 1e6 * wall / ticks
-    note = "replay retraces the closed loop exactly" if departure == 0.0 else f"replay departs from the closed loop by up to {departure:.1e} in q"
-    return Loop(ENGINE_ALONE, us_per_tick=us, real_time_factor=ticks * run.control_period / wall, engine_step_us=us, engine_share=1.0, note=note)
+    note = (
+        "replay retraces the closed loop exactly"
+        if departure == 0.0
+        else f"replay departs from the closed loop by up to {departure:.1e} in q"
+    )
+    return Loop(
+        ENGINE_ALONE, us_per_tick=us, real_time_factor=ticks * run.control_period / wall, engine_step_us=us, engine_share=1.0, note=note
+    )
 
 
 def time_bare_loop(run: RunConfig) -> Loop:
@@ -150,8 +156,17 @@ def measure(engine: str, duration: float, dt: float, flat_duration: float = FLAT
     loops = [alone, bare, closed, python, if_available(baseline, loop_name(baseline), lambda run: time_closed_loop(run)[0])]
     if engine in REAL_TIME and dt == 0.001 and flat_duration > 0:
         full = config(engine, flat_duration, dt, kernel="compiled")
-        loops.append(if_available(full, FULL_FLAT, lambda run: dataclasses.replace(time_closed_loop(run)[0], name=FULL_FLAT, note=(
-            "" if flat_duration == FLAT else f"{FULL_FLAT} run for {flat_duration:g} s only"))))
+        loops.append(
+            if_available(
+                full,
+                FULL_FLAT,
+                lambda run: dataclasses.replace(
+                    time_closed_loop(run)[0],
+                    name=FULL_FLAT,
+                    note=("" if flat_duration == FLAT else f"{FULL_FLAT} run for {flat_duration:g} s only"),
+                ),
+            )
+        )
     return loops
 
 
@@ -213,19 +228,21 @@ def table(loops: list[Loop]) -> pd.DataFrame:
     def cell(value: float | None, spec: str) -> str:
         return "-" if value is None else spec.format(value)
 
-    return pd.DataFrame([
-        {
-            "loop": loop.name,
-            "us/tick": cell(loop.us_per_tick, "{:.1f}"),
-            "real time": cell(loop.real_time_factor, "{:.1f}x"),
-            "engine [us]": cell(loop.engine_step_us, "{:.1f}"),
-            "controller [us]": cell(loop.controller_us, "{:.1f}"),
-            "overhead [us]": cell(loop.overhead_us, "{:.1f}"),
-            "x engine alone": cell(loop.us_per_tick / alone if loop.us_per_tick and alone else None, "{:.2f}"),
-            "non-engine share": cell(None if loop.engine_share is None else 1.0 - loop.engine_share, "{:.0%}"),
-        }
-        for loop in loops
-    ])
+    return pd.DataFrame(
+        [
+            {
+                "loop": loop.name,
+                "us/tick": cell(loop.us_per_tick, "{:.1f}"),
+                "real time": cell(loop.real_time_factor, "{:.1f}x"),
+                "engine [us]": cell(loop.engine_step_us, "{:.1f}"),
+                "controller [us]": cell(loop.controller_us, "{:.1f}"),
+                "overhead [us]": cell(loop.overhead_us, "{:.1f}"),
+                "x engine alone": cell(loop.us_per_tick / alone if loop.us_per_tick and alone else None, "{:.2f}"),
+                "non-engine share": cell(None if loop.engine_share is None else 1.0 - loop.engine_share, "{:.0%}"),
+            }
+            for loop in loops
+        ]
+    )
 
 
 def report(engine: str, duration: float, dt: float, loops: list[Loop]) -> str:

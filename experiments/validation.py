@@ -132,14 +132,31 @@ def divergence(model: BipedModel, a: tuple[np.ndarray, np.ndarray], b: tuple[np.
     q_err = np.array([np.linalg.norm(pin.difference(model.model, qa, qb)) for qa, qb in zip(a[0], b[0])])
     v_err = np.linalg.norm(a[1] - b[1], axis=1)
     return {
-        "q_error_mean": float(q_err.mean()), "q_error_peak": float(q_err.max()), "q_error_final": float(q_err[-1]),
-        "v_error_mean": float(v_err.mean()), "v_error_peak": float(v_err.max()), "v_error_final": float(v_err[-1]),
+        "q_error_mean": float(q_err.mean()),
+        "q_error_peak": float(q_err.max()),
+        "q_error_final": float(q_err[-1]),
+        "v_error_mean": float(v_err.mean()),
+        "v_error_peak": float(v_err.max()),
+        "v_error_final": float(v_err[-1]),
     }
 
 
 CLOSED_LOOP_FIGURES = (
-    "status", "fell", "fall_time", "steps", "step_frequency", "swing_time_mean", "swing_time_std",
-    "com_z_min", "com_z_max", "com_z_band", "com_xy_max_excursion", "controller_us_median", "engine_step_us_median", "overhead_us_median", "real_time_factor",
+    "status",
+    "fell",
+    "fall_time",
+    "steps",
+    "step_frequency",
+    "swing_time_mean",
+    "swing_time_std",
+    "com_z_min",
+    "com_z_max",
+    "com_z_band",
+    "com_xy_max_excursion",
+    "controller_us_median",
+    "engine_step_us_median",
+    "overhead_us_median",
+    "real_time_factor",
 )
 
 

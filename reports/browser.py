@@ -24,8 +24,15 @@ if TYPE_CHECKING:
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable", "chrome")
 INSTALL = "apt-get install -y chromium"
 # Headless, no sandbox (root in a container), and nothing that reaches out: this machine's network is closed.
-ARGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync")
+ARGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
 BROWSER_VARIABLE = "WBOS_BROWSER"  # a browser's path, to use instead of the first on PATH
 
 
@@ -144,7 +151,10 @@ def check_pages(pages: list[Path], screenshots: Path | None = None, params: Page
     with tempfile.TemporaryDirectory(prefix="wbos-browser-") as profile, sync_playwright() as playwright:
         try:
             context = playwright.chromium.launch_persistent_context(
-                profile, executable_path=executable, headless=True, args=list(ARGS),
+                profile,
+                executable_path=executable,
+                headless=True,
+                args=list(ARGS),
                 viewport={"width": params.widths[0], "height": params.height},
             )
         except Error as error:

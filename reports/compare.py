@@ -38,8 +38,18 @@ TITLE = "wbos-bench: what changed between two results folders"
 MATCH = ("engine", "scenario", "controller_law", "controller_kernel", "seed", "tag")
 MACHINE = ("cpu_model", "cpu_cores", "os")
 NOT_FIGURES = {
-    *MATCH, "run", "error", "engine_version", "sweep_id", "dt", "duration", "machine", *MACHINE,
-    "params_json", "engine_settings_json", "recording_error",
+    *MATCH,
+    "run",
+    "error",
+    "engine_version",
+    "sweep_id",
+    "dt",
+    "duration",
+    "machine",
+    *MACHINE,
+    "params_json",
+    "engine_settings_json",
+    "recording_error",
 }
 TICK_TIMINGS = tuple(f"{column}_{stat}" for column in TIMING_COLUMNS for stat in ("median", "p99"))
 # Whole-run costs: judged against the ticks' relative p99 spread.
@@ -169,8 +179,7 @@ def seed_spreads(rows: Iterable[Row]) -> dict[str, dict[str, float]]:
             continue
         figures = {k for r in runs for k in r}
         spreads[group] = {
-            k: max(values) - min(values) for k in figures
-            if len(values := [v for r in runs if (v := _number(r.get(k))) is not None]) >= 2
+            k: max(values) - min(values) for k in figures if len(values := [v for r in runs if (v := _number(r.get(k))) is not None]) >= 2
         }
     return spreads
 
@@ -258,7 +267,15 @@ def compare(old_out: Path, new_out: Path) -> Comparison:
         old_value, new_value = old_sweeps[key], new_sweeps[key]
         if not (_missing(old_value) and _missing(new_value)):
             result.changes.append(
-                Change(f"sweep {sweep_id}", f"sweep {sweep_id}", f"{engine}: {figure}", old_value, new_value, "exact", not _same(old_value, new_value))
+                Change(
+                    f"sweep {sweep_id}",
+                    f"sweep {sweep_id}",
+                    f"{engine}: {figure}",
+                    old_value,
+                    new_value,
+                    "exact",
+                    not _same(old_value, new_value),
+                )
             )
     for sweep_id in sorted({k[0] for k in old_sweeps} ^ {k[0] for k in new_sweeps}):
         (result.only_old if any(k[0] == sweep_id for k in old_sweeps) else result.only_new).append(f"sweep {sweep_id}")
@@ -282,8 +299,15 @@ def _versions(old: list[Row], new: list[Row]) -> list[tuple[str, str, str]]:
 def _change_table(changes: list[Change], with_flag: bool) -> pd.DataFrame:
     columns = ["run", "figure", "old", "new", "change", "threshold", *(["flagged"] if with_flag else [])]
     records = [
-        {"run": c.run, "figure": c.figure, "old": fmt(c.old), "new": fmt(c.new), "change": c.change, "threshold": c.threshold,
-         **({"flagged": "yes" if c.flagged else ""} if with_flag else {})}
+        {
+            "run": c.run,
+            "figure": c.figure,
+            "old": fmt(c.old),
+            "new": fmt(c.new),
+            "change": c.change,
+            "threshold": c.threshold,
+            **({"flagged": "yes" if c.flagged else ""} if with_flag else {}),
+        }
         for c in changes
     ]
     return pd.DataFrame(records, columns=columns)
@@ -291,7 +315,11 @@ def _change_table(changes: list[Change], with_flag: bool) -> pd.DataFrame:
 
 def blocks(result: Comparison) -> list[Block]:
     flagged = result.flagged
-    timing = "judged (the same CPU model, core count and OS)" if result.same_machine else "shown, not judged (not the same machine, or not recorded)"
+    timing = (
+        "judged (the same CPU model, core count and OS)"
+        if result.same_machine
+        else "shown, not judged (not the same machine, or not recorded)"
+    )
     found: list[Block] = [
         Paragraph(
             f"Old: `{result.old}`. New: `{result.new}`. {len(result.pairs)} run(s) matched, {len(flagged)} change(s) beyond "
@@ -305,19 +333,32 @@ def blocks(result: Comparison) -> list[Block]:
         ),
         Heading("Changes beyond their threshold"),
     ]
-    found.append(Table(_change_table(flagged, False), "Flagged: old, new, change (new - old) and the threshold it exceeded")
-                 if flagged else Paragraph("None: every figure is within its threshold."))
+    found.append(
+        Table(_change_table(flagged, False), "Flagged: old, new, change (new - old) and the threshold it exceeded")
+        if flagged
+        else Paragraph("None: every figure is within its threshold.")
+    )
     renamed = [(str(a.get("run")), str(b.get("run"))) for a, b in result.pairs if a.get("run") != b.get("run")]
     if renamed:
-        found += [Heading("Runs matched under another name"),
-                  Table(pd.DataFrame(renamed, columns=["old run", "new run"]), "The runs above are named as in the old folder")]
+        found += [
+            Heading("Runs matched under another name"),
+            Table(pd.DataFrame(renamed, columns=["old run", "new run"]), "The runs above are named as in the old folder"),
+        ]
     if result.parameters:
-        table = pd.DataFrame([{"run": r, "parameter": k, "old": fmt(x, "{}"), "new": fmt(y, "{}")} for r, _, k, x, y in result.parameters],
-                             columns=["run", "parameter", "old", "new"])
+        table = pd.DataFrame(
+            [{"run": r, "parameter": k, "old": fmt(x, "{}"), "new": fmt(y, "{}")} for r, _, k, x, y in result.parameters],
+            columns=["run", "parameter", "old", "new"],
+        )
         found += [Heading("Parameters that differ"), Table(table, "Matched runs whose parameters are not the same")]
     if result.only_old or result.only_new:
         found += [Heading("In one folder only")]
-        found += [Bullets(tuple([*(f"only in the old folder: {r}" for r in result.only_old), *(f"only in the new folder: {r}" for r in result.only_new)]))]
+        found += [
+            Bullets(
+                tuple(
+                    [*(f"only in the old folder: {r}" for r in result.only_old), *(f"only in the new folder: {r}" for r in result.only_new)]
+                )
+            )
+        ]
     if result.versions:
         table = pd.DataFrame([{"package": p, "old": a, "new": b} for p, a, b in result.versions], columns=["package", "old", "new"])
         found += [Heading("Package versions that differ"), Table(table, "As the runs recorded them")]
@@ -338,8 +379,10 @@ def write_comparison(result: Comparison, target: Path) -> dict[str, Path]:
 
 def summary_text(result: Comparison) -> str:
     """What the command prints: the flagged changes as a table, and the counts."""
-    lines = [f"{len(result.pairs)} run(s) matched; {len(result.flagged)} change(s) beyond their threshold; "
-             f"timings {'judged: same machine' if result.same_machine else 'not judged: ' + ' / '.join(result.machines)}"]
+    lines = [
+        f"{len(result.pairs)} run(s) matched; {len(result.flagged)} change(s) beyond their threshold; "
+        f"timings {'judged: same machine' if result.same_machine else 'not judged: ' + ' / '.join(result.machines)}"
+    ]
     if result.flagged:
         lines.append(_change_table(result.flagged, False).to_string(index=False))
     lines += [f"only in {result.old}: {r}" for r in result.only_old] + [f"only in {result.new}: {r}" for r in result.only_new]

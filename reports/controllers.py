@@ -13,8 +13,10 @@ from . import paper
 
 Row = Mapping[str, object]
 REFERENCE_LAW = "wbos"  # what the comparison is against: the paper's law
-CLAIM = ('The paper (section VI) says that, compared with optimisation-based inverse dynamics, the WBOS framework '
-         '"is highly efficient in numerical computation".')
+CLAIM = (
+    "The paper (section VI) says that, compared with optimisation-based inverse dynamics, the WBOS framework "
+    '"is highly efficient in numerical computation".'
+)
 
 
 def law(row: Row) -> str:
@@ -77,18 +79,27 @@ def comparison(rows: Sequence[Row]) -> pd.DataFrame:
         compiled, python = _reference(runs, "compiled"), _reference(runs, "python")
         for row in sorted(runs, key=lambda r: (law(r) != REFERENCE_LAW, law(r), kernel(r))):
             band = paper.number(row, "com_z_band")
-            records.append({
-                "engine": row.get("engine"), "scenario": row.get("scenario"),
-                "law": law(row), "kernel": kernel(row),
-                "fell": row.get("fell"), "fall time [s]": row.get("fall_time"), "swings": row.get("steps"),
-                "swing mean [s]": row.get("swing_time_mean"), "z_CoM band [mm]": None if band is None else 1000 * band,
-                "push recovered": row.get("recovered") if row.get("push_impulse") is not None else None,
-                "stance force pulling": row.get("grf_model_pulling_fraction"),
-                "stance force outside cone": row.get("grf_model_outside_cone_fraction"),
-                "ticks without solution": row.get("law_unsolved_ticks"),
-                "tick median [us]": _tick(row), "tick p99 [us]": paper.number(row, "controller_us_p99"),
-                "tick / compiled WBOS": _ratio(row, compiled), "tick / Python WBOS": _ratio(row, python),
-            })
+            records.append(
+                {
+                    "engine": row.get("engine"),
+                    "scenario": row.get("scenario"),
+                    "law": law(row),
+                    "kernel": kernel(row),
+                    "fell": row.get("fell"),
+                    "fall time [s]": row.get("fall_time"),
+                    "swings": row.get("steps"),
+                    "swing mean [s]": row.get("swing_time_mean"),
+                    "z_CoM band [mm]": None if band is None else 1000 * band,
+                    "push recovered": row.get("recovered") if row.get("push_impulse") is not None else None,
+                    "stance force pulling": row.get("grf_model_pulling_fraction"),
+                    "stance force outside cone": row.get("grf_model_outside_cone_fraction"),
+                    "ticks without solution": row.get("law_unsolved_ticks"),
+                    "tick median [us]": _tick(row),
+                    "tick p99 [us]": paper.number(row, "controller_us_p99"),
+                    "tick / compiled WBOS": _ratio(row, compiled),
+                    "tick / Python WBOS": _ratio(row, python),
+                }
+            )
     return pd.DataFrame(records)
 
 
@@ -106,10 +117,17 @@ def answer(table: pd.DataFrame) -> str:
     against_compiled = others["tick / compiled WBOS"].dropna()
     parts = [CLAIM, f"Measured here ({len(others)} run(s) of the {', '.join(sorted(others['law'].unique()))} law):"]
     if not against_python.empty:
-        verdict = ("WBOS is the cheaper law, as claimed, by that factor" if against_python.min() > 1 else
-                   "TSID's QP is the cheaper law, against the claim" if against_python.max() < 1 else "neither law is cheaper everywhere")
-        parts.append(f"its median controller tick is {_span(against_python, '{:.2f}')} x the Python WBOS tick (the same code but for "
-                     f"the law, so this ratio is the laws' own): {verdict};")
+        verdict = (
+            "WBOS is the cheaper law, as claimed, by that factor"
+            if against_python.min() > 1
+            else "TSID's QP is the cheaper law, against the claim"
+            if against_python.max() < 1
+            else "neither law is cheaper everywhere"
+        )
+        parts.append(
+            f"its median controller tick is {_span(against_python, '{:.2f}')} x the Python WBOS tick (the same code but for "
+            f"the law, so this ratio is the laws' own): {verdict};"
+        )
     else:
         parts.append("no Python WBOS run of the same parameters to compare like with like (`--set controller.kernel=python`);")
     if not against_compiled.empty:
@@ -125,6 +143,8 @@ def answer(table: pd.DataFrame) -> str:
     unsolved = others[others["ticks without solution"].fillna(0).astype(float) > 0]
     if not unsolved.empty:
         fell = int(unsolved["fell"].fillna(False).astype(bool).sum())
-        parts.append(f"TSID's QP had no solution on {int(unsolved['ticks without solution'].sum())} tick(s) of {len(unsolved)} run(s), "
-                     f"{fell} of which fell: there it sends its last solved torques again, and their force may pull.")
+        parts.append(
+            f"TSID's QP had no solution on {int(unsolved['ticks without solution'].sum())} tick(s) of {len(unsolved)} run(s), "
+            f"{fell} of which fell: there it sends its last solved torques again, and their force may pull."
+        )
     return " ".join(parts)

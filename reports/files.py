@@ -25,14 +25,20 @@ def file_blocks(folder: ResultsFolder) -> list[Block]:
         present = [(out / "runs" / name / file, label) for file, label in RUN_FILES if (out / "runs" / name / file).is_file()]
         missing = [label for file, label in RUN_FILES if not (out / "runs" / name / file).is_file()]
         if present:
-            runs.append(f"{name}: " + ", ".join(_link(out, path, label) for path, label in present) + "".join(f"; no {label}" for label in missing))
+            runs.append(
+                f"{name}: " + ", ".join(_link(out, path, label) for path, label in present) + "".join(f"; no {label}" for label in missing)
+            )
     tables = [out / "results.csv"] if (out / "results.csv").is_file() else []
     tables += sorted((out / "sweeps").glob("*.csv")) + sorted((out / "compare").glob("*.rrd"))
     if not runs and not tables:
         return []
     blocks: list[Block] = [Heading("Files")]
     if tables:
-        blocks.append(Paragraph("Tables and overlaid recordings: " + ", ".join(_link(out, path, path.relative_to(out).as_posix()) for path in tables) + "."))
+        blocks.append(
+            Paragraph(
+                "Tables and overlaid recordings: " + ", ".join(_link(out, path, path.relative_to(out).as_posix()) for path in tables) + "."
+            )
+        )
     if runs:
         blocks.append(Bullets(tuple(runs)))
     return blocks

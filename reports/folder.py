@@ -89,9 +89,13 @@ class ResultsFolder:
         gains in the paper's, paper)."""
         order = {e: i for i, e in enumerate(self.engines())}
         runs = [
-            r for r in self.runs.values()
-            if r.scenario == scenario and controllers.law(r.row) == controllers.REFERENCE_LAW and not paper.is_previous_default(r.row)
-            and r.timeseries is not None and len(r.timeseries)
+            r
+            for r in self.runs.values()
+            if r.scenario == scenario
+            and controllers.law(r.row) == controllers.REFERENCE_LAW
+            and not paper.is_previous_default(r.row)
+            and r.timeseries is not None
+            and len(r.timeseries)
         ]
         chosen: dict[str, Run] = {}
         for run in sorted(runs, key=lambda r: preference(r.row)):

@@ -125,9 +125,18 @@ def _shorter_on_box(row: Row) -> bool | None:
 
 
 FIGURES: tuple[PaperFigure, ...] = (
-    PaperFigure("flat", "strides in 300 s (the paper's 717 'steps')", 717.0, lambda r: per_paper_duration(strides(r), r), tolerance=WITHIN_10_PERCENT),
     PaperFigure(
-        "flat", "swings in 300 s (our 'steps')", "not reported (~1900 implied by 0.158 s swings)", lambda r: per_paper_duration(swings(r), r)
+        "flat",
+        "strides in 300 s (the paper's 717 'steps')",
+        717.0,
+        lambda r: per_paper_duration(strides(r), r),
+        tolerance=WITHIN_10_PERCENT,
+    ),
+    PaperFigure(
+        "flat",
+        "swings in 300 s (our 'steps')",
+        "not reported (~1900 implied by 0.158 s swings)",
+        lambda r: per_paper_duration(swings(r), r),
     ),
     PaperFigure("flat", "no fall", True, _not_fallen, tolerance=SAME),
     # Absolute heights: within one paper band (1.2 mm) of the paper's.
@@ -141,11 +150,19 @@ FIGURES: tuple[PaperFigure, ...] = (
     PaperFigure("push", "push impulse applied", 4.2, _impulse, "N*s", Tolerance(relative=0.02)),
     PaperFigure("push", "recovered", True, lambda r: flag(r, "recovered"), tolerance=SAME),
     PaperFigure("push", "steps to recover", "a few", lambda r: number(r, "steps_to_recover")),
-    PaperFigure("obstacle", "touchdowns on the obstacle", 2.0, lambda r: number(r, "obstacle_touchdowns"), tolerance=Tolerance(absolute=1.0)),
+    PaperFigure(
+        "obstacle", "touchdowns on the obstacle", 2.0, lambda r: number(r, "obstacle_touchdowns"), tolerance=Tolerance(absolute=1.0)
+    ),
     PaperFigure("obstacle", "swing shorter on the box (fig. 10)", True, _shorter_on_box, tolerance=SAME),
     PaperFigure("obstacle", "no fall (keeps stepping)", True, _not_fallen, tolerance=SAME),
     # Fig. 9 meets the box on the way: our walk_obstacle walks into one.
-    PaperFigure("walk_obstacle", "touchdowns on the box, walked over", 2.0, lambda r: number(r, "obstacle_touchdowns"), tolerance=Tolerance(absolute=1.0)),
+    PaperFigure(
+        "walk_obstacle",
+        "touchdowns on the box, walked over",
+        2.0,
+        lambda r: number(r, "obstacle_touchdowns"),
+        tolerance=Tolerance(absolute=1.0),
+    ),
     PaperFigure("walk_obstacle", "swing shorter on the box (fig. 10)", True, _shorter_on_box, tolerance=SAME),
     PaperFigure("walk_obstacle", "no fall (back on flat ground)", True, _not_fallen, tolerance=SAME),
     PaperFigure("noise", "no fall (phase space bounded)", True, _not_fallen, tolerance=SAME),
@@ -188,4 +205,18 @@ def difference(paper: float | bool | str, ours: float | bool | None) -> str | fl
     return float(ours) - paper
 
 
-__all__ = ["FIGURES", "PREVIOUS_DEFAULT", "PREVIOUS_LABEL", "PaperFigure", "Tolerance", "difference", "is_previous_default", "number", "flag", "swings", "strides", "SWING_TIME_MEAN", "COM_Z_BAND"]
+__all__ = [
+    "FIGURES",
+    "PREVIOUS_DEFAULT",
+    "PREVIOUS_LABEL",
+    "PaperFigure",
+    "Tolerance",
+    "difference",
+    "is_previous_default",
+    "number",
+    "flag",
+    "swings",
+    "strides",
+    "SWING_TIME_MEAN",
+    "COM_Z_BAND",
+]

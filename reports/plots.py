@@ -22,8 +22,16 @@ from .folder import Run
 
 AXES = ("x", "y", "z")
 COLUMNS = (  # of the time series that the plots read
-    "t", "stance", *(f"com_{a}" for a in AXES), *(f"com_v{a}" for a in AXES),  # com_x, com_y: the walking path
-    "grf_model_y", "grf_left_y", "grf_right_y", "push_x", "push_y", "push_z",
+    "t",
+    "stance",
+    *(f"com_{a}" for a in AXES),
+    *(f"com_v{a}" for a in AXES),  # com_x, com_y: the walking path
+    "grf_model_y",
+    "grf_left_y",
+    "grf_right_y",
+    "push_x",
+    "push_y",
+    "push_z",
 )
 
 

@@ -71,8 +71,15 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     ("push applied in full", lambda r: r.get("push_complete"), "{}"),
     ("push recovered", lambda r: r.get("recovered"), "{}"),
     ("steps to recover", lambda r: r.get("steps_to_recover"), "{:.0f}"),
-    ("obstacle placed, reached", lambda r: None if paper.flag(r, "obstacle_placed") is None else
-     f"{fmt(paper.flag(r, 'obstacle_placed'))}, {fmt(paper.flag(r, 'obstacle_reached'))}", "{}"),
+    (
+        "obstacle placed, reached",
+        lambda r: (
+            None
+            if paper.flag(r, "obstacle_placed") is None
+            else f"{fmt(paper.flag(r, 'obstacle_placed'))}, {fmt(paper.flag(r, 'obstacle_reached'))}"
+        ),
+        "{}",
+    ),
     ("obstacle touchdowns", lambda r: r.get("obstacle_touchdowns"), "{:.0f}"),
     ("slip per step [mm]", lambda r: _scaled(r, "slip_per_step_mean", 1000), "{:.2f}"),
     ("slip total [m]", lambda r: r.get("slip_distance"), "{:.3f}"),
@@ -104,8 +111,12 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
     rows = _ordered_rows(folder)
     mixed = len({controller(r) for r in rows}) > 1
     records = [
-        {"engine": fmt(r.get("engine")), "scenario": fmt(r.get("scenario")), **({"controller": controller(r)} if mixed else {}),
-         **{name: fmt(get(r), spec) if get is outcome else published(r, get(r), spec) for name, get, spec in columns}}
+        {
+            "engine": fmt(r.get("engine")),
+            "scenario": fmt(r.get("scenario")),
+            **({"controller": controller(r)} if mixed else {}),
+            **{name: fmt(get(r), spec) if get is outcome else published(r, get(r), spec) for name, get, spec in columns},
+        }
         for r in rows
     ]
     return pd.DataFrame(records, columns=["engine", "scenario", *(["controller"] if mixed else []), *(name for name, _, _ in columns)])
@@ -115,8 +126,11 @@ def paper_table(folder: ResultsFolder, previous: bool = False) -> pd.DataFrame:
     """The paper's figures beside each engine's WBOS run (by `preference`), ours -
     paper, and the engines within the figure's tolerance. `previous`: the runs with the previous
     default's gains instead, and only the figures of their scenarios."""
-    wbos = [r for r in folder.table.to_dict("records")
-            if controllers.law(r) == controllers.REFERENCE_LAW and paper.is_previous_default(r) == previous]
+    wbos = [
+        r
+        for r in folder.table.to_dict("records")
+        if controllers.law(r) == controllers.REFERENCE_LAW and paper.is_previous_default(r) == previous
+    ]
     by_key: dict[tuple[str, str], Row] = {}
     for r in sorted(wbos, key=preference):
         by_key.setdefault((str(r.get("engine")), str(r.get("scenario"))), r)
@@ -186,8 +200,12 @@ def environment_blocks(folder: ResultsFolder) -> list[Block]:
     engine_table = pd.DataFrame(
         [{"engine": e, "version and settings": _distinct(v)} for e, v in engines.items() if v], columns=["engine", "version and settings"]
     )
-    machines = {n: str(r["machine"]) + (f", {r['cpu_cores']:.0f} cores, {r['os']}" if paper.number(r, "cpu_cores") and isinstance(r.get("os"), str) else "")
-                for n, r in rows.items() if isinstance(r.get("machine"), str)}
+    machines = {
+        n: str(r["machine"])
+        + (f", {r['cpu_cores']:.0f} cores, {r['os']}" if paper.number(r, "cpu_cores") and isinstance(r.get("os"), str) else "")
+        for n, r in rows.items()
+        if isinstance(r.get("machine"), str)
+    }
     return [
         Heading("Versions and machine"),
         Table(versions, "Packages, as each run recorded them"),
@@ -205,26 +223,32 @@ class PaperPlot:
 
 PAPER_PLOTS: tuple[PaperPlot, ...] = (
     PaperPlot(
-        ("flat", "noise"), plots.phase_portraits,
+        ("flat", "noise"),
+        plots.phase_portraits,
         "Fig. 3: CoM phase portraits x, y, z after settling; flat (no noise) and with sensing noise.",
     ),
     PaperPlot(
-        ("flat", "swing_high"), plots.swing_time_histograms,
+        ("flat", "swing_high"),
+        plots.swing_time_histograms,
         "Fig. 4: swing times, alpha = 0.2 m (flat) and 0.3 m (swing_high); dashed: the paper's means 0.158 s and 0.177 s.",
     ),
     PaperPlot(
-        ("flat",), lambda groups, params: plots.z_com(groups["flat"], params),
+        ("flat",),
+        lambda groups, params: plots.z_com(groups["flat"], params),
         "Fig. 5: z_CoM, its velocity and its acceleration (differentiated from the velocity), flat: the whole run and {window:g} s of it.",
     ),
     PaperPlot(
-        ("flat",), lambda groups, params: plots.grf_y(groups["flat"], params),
+        ("flat",),
+        lambda groups, params: plots.grf_y(groups["flat"], params),
         "Fig. 6: GRF_y (wide, pale: eq. (13) on the stance foot; thin: the engine's, both feet), CoM y acceleration and velocity, "
         "{window:g} s of flat stepping after settling; y axes clipped to the bulk of the data, so touchdown impacts run off the plot.",
     ),
     PaperPlot(("push",), lambda groups, params: plots.push_phase(groups["push"], params), "Fig. 8: CoM (y, dy/dt) after the push."),
     PaperPlot(
         ("obstacle",),
-        lambda groups, params: plots.swing_time_per_step(groups["obstacle"], params, "obstacle: swing time per step (dashed: the box is placed)"),
+        lambda groups, params: plots.swing_time_per_step(
+            groups["obstacle"], params, "obstacle: swing time per step (dashed: the box is placed)"
+        ),
         "Fig. 10: swing time per step with the obstacle.",
     ),
 )
@@ -266,7 +290,9 @@ def accuracy_section(folder: ResultsFolder, params: plots.PlotParams) -> list[Bl
     settings_sweeps = sweep_tables(folder.out).get("settings", [])
     settings_table = settings_sweeps[-1][1] if settings_sweeps else None
     rows = folder.table.to_dict("records")
-    return accuracy.accuracy_blocks(folder.out, rows, folder.engines(), settings_table, folder.notes, lambda figure: plots._png(figure, params))
+    return accuracy.accuracy_blocks(
+        folder.out, rows, folder.engines(), settings_table, folder.notes, lambda figure: plots._png(figure, params)
+    )
 
 
 def controller_blocks(folder: ResultsFolder) -> list[Block]:
@@ -275,10 +301,19 @@ def controller_blocks(folder: ResultsFolder) -> list[Block]:
     if table.empty:
         return []
     shown = table.copy()
-    for column, spec in (("fall time [s]", "{:.2f}"), ("swing mean [s]", "{:.4f}"), ("z_CoM band [mm]", "{:.2f}"),
-                         ("stance force pulling", "{:.2%}"), ("stance force outside cone", "{:.2%}"), ("tick median [us]", "{:.1f}"),
-                         ("tick p99 [us]", "{:.1f}"), ("tick / compiled WBOS", "{:.2f}"), ("tick / Python WBOS", "{:.2f}"), ("swings", "{:.0f}"),
-                         ("ticks without solution", "{:.0f}")):
+    for column, spec in (
+        ("fall time [s]", "{:.2f}"),
+        ("swing mean [s]", "{:.4f}"),
+        ("z_CoM band [mm]", "{:.2f}"),
+        ("stance force pulling", "{:.2%}"),
+        ("stance force outside cone", "{:.2%}"),
+        ("tick median [us]", "{:.1f}"),
+        ("tick p99 [us]", "{:.1f}"),
+        ("tick / compiled WBOS", "{:.2f}"),
+        ("tick / Python WBOS", "{:.2f}"),
+        ("swings", "{:.0f}"),
+        ("ticks without solution", "{:.0f}"),
+    ):
         shown[column] = table[column].map(lambda value, spec=spec: fmt(value, spec))
     for column in ("fell", "push recovered"):
         shown[column] = table[column].map(fmt)
@@ -293,8 +328,11 @@ def controller_blocks(folder: ResultsFolder) -> list[Block]:
             "eq. (13) of them, so it may pull. The tick is the controller's whole tick (kinematics, tasks, law)."
         ),
         Paragraph(controllers.answer(table)),
-        Table(shown, "Runs that differ only in the controller, per engine and scenario; the ratios are of median ticks, "
-              "against the WBOS run of the same parameters (n/a: no such run in this folder)"),
+        Table(
+            shown,
+            "Runs that differ only in the controller, per engine and scenario; the ratios are of median ticks, "
+            "against the WBOS run of the same parameters (n/a: no such run in this folder)",
+        ),
     ]
 
 
@@ -328,14 +366,20 @@ def build_blocks(folder: ResultsFolder, params: plots.PlotParams) -> list[Block]
         Table(run_table(folder, RESULT_COLUMNS), "One row per run (results.parquet)"),
         *seed_blocks(folder),
         Heading("Against the paper"),
-        Table(paper_table(folder), "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance "
-                                   "(n/a: no such run, or a figure the run does not have)"),
+        Table(
+            paper_table(folder),
+            "The paper's figures, ours per engine, ours - paper, and which engines are within the tolerance "
+            "(n/a: no such run, or a figure the run does not have)",
+        ),
         *previous_default_blocks(folder),
         *figure_blocks(folder, params),
         *sweeps,
         *accuracy_section(folder, params),
         Heading("Speed"),
-        Table(run_table(folder, SPEED_COLUMNS), "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor"),
+        Table(
+            run_table(folder, SPEED_COLUMNS),
+            "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor",
+        ),
         *controller_blocks(folder),
     ]
     if folder.validation:

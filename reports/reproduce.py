@@ -67,5 +67,7 @@ def commands(folder: ResultsFolder) -> list[str]:
     if folder.validation:
         lines.append(f"wbos-bench validate --out {DIR}")
     lines.append(f"wbos-bench report {DIR}")
-    lines += [f"# scenario {s!r} is not defined in this version: its parameters are in {DIR}/runs/*__{s}/summary.json" for s in sorted(unknown)]
+    lines += [
+        f"# scenario {s!r} is not defined in this version: its parameters are in {DIR}/runs/*__{s}/summary.json" for s in sorted(unknown)
+    ]
     return lines

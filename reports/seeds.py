@@ -50,7 +50,8 @@ def seed_table(table: pd.DataFrame) -> pd.DataFrame:
             values = pd.to_numeric(runs.get(column), errors="coerce").dropna().to_numpy(dtype=float) * scale
             record[label] = (
                 f"{values.mean():.4g} +- {values.std(ddof=1) if len(values) > 1 else 0.0:.2g} [{values.min():.4g}, {values.max():.4g}]"
-                if len(values) else "n/a"
+                if len(values)
+                else "n/a"
             )
         records.append(record)
     return pd.DataFrame(records)

@@ -68,7 +68,9 @@ class RunConfig:
         (definitions.SCENARIO_OWNED), set here only, and the kernel that runs its law
         (core_controller.kernels.as_run)."""
         swing = dataclasses.replace(self.controller.swing, height=self.scenario.swing_height)
-        planner = dataclasses.replace(self.controller.planner, commanded_velocity=cast(tuple[float, float], tuple(self.scenario.walk_velocity)))
+        planner = dataclasses.replace(
+            self.controller.planner, commanded_velocity=cast(tuple[float, float], tuple(self.scenario.walk_velocity))
+        )
         return as_run(dataclasses.replace(self.controller, swing=swing, planner=planner))
 
     def params(self) -> dict[str, object]:

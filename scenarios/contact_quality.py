@@ -85,7 +85,9 @@ def contact_figures(ts: pd.DataFrame, model: BipedModel, world: World, moves: li
     return contact_scores(gap, normal, friction, following, force)
 
 
-def contact_scores(gap: np.ndarray, normal: np.ndarray, friction: np.ndarray, following: np.ndarray, force: np.ndarray) -> dict[str, object]:
+def contact_scores(
+    gap: np.ndarray, normal: np.ndarray, friction: np.ndarray, following: np.ndarray, force: np.ndarray
+) -> dict[str, object]:
     """Of contacts (one per row: `surface_contact`'s gap, normal, friction and next gap, and the
     engine's force on the foot): penetration mean and max [m], the largest gap [m], the
     complementarity residual |F_n gap| mean and max [N m], and, of the loaded contacts on one

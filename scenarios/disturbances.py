@@ -163,7 +163,10 @@ class ObstaclePlacer(Disturbance):
         """The foot's sphere over the box's footprint (on it, above it or against a side)."""
         assert self.center is not None, "asked only once the box is placed"
         cx, cy, _ = self.center
-        return abs(foot[0] - cx) <= self.obstacle.length / 2 + self.foot_radius and abs(foot[1] - cy) <= self.obstacle.width / 2 + self.foot_radius
+        return (
+            abs(foot[0] - cx) <= self.obstacle.length / 2 + self.foot_radius
+            and abs(foot[1] - cy) <= self.obstacle.width / 2 + self.foot_radius
+        )
 
     def figures(self, ts: pd.DataFrame, fall_time: float | None, swing_durations: list[float]) -> dict[str, object]:
         return obstacle_figures(ts, self, swing_durations, self.foot_radius)

@@ -24,8 +24,12 @@ from .runner import RunResult, failed_summary, simulate
 
 
 def execute(
-    config: RunConfig, out: Path, progress: bool, live: LiveTarget | None = None,
-    simulation: Callable[..., RunResult] | None = None, past_log: Path | None = None,
+    config: RunConfig,
+    out: Path,
+    progress: bool,
+    live: LiveTarget | None = None,
+    simulation: Callable[..., RunResult] | None = None,
+    past_log: Path | None = None,
 ) -> dict[str, object]:
     """Simulate one run and write its folder (with its Rerun recording and the engine's log),
     streaming it to `live` as it runs; never raises for a failure of the run itself, only

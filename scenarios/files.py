@@ -161,6 +161,17 @@ def process_alive(pid: int) -> bool:
 
 
 __all__ = [
-    "OutputNotWritable", "atomic_write", "clean_stale", "json_text", "process_alive", "publish", "staging_folder", "strict", "temporary_name",
-    "write_json", "write_table", "write_text", "writing",
+    "OutputNotWritable",
+    "atomic_write",
+    "clean_stale",
+    "json_text",
+    "process_alive",
+    "publish",
+    "staging_folder",
+    "strict",
+    "temporary_name",
+    "write_json",
+    "write_table",
+    "write_text",
+    "writing",
 ]

@@ -115,11 +115,7 @@ LIMITS: dict[str, Range] = {
 
 def run_parameters(config: RunConfig) -> dict[str, Any]:
     """Every parameter of a run by the key that sets it (not SCENARIO_OWNED's: they follow their scenario keys)."""
-    return {
-        parameter_key(key): value
-        for key, value in flatten(config.params()).items()
-        if key not in NOT_PARAMETERS
-    }
+    return {parameter_key(key): value for key, value in flatten(config.params()).items() if key not in NOT_PARAMETERS}
 
 
 def check_values(values: dict[str, Any], limits: Mapping[str, Range] = LIMITS) -> None:
@@ -158,7 +154,9 @@ def check_run(config: RunConfig) -> None:
     if not robot.name.replace("_", "").isalnum():
         raise ValueError(f"robot.name names the URDF robot: letters, digits and '_' only, got {robot.name!r}")
     if scenario.noise and scenario.noise.calibration_duration < period:
-        raise ValueError(f"noise.calibration_duration {scenario.noise.calibration_duration:g} s is shorter than one control period ({period:g} s)")
+        raise ValueError(
+            f"noise.calibration_duration {scenario.noise.calibration_duration:g} s is shorter than one control period ({period:g} s)"
+        )
     if scenario.settle_time >= scenario.duration:
         raise ValueError(
             f"settle_time {scenario.settle_time:g} s is at or past the end of the {scenario.duration:g} s run: the z_CoM band and CoM "
@@ -166,7 +164,9 @@ def check_run(config: RunConfig) -> None:
         )
     obstacle = scenario.obstacle
     if obstacle and obstacle.at_next_landing and obstacle.time >= scenario.duration:
-        raise ValueError(f"obstacle.time {obstacle.time:g} s is at or past the end of the {scenario.duration:g} s run: the box would never be placed")
+        raise ValueError(
+            f"obstacle.time {obstacle.time:g} s is at or past the end of the {scenario.duration:g} s run: the box would never be placed"
+        )
     if scenario.push:
         _check_push(config, scenario.push)
 
@@ -179,8 +179,10 @@ def _check_push(config: RunConfig, push: Push) -> None:
     # with a swing phase the push waits for a swing after push.time: up to two nominal swings
     wait = 2 * config.resolved_controller().swing.nominal_duration if push.swing_phase is not None else 0.0
     if push.swing_phase is None and push.time < config.control_period:
-        raise ValueError(f"a push at {push.time:g} s has no time before it for the pre-push band that recovery is judged against: "
-                         f"push.time >= {config.control_period:g} s")
+        raise ValueError(
+            f"a push at {push.time:g} s has no time before it for the pre-push band that recovery is judged against: "
+            f"push.time >= {config.control_period:g} s"
+        )
     needed = push.time + wait + max(push.recovery_window, push.duration)
     if needed > duration + 1e-9:
         raise ValueError(
@@ -192,7 +194,9 @@ def _check_push(config: RunConfig, push: Push) -> None:
 
 
 def _show(value: Any) -> str:
-    return ",".join(f"{v:g}" for v in value) if isinstance(value, (tuple, list)) else f"{value:g}" if isinstance(value, float) else str(value)
+    return (
+        ",".join(f"{v:g}" for v in value) if isinstance(value, (tuple, list)) else f"{value:g}" if isinstance(value, float) else str(value)
+    )
 
 
 __all__ = ["LIMITS", "MAX_ENGINE_STEPS", "MAX_TICKS", "Range", "SEED_MAX", "check_run", "check_values", "run_parameters"]

@@ -44,13 +44,17 @@ class LiveTarget:
 
     def namespace(self) -> argparse.Namespace:
         """The flags as `rr.script_setup` reads them (a served stream is connected to: the server is the command's)."""
-        return argparse.Namespace(connect=self.connect, url=self.url, serve=False, save=self.save, stdout=self.stdout, headless=not self.spawn)
+        return argparse.Namespace(
+            connect=self.connect, url=self.url, serve=False, save=self.save, stdout=self.stdout, headless=not self.spawn
+        )
 
 
 def add_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """Rerun's own flags, and --spawn, on a parser or a group of one."""
     rr.script_add_args(parser)  # type: ignore[arg-type]  # annotated ArgumentParser; it only calls add_argument, as a group has
-    parser.add_argument("--spawn", action="store_true", help="Open a Rerun Viewer and stream to it (none of these flags: nothing is streamed)")
+    parser.add_argument(
+        "--spawn", action="store_true", help="Open a Rerun Viewer and stream to it (none of these flags: nothing is streamed)"
+    )
 
 
 def chosen(args: argparse.Namespace) -> str | None:
@@ -90,7 +94,9 @@ class LiveRecording:
             return
         rows = series.recorded_since(self.sent)
         first = self.sent
-        log_rows(self.rec, self.engine, rows, _grid(first, len(rows), self.pose_step), _grid(first, len(rows), self.series_step), self.model)
+        log_rows(
+            self.rec, self.engine, rows, _grid(first, len(rows), self.pose_step), _grid(first, len(rows), self.series_step), self.model
+        )
         self.sent += len(rows)
         end = time.perf_counter()
         self.seconds += end - start

@@ -133,9 +133,11 @@ def walk_figures(ts: pd.DataFrame, commanded: tuple[float, float], settle_time: 
     command = np.asarray(commanded, float)
     speed = float(np.hypot(*command))
     forward, across = along_command(stride_velocities(ts, settle_time)[1], commanded)
-    yaw = np.unwrap(np.arctan2(
-        2 * (ts["base_qw"] * ts["base_qz"] + ts["base_qx"] * ts["base_qy"]), 1 - 2 * (ts["base_qy"] ** 2 + ts["base_qz"] ** 2)
-    ).to_numpy())
+    yaw = np.unwrap(
+        np.arctan2(
+            2 * (ts["base_qw"] * ts["base_qz"] + ts["base_qx"] * ts["base_qy"]), 1 - 2 * (ts["base_qy"] ** 2 + ts["base_qz"] ** 2)
+        ).to_numpy()
+    )
     figures: dict[str, object] = {
         "walk_velocity_commanded": command.tolist(),
         "walk_speed_mean": float(forward.mean()) if forward.size else float("nan"),
@@ -159,13 +161,22 @@ def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[st
     CoM sways only millimetres, and a station shifted by 3 mm is still the same limit cycle."""
     push = schedule.push
     if schedule.start_time is None:
-        return {"push_impulse": push.impulse, "push_impulse_applied": 0.0, "push_complete": False, "recovered": False, "steps_to_recover": None}
+        return {
+            "push_impulse": push.impulse,
+            "push_impulse_applied": 0.0,
+            "push_complete": False,
+            "recovered": False,
+            "steps_to_recover": None,
+        }
     t_push = schedule.start_time
     t_end = t_push + push.recovery_window
     before = ts[(ts["t"] >= t_push - push.baseline_window) & (ts["t"] < t_push)]
     window = ts[(ts["t"] >= t_push) & (ts["t"] <= t_end)]
     figures: dict[str, object] = {
-        "push_impulse": push.impulse, "push_impulse_applied": schedule.impulse_applied, "push_complete": schedule.complete, "push_start": t_push,
+        "push_impulse": push.impulse,
+        "push_impulse_applied": schedule.impulse_applied,
+        "push_complete": schedule.complete,
+        "push_start": t_push,
         "push_baseline_complete": t_push >= push.baseline_window - 1e-9,  # else the band is of a shorter window, from the start
     }
     direction = np.asarray(push.direction, float) / np.linalg.norm(push.direction)
@@ -198,7 +209,9 @@ def push_figures(ts: pd.DataFrame, schedule, fall_time: float | None) -> dict[st
 def obstacle_figures(ts: pd.DataFrame, placer, swing_durations: list[float], foot_radius: float) -> dict[str, object]:
     """Touchdowns on the box and the swing time of each step, on it and off it."""
     figures: dict[str, object] = {
-        "obstacle_placed": placer.placed_at is not None, "obstacle_placed_at": placer.placed_at, "obstacle_center": placer.center,
+        "obstacle_placed": placer.placed_at is not None,
+        "obstacle_placed_at": placer.placed_at,
+        "obstacle_center": placer.center,
         "obstacle_reached": placer.reached_at is not None,
     }
     if placer.center is None:
@@ -211,7 +224,9 @@ def obstacle_figures(ts: pd.DataFrame, placer, swing_durations: list[float], foo
         x, y, z = (ts[c].iat[row - 1] for c in ("swing_x", "swing_y", "swing_z"))  # the landing foot
         if ts["t"].iat[row] < placer.placed_at:
             continue
-        landed_on_box = abs(x - cx) <= o.length / 2 + foot_radius and abs(y - cy) <= o.width / 2 + foot_radius and z > foot_radius + o.height / 2
+        landed_on_box = (
+            abs(x - cx) <= o.length / 2 + foot_radius and abs(y - cy) <= o.width / 2 + foot_radius and z > foot_radius + o.height / 2
+        )
         (on if landed_on_box else off).append(swing_time)
     return figures | {
         "obstacle_touchdowns": len(on),

@@ -54,7 +54,7 @@ def difference_text(changes: Mapping[str, Any]) -> str:
     text = UNSAFE.sub("_", ",".join(f"{key}={_text(value)}" for key, value in changes.items()))
     if len(text) <= MAX_DIFFERENCE:
         return text
-    return f"{text[:MAX_DIFFERENCE - 10]}~{hashlib.sha1(text.encode()).hexdigest()[:8]}"
+    return f"{text[: MAX_DIFFERENCE - 10]}~{hashlib.sha1(text.encode()).hexdigest()[:8]}"
 
 
 def run_name(engine: str, scenario: str, tag: str, changes: Mapping[str, Any], law: str = DEFAULT_LAW) -> str:

@@ -29,7 +29,9 @@ def describe(obj: Any, prefix: str = "") -> list[dict[str, str]]:
         if dataclasses.is_dataclass(value):
             rows += describe(value, key + ".")
         elif (optional := _optional_dataclass(hints[f.name])) and value is None:
-            rows.append({"key": key, "default": "off", "unit": "", "help": f.metadata.get("help", "") + "; set any of its keys to turn it on"})
+            rows.append(
+                {"key": key, "default": "off", "unit": "", "help": f.metadata.get("help", "") + "; set any of its keys to turn it on"}
+            )
             rows += describe(optional(), key + ".")
         else:
             rows.append({"key": key, "default": _show(value), "unit": f.metadata.get("unit", ""), "help": f.metadata.get("help", "")})

@@ -48,9 +48,7 @@ def write_recording(
     """Write the run's recording to `path` and return the seconds it took."""
     start = time.perf_counter()
     ts = timeseries.reset_index(drop=True)
-    write_atomically(
-        Path(path), str(summary["scenario"]), str(summary["run"]), lambda rec: _log_run(rec, summary, ts, robot, params)
-    )
+    write_atomically(Path(path), str(summary["scenario"]), str(summary["run"]), lambda rec: _log_run(rec, summary, ts, robot, params))
     return time.perf_counter() - start
 
 
@@ -86,7 +84,11 @@ def log_styles(rec: rr.RecordingStream, summary: dict, columns: Iterable[str], m
     rec.log(layout.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     color = (*engine_color(engine), params.robot_opacity)
     for name, link in model.description.links().items():
-        rec.log(f"{layout.robot(engine)}/{name}", rr.Boxes3D(centers=[link.com], sizes=[link.size], colors=[color], fill_mode="solid"), static=True)
+        rec.log(
+            f"{layout.robot(engine)}/{name}",
+            rr.Boxes3D(centers=[link.com], sizes=[link.size], colors=[color], fill_mode="solid"),
+            static=True,
+        )
     for name, (marker_color, radius) in MARKERS.items():
         rec.log(f"{layout.robot(engine)}/{name}", rr.Points3D.from_fields(colors=[marker_color], radii=[radius]), static=True)
     for quantity, group in _series_groups(columns).items():
@@ -94,7 +96,11 @@ def log_styles(rec: rr.RecordingStream, summary: dict, columns: Iterable[str], m
         rec.log(layout.series(quantity, engine), rr.SeriesLines(names=names, colors=shades(engine_color(engine), len(group))), static=True)
     rec.log(layout.PHASE, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     for axis in layout.PHASE_AXES:
-        rec.log(f"{layout.phase_normalized(axis)}/{engine}/now", rr.Points3D.from_fields(colors=[(230, 30, 30)], radii=rr.Radius.ui_points(6.0)), static=True)
+        rec.log(
+            f"{layout.phase_normalized(axis)}/{engine}/now",
+            rr.Points3D.from_fields(colors=[(230, 30, 30)], radii=rr.Radius.ui_points(6.0)),
+            static=True,
+        )
 
 
 def sampled_rows(ts: pd.DataFrame, summary: dict, params: RecordingParams) -> tuple[np.ndarray, np.ndarray]:
@@ -134,7 +140,11 @@ def log_whole_run(rec: rr.RecordingStream, summary: dict, ts: pd.DataFrame, robo
     _log_world(rec, summary, ts, params)
     if len(ts):
         poses = sampled_rows(ts, summary, params)[0]
-        rec.log(f"{layout.robot(engine)}/com_path", rr.LineStrips3D([_xyz(ts, "com_", poses)], colors=[(230, 30, 30)], radii=rr.Radius.ui_points(1.0)), static=True)
+        rec.log(
+            f"{layout.robot(engine)}/com_path",
+            rr.LineStrips3D([_xyz(ts, "com_", poses)], colors=[(230, 30, 30)], radii=rr.Radius.ui_points(1.0)),
+            static=True,
+        )
         _log_phase(rec, engine, ts, poses)
         _log_gait_events(rec, engine, ts)
         _log_push(rec, engine, ts, summary, robot, params)
@@ -182,12 +192,18 @@ def _log_robot(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.
     """Each link a box from the description (log_styles), posed by Pinocchio's forward kinematics of
     the recorded base pose and joint angles (the same model every engine loaded)."""
     links = model.description.links()
-    poses = frame_poses(model, list(links), model.configurations(ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows]))
+    poses = frame_poses(
+        model, list(links), model.configurations(ts[[*BASE_COLUMNS, *(f"q_{j}" for j in ACTUATED_JOINTS)]].to_numpy(dtype=float)[rows])
+    )
     translations, rotations = np.ascontiguousarray(poses[:, :, :3, 3]), poses[:, :, :3, :3]
     times = _time(ts, rows)
     for j, name in enumerate(links):
         quaternions = Rotation.from_matrix(rotations[j]).as_quat()  # xyzw, as Rerun wants
-        rec.send_columns(f"{layout.robot(engine)}/{name}", indexes=times, columns=rr.Transform3D.columns(translation=translations[j], quaternion=quaternions))
+        rec.send_columns(
+            f"{layout.robot(engine)}/{name}",
+            indexes=times,
+            columns=rr.Transform3D.columns(translation=translations[j], quaternion=quaternions),
+        )
 
 
 MARKERS = {  # name -> colour, radius [m]
@@ -200,21 +216,33 @@ MARKERS = {  # name -> colour, radius [m]
 
 def _log_markers(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
     target = np.column_stack([ts[["target_x", "target_y"]].to_numpy(dtype=float)[rows], np.zeros(len(rows))])  # on the ground
-    positions = {"com": _xyz(ts, "com_", rows), "foot_target": target, "swing_foot": _xyz(ts, "swing_", rows), "swing_ref": _xyz(ts, "swing_ref_", rows)}
+    positions = {
+        "com": _xyz(ts, "com_", rows),
+        "foot_target": target,
+        "swing_foot": _xyz(ts, "swing_", rows),
+        "swing_ref": _xyz(ts, "swing_ref_", rows),
+    }
     for name, points in positions.items():
         rec.send_columns(f"{layout.robot(engine)}/{name}", indexes=_time(ts, rows), columns=rr.Points3D.columns(positions=points))
 
 
 def _series_groups(present: Iterable[str]) -> dict[str, tuple[str, ...]]:
     """Time-series entity -> the columns it plots, of those in `present` (an older run's series may lack some)."""
-    groups = {**{quantity: columns for quantity, (columns, _) in layout.SCALAR_SERIES.items()}, layout.TORQUES: tuple(f"tau_{j}" for j in ACTUATED_JOINTS)}
+    groups = {
+        **{quantity: columns for quantity, (columns, _) in layout.SCALAR_SERIES.items()},
+        layout.TORQUES: tuple(f"tau_{j}" for j in ACTUATED_JOINTS),
+    }
     return {quantity: columns for quantity, columns in groups.items() if set(columns) <= set(present)}
 
 
 def _log_series(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
     times = _time(ts, rows)
     for quantity, columns in _series_groups(ts.columns).items():
-        rec.send_columns(layout.series(quantity, engine), indexes=times, columns=rr.Scalars.columns(scalars=ts[list(columns)].to_numpy(dtype=float)[rows]))
+        rec.send_columns(
+            layout.series(quantity, engine),
+            indexes=times,
+            columns=rr.Scalars.columns(scalars=ts[list(columns)].to_numpy(dtype=float)[rows]),
+        )
 
 
 def _phase_points(ts: pd.DataFrame, rows: np.ndarray, axis: str) -> np.ndarray:
@@ -223,7 +251,11 @@ def _phase_points(ts: pd.DataFrame, rows: np.ndarray, axis: str) -> np.ndarray:
 
 def _log_phase_points(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
     for axis in layout.PHASE_AXES:
-        rec.send_columns(f"{layout.phase_normalized(axis)}/{engine}/now", indexes=_time(ts, rows), columns=rr.Points3D.columns(positions=_phase_points(ts, rows, axis)))
+        rec.send_columns(
+            f"{layout.phase_normalized(axis)}/{engine}/now",
+            indexes=_time(ts, rows),
+            columns=rr.Points3D.columns(positions=_phase_points(ts, rows, axis)),
+        )
 
 
 def _log_phase(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.ndarray) -> None:
@@ -240,7 +272,11 @@ def _log_phase(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, rows: np.
             rr.Transform3D(translation=(*(-scale * (low + high) / 2), 0.0), scale=(*scale, 1.0)),
             static=True,
         )
-        rec.log(f"{layout.phase_normalized(axis)}/{engine}/curve", rr.LineStrips3D([points], colors=[color], radii=rr.Radius.ui_points(1.0)), static=True)
+        rec.log(
+            f"{layout.phase_normalized(axis)}/{engine}/curve",
+            rr.LineStrips3D([points], colors=[color], radii=rr.Radius.ui_points(1.0)),
+            static=True,
+        )
 
 
 def _log_gait_events(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame) -> None:
@@ -254,11 +290,15 @@ def _log_gait_events(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame) -> 
         rec.send_columns(f"{layout.robot(engine)}/touchdown", indexes=_time(ts, changes), columns=rr.Points3D.columns(positions=landed))
         touchdown, swing = swing_times(ts)
         texts = [f"touchdown: {stance[0]} stance"] + [f"touchdown: {s} stance after a {d:.3f} s swing" for s, d in zip(stance[1:], swing)]
-        rec.send_columns(layout.events(engine), indexes=_time(ts, changes), columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)))
+        rec.send_columns(
+            layout.events(engine), indexes=_time(ts, changes), columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts))
+        )
         if len(swing):
             entity = layout.series(layout.SWING_TIME, engine)
             rec.log(entity, rr.SeriesPoints(names=[engine], colors=[color], marker_sizes=[3.0]), static=True)
-            rec.send_columns(entity, indexes=[rr.TimeColumn(layout.TIMELINE, duration=touchdown)], columns=rr.Scalars.columns(scalars=swing))
+            rec.send_columns(
+                entity, indexes=[rr.TimeColumn(layout.TIMELINE, duration=touchdown)], columns=rr.Scalars.columns(scalars=swing)
+            )
     contact = ts[["contact_left", "contact_right"]].to_numpy(dtype=float)
     flips = np.concatenate([[0], np.nonzero(np.any(np.diff(contact, axis=0) != 0, axis=1))[0] + 1])
     entity = layout.series(layout.CONTACT, engine)
@@ -267,7 +307,9 @@ def _log_gait_events(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame) -> 
     rec.send_columns(entity, indexes=_time(ts, flips), columns=rr.Scalars.columns(scalars=contact[flips]))
 
 
-def _log_push(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, summary: dict, robot: BipedDescription, params: RecordingParams) -> None:
+def _log_push(
+    rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, summary: dict, robot: BipedDescription, params: RecordingParams
+) -> None:
     """An arrow into the pushed point of the torso on the ticks the force acts, cleared after."""
     if not set(PUSH_COLUMNS) <= set(ts.columns):
         return
@@ -296,4 +338,6 @@ def _log_push(rec: rr.RecordingStream, engine: str, ts: pd.DataFrame, summary: d
 
 def _log_fall(rec: rr.RecordingStream, engine: str, summary: dict) -> None:
     if summary.get("fell") and summary.get("fall_time") is not None:
-        rec.send_columns(layout.events(engine), indexes=[_at(summary["fall_time"])], columns=rr.TextLog.columns(text=["fell"], level=["ERROR"]))
+        rec.send_columns(
+            layout.events(engine), indexes=[_at(summary["fall_time"])], columns=rr.TextLog.columns(text=["fell"], level=["ERROR"])
+        )

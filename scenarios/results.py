@@ -47,7 +47,13 @@ def check_writable(out: Path) -> None:
     while not target.exists() and target != target.parent:
         target = target.parent
     if not target.is_dir() or not os.access(target, os.W_OK | os.X_OK):
-        reason = "not a folder" if not target.is_dir() else "a read-only filesystem" if os.statvfs(target).f_flag & os.ST_RDONLY else "permission denied"
+        reason = (
+            "not a folder"
+            if not target.is_dir()
+            else "a read-only filesystem"
+            if os.statvfs(target).f_flag & os.ST_RDONLY
+            else "permission denied"
+        )
         raise OutputNotWritable(f"cannot write to output folder {str(out)!r}: {reason} ({str(target)!r})")
 
 
@@ -105,6 +111,7 @@ def verified_summary(folder: Path) -> dict[str, Any] | None:
 
 def same_run(params: object, config) -> bool:
     """Whether recorded `params` are `config`'s: every parameter (the sweep that made the run is none)."""
+
     def runs(p: object) -> object:
         return {k: v for k, v in p.items() if k != "sweep_id"} if isinstance(p, dict) else p
 
@@ -297,7 +304,9 @@ def rebuild_results(out: Path) -> list[str]:
             print(f"{RESULTS_PARQUET} is not a results table ({error.reason}): set aside as {aside.name}, rebuilt from the run folders")
             table = read_results(out)
         present = set(table["run"])
-        folders = sorted(p for p in (out / "runs").iterdir() if p.is_dir() and not p.name.startswith(".")) if (out / "runs").is_dir() else []
+        folders = (
+            sorted(p for p in (out / "runs").iterdir() if p.is_dir() and not p.name.startswith(".")) if (out / "runs").is_dir() else []
+        )
         rows = []
         for folder in (p for p in folders if p.name not in present):
             summary, problem = record_or_problem(folder)
@@ -311,7 +320,24 @@ def rebuild_results(out: Path) -> list[str]:
 
 
 __all__ = [
-    "MAX_ROW_WAIT", "OutputNotWritable", "RESULTS_CSV", "RESULTS_PARQUET", "ResultsAppender", "ResultsUnreadable", "append_results", "check_writable",
-    "complete_summary", "ended_summary", "read_results", "read_summary", "rebuild_results", "record_or_problem", "recording_complete", "result_row",
-    "same_run", "summary_or_problem", "verified_summary", "write_run",
+    "MAX_ROW_WAIT",
+    "OutputNotWritable",
+    "RESULTS_CSV",
+    "RESULTS_PARQUET",
+    "ResultsAppender",
+    "ResultsUnreadable",
+    "append_results",
+    "check_writable",
+    "complete_summary",
+    "ended_summary",
+    "read_results",
+    "read_summary",
+    "rebuild_results",
+    "record_or_problem",
+    "recording_complete",
+    "result_row",
+    "same_run",
+    "summary_or_problem",
+    "verified_summary",
+    "write_run",
 ]

@@ -69,9 +69,7 @@ def package_versions() -> dict[str, str]:
 def calibrate_noise(config: RunConfig, noise: SensorNoise) -> tuple[float, float]:
     """Max |q| and max |qdot| over the joints in a noise-free run of the same engine: the paper's
     noise levels are fractions of these."""
-    quiet = dataclasses.replace(
-        config.scenario, duration=noise.calibration_duration, noise=None, push=None, obstacle=None
-    )
+    quiet = dataclasses.replace(config.scenario, duration=noise.calibration_duration, noise=None, push=None, obstacle=None)
     ts = simulate(dataclasses.replace(config, scenario=quiet), progress=False).timeseries
     q_columns = [c for c in ts.columns if c.startswith("q_")]
     dq_columns = [c for c in ts.columns if c.startswith("dq_")]
@@ -168,7 +166,9 @@ class Simulation:
         for hook in self.hooks:
             figures |= hook.figures(ts, loop.fall_time, swings)
         figures |= run_validity(ts)
-        figures["disturbance_missed"] = "; ".join(m for hook in self.hooks if (m := hook.missed())) or None  # what the sweeps and the report read
+        figures["disturbance_missed"] = (
+            "; ".join(m for hook in self.hooks if (m := hook.missed())) or None
+        )  # what the sweeps and the report read
         return RunResult(run_summary(config, engine, loop, float(ts["t"].iloc[-1]) + config.control_period, figures), ts)
 
 
@@ -234,8 +234,13 @@ class ClosedLoop:
     branch them from it (scenarios.branching); its wall time is that of the spans it ran."""
 
     def __init__(
-        self, config: RunConfig, backend: Backend, controller: Controller, hooks: list[Disturbance],
-        progress: Callable[[float], object], watch: Callable[[TimeSeries], object] | None = None,
+        self,
+        config: RunConfig,
+        backend: Backend,
+        controller: Controller,
+        hooks: list[Disturbance],
+        progress: Callable[[float], object],
+        watch: Callable[[TimeSeries], object] | None = None,
     ):
         self.config, self.backend, self.controller, self.hooks = config, backend, controller, hooks
         self.progress, self.watch = progress, watch
@@ -296,7 +301,11 @@ class ClosedLoop:
 
 
 def closed_loop(
-    config: RunConfig, backend: Backend, controller: Controller, hooks: list[Disturbance], progress: Callable[[float], object],
+    config: RunConfig,
+    backend: Backend,
+    controller: Controller,
+    hooks: list[Disturbance],
+    progress: Callable[[float], object],
     watch: Callable[[TimeSeries], object] | None = None,
 ) -> Loop:
     """`ClosedLoop` of one run, from its start to its end."""
@@ -305,7 +314,9 @@ def closed_loop(
     return loop.result()
 
 
-def judged_on_truth(out: ControlOutput, q: np.ndarray, v: np.ndarray, truth: BipedModel, fall: FallCriterion) -> tuple[np.ndarray, np.ndarray]:
+def judged_on_truth(
+    out: ControlOutput, q: np.ndarray, v: np.ndarray, truth: BipedModel, fall: FallCriterion
+) -> tuple[np.ndarray, np.ndarray]:
     """The true CoM state when the controller was told another one; the fall judged on it too."""
     com = truth.com_state(q, v)
     out.fell = fall.has_fallen(float(com[0][2]), rotation_from_xyzw(q[3:7]))

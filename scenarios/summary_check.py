@@ -10,8 +10,23 @@ from numbers import Real
 
 STATUSES = ("ok", "failed")
 TEXTS = (
-    "run", "status", "error", "engine", "engine_version", "scenario", "controller_law", "controller_kernel", "tag", "sweep_id",
-    "machine", "cpu_model", "os", "disturbance_missed", "recording_error", "live_error", "invalid_reasons",
+    "run",
+    "status",
+    "error",
+    "engine",
+    "engine_version",
+    "scenario",
+    "controller_law",
+    "controller_kernel",
+    "tag",
+    "sweep_id",
+    "machine",
+    "cpu_model",
+    "os",
+    "disturbance_missed",
+    "recording_error",
+    "live_error",
+    "invalid_reasons",
 )
 FLAGS = ("fell", "recovered", "push_complete", "push_baseline_complete", "obstacle_placed", "obstacle_reached", "valid")
 COUNTS = ("seed", "steps", "steps_to_recover", "obstacle_touchdowns", "law_unsolved_ticks", "cpu_cores", "contact_ticks")

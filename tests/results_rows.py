@@ -9,7 +9,14 @@ from scenarios.results import append_results
 
 
 def row(name: str, status: str = "ok") -> dict[str, object]:
-    return {"run": name, "status": status, "error": None if status == "ok" else "boom", "engine": "mujoco", "scenario": "flat", "params": {}}
+    return {
+        "run": name,
+        "status": status,
+        "error": None if status == "ok" else "boom",
+        "engine": "mujoco",
+        "scenario": "flat",
+        "params": {},
+    }
 
 
 def append_many(out: Path, start: int) -> None:

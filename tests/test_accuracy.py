@@ -24,8 +24,10 @@ FLIGHT = PARAMS.flight(10.0)
 @pytest.mark.parametrize("kind", ["free_flight", "free_fall"])
 def test_pinocchio_integration_conserves_to_first_order(robot: BipedDescription, kind: str) -> None:
     """Semi-implicit Euler is first order: halving the step halves each drift."""
-    measure = {"free_flight": lambda dt: free_flight(Case(REFERENCE, dt=dt), robot, FLIGHT, 2.0),
-               "free_fall": lambda dt: free_fall(Case(REFERENCE, dt=dt), robot, PARAMS.flight(fall_height(PARAMS)), 2.0)}[kind]
+    measure = {
+        "free_flight": lambda dt: free_flight(Case(REFERENCE, dt=dt), robot, FLIGHT, 2.0),
+        "free_fall": lambda dt: free_fall(Case(REFERENCE, dt=dt), robot, PARAMS.flight(fall_height(PARAMS)), 2.0),
+    }[kind]
     coarse, fine = measure(0.002), measure(0.001)
     assert coarse["valid"] and fine["valid"]
     drifts = [k for k in coarse if k.endswith("_drift")]
@@ -84,8 +86,14 @@ def flight_walk(robot: BipedDescription) -> Walk:
     """A 'walk' of one airborne state, tumbling fast, and zero torques: windows without contact."""
     q, v = tumbling_state(robot, dataclasses.replace(FLIGHT, base_rotation=2.0, joint_rate=1.0))
     ticks = 200
-    return Walk("mujoco", np.tile(q, (ticks, 1)), np.tile(v, (ticks, 1)), np.zeros((ticks, 6)), 0.001,
-                {"at_touchdown": [0], "mid_swing": [0], "before_touchdown": [0]})
+    return Walk(
+        "mujoco",
+        np.tile(q, (ticks, 1)),
+        np.tile(v, (ticks, 1)),
+        np.zeros((ticks, 6)),
+        0.001,
+        {"at_touchdown": [0], "mid_swing": [0], "before_touchdown": [0]},
+    )
 
 
 @pytest.mark.parametrize(("setting", "order"), [("default", 1), ("integrator=rk4", 4)])

@@ -13,8 +13,17 @@ from reports.report import build_report
 from scenarios.files import write_table
 
 SMALL = AccuracyParams(
-    steps=(0.002,), settings=False, flight_duration=0.5, fall_duration=0.5, drop_duration=0.6, rest_window=0.2,
-    walk_duration=2.6, walk_settle=2.0, windows_per_kind=1, replay_duration=0.2, round_trips=2,
+    steps=(0.002,),
+    settings=False,
+    flight_duration=0.5,
+    fall_duration=0.5,
+    drop_duration=0.6,
+    rest_window=0.2,
+    walk_duration=2.6,
+    walk_settle=2.0,
+    windows_per_kind=1,
+    replay_duration=0.2,
+    round_trips=2,
 )
 
 
@@ -36,7 +45,14 @@ def test_every_table_is_written_and_reported(measured: Path) -> None:
     assert conservation["valid"].all()
     markdown = build_report(measured)["markdown"].read_text()
     assert "## Which engine is right: physical accuracy" in markdown
-    for caption in ("linear momentum drift", "Drop from 5 cm", "Local error of 50 ms windows", "The engines against each other", "Replay (L0)", "State contract (L1)"):
+    for caption in (
+        "linear momentum drift",
+        "Drop from 5 cm",
+        "Local error of 50 ms windows",
+        "The engines against each other",
+        "Replay (L0)",
+        "State contract (L1)",
+    ):
         assert caption in markdown
     assert "Speed against accuracy" in markdown
 
@@ -55,8 +71,16 @@ def test_an_invalid_measurement_is_shown_as_invalid_never_as_a_number(measured: 
 
 
 def flat_row(engine: str, peak: float, depth: float) -> dict[str, object]:
-    return {"run": f"{engine}__flat", "engine": engine, "scenario": "flat", "status": "ok", "valid": True,
-            "grf_left_z_peak": peak, "grf_right_z_peak": peak / 2, "contact_penetration_mean": depth}
+    return {
+        "run": f"{engine}__flat",
+        "engine": engine,
+        "scenario": "flat",
+        "status": "ok",
+        "valid": True,
+        "grf_left_z_peak": peak,
+        "grf_right_z_peak": peak / 2,
+        "contact_penetration_mean": depth,
+    }
 
 
 def test_landing_attribution_says_whether_the_lowest_peak_comes_with_the_softest_contact() -> None:
@@ -69,15 +93,19 @@ def test_landing_attribution_says_whether_the_lowest_peak_comes_with_the_softest
 
 
 def test_envelope_attribution_compares_local_error_of_the_default_and_the_best_setting() -> None:
-    settings = pd.DataFrame([
-        {"engine": "drake", "setting": "default", "recovered_impulse": 7.5},
-        {"engine": "drake", "setting": "discrete_solver=sap", "recovered_impulse": 16.0},
-        {"engine": "mujoco", "setting": "default", "recovered_impulse": 16.5},
-    ])
-    local = pd.DataFrame([
-        {"engine": "drake", "setting": "default", "dt": 0.001, "local_error_mean": 2.4e-3, "valid": True},
-        {"engine": "drake", "setting": "discrete_solver=sap", "dt": 0.001, "local_error_mean": 2.3e-3, "valid": True},
-    ])
+    settings = pd.DataFrame(
+        [
+            {"engine": "drake", "setting": "default", "recovered_impulse": 7.5},
+            {"engine": "drake", "setting": "discrete_solver=sap", "recovered_impulse": 16.0},
+            {"engine": "mujoco", "setting": "default", "recovered_impulse": 16.5},
+        ]
+    )
+    local = pd.DataFrame(
+        [
+            {"engine": "drake", "setting": "default", "dt": 0.001, "local_error_mean": 2.4e-3, "valid": True},
+            {"engine": "drake", "setting": "discrete_solver=sap", "dt": 0.001, "local_error_mean": 2.3e-3, "valid": True},
+        ]
+    )
     same = envelope_attribution(settings, local)
     assert same is not None and "drake at its defaults recovers 7.5 N*s" in same and "the contact law, not the integration error" in same
     worse = envelope_attribution(settings, local.assign(local_error_mean=[6e-3, 2e-3]))
@@ -85,9 +113,15 @@ def test_envelope_attribution_compares_local_error_of_the_default_and_the_best_s
 
 
 def test_model_attribution_sets_the_engines_apart_only_beyond_their_integration_error() -> None:
-    local = pd.DataFrame([{"engine": e, "setting": "default", "dt": 0.00025, "local_error_mean": 6e-4, "valid": True} for e in ("dart", "drake", "mujoco")])
-    cross = pd.DataFrame([{"a": "dart", "b": "drake", "dt": 0.00025, "error_mean": 2.4e-3},
-                          {"a": "dart", "b": "mujoco", "dt": 0.00025, "error_mean": 1.1e-2}])
+    local = pd.DataFrame(
+        [{"engine": e, "setting": "default", "dt": 0.00025, "local_error_mean": 6e-4, "valid": True} for e in ("dart", "drake", "mujoco")]
+    )
+    cross = pd.DataFrame(
+        [
+            {"a": "dart", "b": "drake", "dt": 0.00025, "error_mean": 2.4e-3},
+            {"a": "dart", "b": "mujoco", "dt": 0.00025, "error_mean": 1.1e-2},
+        ]
+    )
     apart = model_attribution(local, cross)
     assert apart is not None and "2.40e-03 (dart-drake) to 1.10e-02 (dart-mujoco)" in apart and "disagree in their models" in apart
     close = model_attribution(local, cross.assign(error_mean=[1e-3, 1.1e-2]))

@@ -33,14 +33,18 @@ def copy_with(flat_run: Path, out: Path, name: str, changes: dict[str, object]) 
 def test_the_report_names_summaries_of_the_wrong_types_and_leaves_them_out(flat_run, tmp_path, capsys):
     out = tmp_path / "out"
     copy_with(flat_run, out, "mujoco__flat", {})
-    bad: dict[str, dict[str, object]] = {"mujoco__flat__seed=1": {"fell": "no"}, "mujoco__flat__seed=2": {"seed": "one"},
-           "mujoco__flat__seed=3": {"params": {"controller": 5}}}
+    bad: dict[str, dict[str, object]] = {
+        "mujoco__flat__seed=1": {"fell": "no"},
+        "mujoco__flat__seed=2": {"seed": "one"},
+        "mujoco__flat__seed=3": {"params": {"controller": 5}},
+    }
     for name, changes in bad.items():
         copy_with(flat_run, out, name, changes)
     assert main(["report", "--out", str(out)]) == 0  # no results.parquet: the tables are rebuilt from the summaries
     markdown = (out / "report" / "report.md").read_text()
-    for name, problem in zip(bad, ("fell is 'no', not true, false or null", "seed is 'one', not a whole number",
-                                    "params.controller is 5, not a mapping")):
+    for name, problem in zip(
+        bad, ("fell is 'no', not true, false or null", "seed is 'one', not a whole number", "params.controller is 5, not a mapping")
+    ):
         assert f"runs/{name}/summary.json is not a run's summary: {problem}" in markdown
     assert "FELL" not in markdown and "1 runs" in markdown
 
@@ -53,7 +57,10 @@ def test_a_sweep_table_without_the_columns_its_figures_read_is_named_and_left_ou
     pd.DataFrame({"engine": ["mujoco"]}).to_parquet(out / "sweeps" / "push-envelope-y.parquet")
     assert main(["report", "--out", str(out)]) == 0
     markdown = (out / "report" / "report.md").read_text()
-    assert "sweeps/obstacle-height-x.parquet lacks the column(s) survived, status, fell, fall_time of a obstacle sweep table: not shown." in markdown
+    assert (
+        "sweeps/obstacle-height-x.parquet lacks the column(s) survived, status, fell, fall_time of a obstacle sweep table: not shown."
+        in markdown
+    )
     assert "sweeps/push-envelope-y.parquet lacks the column(s) direction_deg, moment, largest_recovered_impulse, censored" in markdown
 
 
@@ -62,7 +69,10 @@ def test_validate_names_a_summary_that_is_not_one_and_runs_the_flat_run_itself(f
     folder = copy_with(flat_run, out, "mujoco__flat", {})
     (folder / "summary.json").write_text("[]")
     assert main(["validate", "--engine", "mujoco", "--out", str(out), "--duration", "1.5", "--configurations", "1"]) == 0
-    assert f"{folder / 'summary.json'} is not a run's summary: a list, not a mapping: a 1.5 s flat run of mujoco instead" in capsys.readouterr().out
+    assert (
+        f"{folder / 'summary.json'} is not a run's summary: a list, not a mapping: a 1.5 s flat run of mujoco instead"
+        in capsys.readouterr().out
+    )
     closed = pd.read_parquet(out / "validation" / "closed_loop.parquet")
     assert closed["status"].tolist() == ["ok"] and closed["duration"].tolist() == [1.5]
 

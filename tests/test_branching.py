@@ -24,12 +24,20 @@ from .test_sweep import TIMING, TINY_PUSH, sweep
 
 PUSH = get_scenario("push")
 # what differs between any two runs of the same parameters: the wall clock's
-WALL = {"wall_time", "real_time_factor", "recording_seconds", "recording_share", *(f"{c}_{s}" for c in TIMING_COLUMNS for s in ("median", "p99"))}
+WALL = {
+    "wall_time",
+    "real_time_factor",
+    "recording_seconds",
+    "recording_share",
+    *(f"{c}_{s}" for c in TIMING_COLUMNS for s in ("median", "p99")),
+}
 
 
 def push_run(engine: str, force: float, direction: tuple[float, float, float], **push: Any) -> RunConfig:
     assert PUSH.push is not None
-    timed = dataclasses.replace(PUSH.push, **{"time": 1.2, "swing_phase": 0.5, "recovery_window": 0.6, **push}, force=force, direction=direction)
+    timed = dataclasses.replace(
+        PUSH.push, **{"time": 1.2, "swing_phase": 0.5, "recovery_window": 0.6, **push}, force=force, direction=direction
+    )
     return RunConfig(engine, dataclasses.replace(PUSH, duration=2.2, settle_time=0.5, push=timed))
 
 
@@ -42,11 +50,17 @@ def folder(out: Path, config: RunConfig) -> tuple[dict[str, object], pd.DataFram
 
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_a_branched_run_is_the_run_made_from_its_start(engine: str, tmp_path: Path) -> None:
-    configs = [push_run(engine, 2100.0, (0.0, 1.0, 0.0)), push_run(engine, 4000.0, (1.0, 0.0, 0.0)), push_run(engine, 1000.0, (0.0, -1.0, 0.0))]
+    configs = [
+        push_run(engine, 2100.0, (0.0, 1.0, 0.0)),
+        push_run(engine, 4000.0, (1.0, 0.0, 0.0)),
+        push_run(engine, 1000.0, (0.0, -1.0, 0.0)),
+    ]
     branched = run_branched(configs, tmp_path / "branched")
     alone = [execute(config, tmp_path / "alone", progress=False) for config in configs]
     assert [s["status"] for s in branched] == ["ok"] * 3
-    assert len({s["push_start"] for s in branched}) == 1 and len({s["momentum_change_along_push"] for s in branched}) == 3  # one past, three pushes
+    assert (
+        len({s["push_start"] for s in branched}) == 1 and len({s["momentum_change_along_push"] for s in branched}) == 3
+    )  # one past, three pushes
     handed_back = [json_text({k: v for k, v in s.items() if k not in WALL}) for s in (*branched, *alone)]
     assert handed_back[:3] == handed_back[3:]  # what the executor is told: the run's summary
     for config in configs:
@@ -61,8 +75,12 @@ def test_a_past_is_shared_only_by_runs_that_differ_in_what_their_push_does() -> 
     base = push_run("mujoco", 2100.0, (0.0, 1.0, 0.0))
     assert branch_point(base) == 1200
     assert trunk(base) == trunk(push_run("mujoco", 900.0, (1.0, 0.0, 0.0))) == trunk(dataclasses.replace(base, tag="other", sweep_id="s"))
-    for other in (push_run("dart", 2100.0, (0.0, 1.0, 0.0)), push_run("mujoco", 2100.0, (0.0, 1.0, 0.0), swing_phase=0.2),
-                  push_run("mujoco", 2100.0, (0.0, 1.0, 0.0), time=1.3), dataclasses.replace(base, seed=1)):
+    for other in (
+        push_run("dart", 2100.0, (0.0, 1.0, 0.0)),
+        push_run("mujoco", 2100.0, (0.0, 1.0, 0.0), swing_phase=0.2),
+        push_run("mujoco", 2100.0, (0.0, 1.0, 0.0), time=1.3),
+        dataclasses.replace(base, seed=1),
+    ):
         assert trunk(other) != trunk(base)
     assert trunk(RunConfig("mujoco", get_scenario("flat"))) is None
 
@@ -84,8 +102,10 @@ def test_a_sweep_gives_the_same_table_branched_or_not(engine: str, tmp_path: Pat
         common = ["--engine", engine, "--out", str(out), "--workers", "2", "--sweep-id", "same", "--no-progress", *flags]
         assert sweep("push", *common, *SMALL_PUSH) == 0
         assert sweep("obstacle", *common, *LADDER) == 0
-        tables[mode] = {kind: pd.read_parquet(out / "sweeps" / f"{kind}-same.parquet").drop(columns=list(TIMING), errors="ignore")
-                        for kind in ("push-envelope", "obstacle-height")}
+        tables[mode] = {
+            kind: pd.read_parquet(out / "sweeps" / f"{kind}-same.parquet").drop(columns=list(TIMING), errors="ignore")
+            for kind in ("push-envelope", "obstacle-height")
+        }
         throughput = json.loads((out / "sweeps" / "push-envelope-same.throughput.jsonl").read_text().splitlines()[-1])
         assert throughput["branching"] is (mode == "branched") and throughput["runs"] >= 8
         assert (throughput["saved_share"] > 0) is (mode == "branched")

@@ -21,13 +21,68 @@ PUSH = ["--set", "push.time=1", "--set", "push.recovery_window=1.5", "--set", "p
 @pytest.fixture(scope="module")
 def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("browser") / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco,pybullet", "--scenario", "flat,push", "--duration", "2.5", *PUSH,
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco,pybullet",
+                "--scenario",
+                "flat,push",
+                "--duration",
+                "2.5",
+                *PUSH,
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     # a name past 64 characters, cut and hashed: no place to break it (make bench's previous defaults have such names)
-    assert main(["run", "--no-progress", "--engine", "pybullet", "--scenario", "swing_high", "--duration", "2.5", "--out", str(out),
-                 "--set", "controller.com_gains.kp=400", "--set", "controller.com_gains.kd=40", "--set", "controller.swing.step_delay=0"]) == 0
-    assert main(["sweep", "dt", "--no-progress", "--engine", "mujoco", "--set", "duration=0.5", "--set", "settle_time=0", "--set", "sweep.steps=0.001,0.002",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "pybullet",
+                "--scenario",
+                "swing_high",
+                "--duration",
+                "2.5",
+                "--out",
+                str(out),
+                "--set",
+                "controller.com_gains.kp=400",
+                "--set",
+                "controller.com_gains.kd=40",
+                "--set",
+                "controller.swing.step_delay=0",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "sweep",
+                "dt",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--set",
+                "duration=0.5",
+                "--set",
+                "settle_time=0",
+                "--set",
+                "sweep.steps=0.001,0.002",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert main(["report", "--out", str(out)]) == 0
     return out
 
@@ -85,8 +140,9 @@ def test_a_figure_cut_short_is_seen_though_the_browser_shows_it_blank_at_its_ful
     assert figure is not None
     page = broken(out, "truncated", (figure.group(1), figure.group(1)[:2000]))
     (check,) = check_pages([page])
-    assert [line for line in check.problems if "is cut short" in line] == ["image 1 (data:image/png;base64,"
-                                                                            f"{figure.group(1)[:38]}) is cut short: OSError: image file is truncated at 1280 px"], check.problems
+    assert [line for line in check.problems if "is cut short" in line] == [
+        f"image 1 (data:image/png;base64,{figure.group(1)[:38]}) is cut short: OSError: image file is truncated at 1280 px"
+    ], check.problems
 
 
 def test_a_machine_without_a_browser_is_told_how_to_get_one(out: Path, monkeypatch, capsys) -> None:
@@ -103,7 +159,9 @@ def test_report_check_exits_non_zero_on_a_problem(out: Path, tmp_path: Path, mon
     assert "0 problem(s)" in capsys.readouterr().out
     copy = shutil.copytree(out, tmp_path / "out")
     written = report.to_html
-    monkeypatch.setattr(report, "to_html", lambda title, blocks: written(title, blocks).replace("</body>", "<script>figure.draw()</script></body>"))
+    monkeypatch.setattr(
+        report, "to_html", lambda title, blocks: written(title, blocks).replace("</body>", "<script>figure.draw()</script></body>")
+    )
     assert main(["report", "--check", "--out", str(copy)]) == 1
     printed = capsys.readouterr()
     assert "2 problem(s)" in printed.out and "script error: figure is not defined at 1280 px" in printed.err  # at each width

@@ -109,21 +109,56 @@ def test_a_run_that_blows_up_is_recorded_as_failed(tmp_path, capsys, monkeypatch
 def test_python_dash_m_commands_is_the_same_command(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "commands", "run", "--engine", "mujoco", "--scenario", "nowhere"],
-        capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
     )
     assert result.returncode == 2 and "unknown scenario 'nowhere'" in result.stderr
 
 
 def test_a_list_of_engines_runs_those_engines_only(tmp_path, capsys):
     out = tmp_path / "out"
-    assert run(tmp_path, "--engine", "pybullet, mujoco,pybullet", "--scenario", "flat", "--duration", "1.2", "--workers", "1", "--out", str(out)) == 0
+    assert (
+        run(
+            tmp_path,
+            "--engine",
+            "pybullet, mujoco,pybullet",
+            "--scenario",
+            "flat",
+            "--duration",
+            "1.2",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        )
+        == 0
+    )
     assert sorted(pd.read_parquet(out / "results.parquet")["engine"]) == ["mujoco", "pybullet"]
 
 
 def test_a_list_of_scenarios_runs_those_scenarios_only_and_a_disturbance_key_where_it_applies(tmp_path, capsys):
     out = tmp_path / "out"
-    assert run(tmp_path, "--engine", "mujoco", "--scenario", "slippery, flat,slippery", "--duration", "0.2", "--set", "settle_time=0", "--set", "push.force=10",
-               "--workers", "1", "--out", str(out)) == 0
+    assert (
+        run(
+            tmp_path,
+            "--engine",
+            "mujoco",
+            "--scenario",
+            "slippery, flat,slippery",
+            "--duration",
+            "0.2",
+            "--set",
+            "settle_time=0",
+            "--set",
+            "push.force=10",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        )
+        == 0
+    )
     table = pd.read_parquet(out / "results.parquet")
     assert sorted(table["scenario"]) == ["flat", "slippery"]
     assert not any("push" in name for name in table["run"])  # neither has a push: the key turns none on
@@ -131,7 +166,24 @@ def test_a_list_of_scenarios_runs_those_scenarios_only_and_a_disturbance_key_whe
 
 def test_record_overlays_a_folder_and_refuses_what_is_not_one(tmp_path, capsys):
     out = tmp_path / "out"
-    assert run(tmp_path, "--engine", "mujoco,pybullet", "--scenario", "flat", "--duration", "0.2", "--set", "settle_time=0", "--workers", "1", "--out", str(out)) == 0
+    assert (
+        run(
+            tmp_path,
+            "--engine",
+            "mujoco,pybullet",
+            "--scenario",
+            "flat",
+            "--duration",
+            "0.2",
+            "--set",
+            "settle_time=0",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        )
+        == 0
+    )
     assert main(["record", "--compare", str(out)]) == 0
     assert (out / "compare" / "flat.rrd").is_file()
     assert main(["record", "--compare", str(tmp_path / "nowhere")]) == 2
@@ -144,7 +196,10 @@ def test_all_engines_keep_going_past_a_missing_engine_package(tmp_path, capsys, 
 
     monkeypatch.setattr(cli, "ENGINES", backends.ENGINES)
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", "all", "--scenario", "flat", "--duration", "1.2", "--workers", "1", "--out", str(out)]) == 1
+    assert (
+        main(["run", "--no-progress", "--engine", "all", "--scenario", "flat", "--duration", "1.2", "--workers", "1", "--out", str(out)])
+        == 1
+    )
     table = pd.read_parquet(out / "results.parquet").set_index("engine")
     assert table.loc["mujoco", "status"] == "ok"
     assert table.loc["ghost", "status"] == "failed"

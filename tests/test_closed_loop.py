@@ -14,9 +14,27 @@ from scenarios.runner import simulate
 from scenarios.timeseries import COLUMNS, TIMING_COLUMNS
 
 REQUIRED_SUMMARY = (
-    "engine", "engine_version", "scenario", "seed", "dt", "duration", "sim_time", "fell", "fall_time", "steps",
-    "swing_time_mean", "swing_time_std", "com_z_min", "com_z_max", "com_z_target", "com_xy_max_excursion",
-    *(f"{c}_{s}" for c in TIMING_COLUMNS for s in ("median", "p99")), "control_rate", "real_time_factor", "wall_time", "params",
+    "engine",
+    "engine_version",
+    "scenario",
+    "seed",
+    "dt",
+    "duration",
+    "sim_time",
+    "fell",
+    "fall_time",
+    "steps",
+    "swing_time_mean",
+    "swing_time_std",
+    "com_z_min",
+    "com_z_max",
+    "com_z_target",
+    "com_xy_max_excursion",
+    *(f"{c}_{s}" for c in TIMING_COLUMNS for s in ("median", "p99")),
+    "control_rate",
+    "real_time_factor",
+    "wall_time",
+    "params",
 )
 
 

@@ -32,7 +32,9 @@ def free_port() -> int:
 def started(*args: str) -> subprocess.Popen:
     """A process of its own group, importing this checkout's code."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([str(DASK), *args], env=env, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return subprocess.Popen(
+        [str(DASK), *args], env=env, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
 
 
 def killed(process: subprocess.Popen) -> None:
@@ -48,8 +50,10 @@ def cluster() -> Iterator[tuple[str, list[subprocess.Popen]]]:
 
     address = f"tcp://127.0.0.1:{free_port()}"
     scheduler = started("scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1], "--no-dashboard")
-    workers = [started("worker", address, "--nthreads", "1", "--no-dashboard", "--preload", "experiments.executors", "--name", f"w{i}")
-               for i in range(2)]
+    workers = [
+        started("worker", address, "--nthreads", "1", "--no-dashboard", "--preload", "experiments.executors", "--name", f"w{i}")
+        for i in range(2)
+    ]
     try:
         with Client(address, timeout=60) as client:
             client.wait_for_workers(2, timeout=90)
@@ -81,7 +85,9 @@ def test_a_sweep_on_a_real_cluster_survives_a_killed_worker(cluster: tuple[str, 
     killed(workers[0])  # the runs it held are rescheduled on the other
     output, _ = running.communicate(timeout=600)
     assert running.returncode == 0, output
-    tables = [pd.read_parquet(out / "sweeps" / "push-envelope-same.parquet").drop(columns=list(TIMING), errors="ignore")
-              for out in (tmp_path / "local", remote)]
+    tables = [
+        pd.read_parquet(out / "sweeps" / "push-envelope-same.parquet").drop(columns=list(TIMING), errors="ignore")
+        for out in (tmp_path / "local", remote)
+    ]
     pd.testing.assert_frame_equal(tables[0], tables[1], check_exact=True)
     assert "branching:" in output and "branching: 0 runs continued" not in output  # the branched groups ran on the cluster too

@@ -24,7 +24,25 @@ def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     assert main([*RUN, "--out", str(made["old"])]) == 0
     assert main([*RUN, "--out", str(made["again"])]) == 0  # the same runs once more
     assert main([*RUN, "--out", str(made["gain"]), "--set", "controller.com_gains.kp=900", "--set", "controller.com_gains.kd=60"]) == 0
-    assert main(["run", "--no-progress", "--engine", "dart", "--scenario", "flat", "--duration", "0.5", "--set", "settle_time=0", "--out", str(made["gain"])]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "dart",
+                "--scenario",
+                "flat",
+                "--duration",
+                "0.5",
+                "--set",
+                "settle_time=0",
+                "--out",
+                str(made["gain"]),
+            ]
+        )
+        == 0
+    )
     return made
 
 
@@ -43,7 +61,8 @@ def test_a_changed_gain_is_matched_run_by_run_and_its_changes_flagged(folders: d
     result = compare(folders["old"], folders["gain"])
     assert [(a["engine"], b["engine"]) for a, b in result.pairs] == [("mujoco", "mujoco"), ("pybullet", "pybullet")]
     assert {(key, old, new) for _, _, key, old, new in result.parameters} == {
-        ("controller.com_gains.kp", 1600.0, 900.0), ("controller.com_gains.kd", 80.0, 60.0)
+        ("controller.com_gains.kp", 1600.0, 900.0),
+        ("controller.com_gains.kd", 80.0, 60.0),
     }
     assert result.only_new == ["dart__flat__duration=0.5,settle_time=0"] and result.only_old == []
     flagged = {(c.new_run.split("__")[0], c.figure) for c in result.flagged}
@@ -91,8 +110,18 @@ def test_not_a_results_folder_is_bad_input(folders: dict[str, Path], tmp_path: P
 
 def row(run: str, seed: int, **figures: object) -> dict[str, object]:
     params = {"engine": "mujoco", "scenario": {"name": "noise", "noise": {"position_fraction": 0.07}}, "seed": seed}
-    return {"run": run, "status": "ok", "engine": "mujoco", "scenario": "noise", "controller_law": "wbos", "controller_kernel": "compiled",
-            "seed": seed, "tag": "", "params_json": json.dumps(params), **figures}
+    return {
+        "run": run,
+        "status": "ok",
+        "engine": "mujoco",
+        "scenario": "noise",
+        "controller_law": "wbos",
+        "controller_kernel": "compiled",
+        "seed": seed,
+        "tag": "",
+        "params_json": json.dumps(params),
+        **figures,
+    }
 
 
 def test_a_noise_figure_is_judged_against_the_seeds_range() -> None:

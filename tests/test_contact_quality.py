@@ -21,13 +21,15 @@ WORLD = World(boxes=(BOX,), ground_friction=0.8)
 
 
 def test_gap_normal_and_friction_are_those_of_the_nearest_surface() -> None:
-    centers = np.array([
-        [0.0, 0.0, 0.025],  # 5 mm above the ground
-        [0.0, 0.0, 0.018],  # 2 mm into it
-        [1.0, 0.0, 0.069],  # 1 mm below the box's top face
-        [1.1 + 0.012, 0.0, 0.05 + 0.016],  # beyond the box's top far edge: 2 cm from it, along (0.6, 0, 0.8)
-        [0.85, 0.0, 0.03],  # 1 cm above the ground, 3 cm before the box's near face
-    ])
+    centers = np.array(
+        [
+            [0.0, 0.0, 0.025],  # 5 mm above the ground
+            [0.0, 0.0, 0.018],  # 2 mm into it
+            [1.0, 0.0, 0.069],  # 1 mm below the box's top face
+            [1.1 + 0.012, 0.0, 0.05 + 0.016],  # beyond the box's top far edge: 2 cm from it, along (0.6, 0, 0.8)
+            [0.85, 0.0, 0.03],  # 1 cm above the ground, 3 cm before the box's near face
+        ]
+    )
     gap, normal, friction, following = surface_contact(centers, np.zeros(len(centers)), WORLD, [], RADIUS)
     np.testing.assert_allclose(gap, [0.005, -0.002, -0.001, 0.0, 0.01], atol=1e-12)
     np.testing.assert_allclose(normal, [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, 0.0, 1.0]], atol=1e-12)
@@ -44,7 +46,9 @@ def test_a_box_counts_where_it_stood_at_each_tick() -> None:
 
 def scores(force: list[list[float]], gap: list[float], friction: float = 0.5, following: float = np.inf) -> dict[str, Any]:
     n = len(force)
-    return contact_scores(np.array(gap), np.tile([0.0, 0.0, 1.0], (n, 1)), np.full(n, friction), np.full(n, following), np.array(force, float))
+    return contact_scores(
+        np.array(gap), np.tile([0.0, 0.0, 1.0], (n, 1)), np.full(n, friction), np.full(n, following), np.array(force, float)
+    )
 
 
 def test_scores_penetration_residual_and_cone() -> None:

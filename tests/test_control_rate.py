@@ -19,7 +19,15 @@ from scenarios.runner import simulate
 
 @pytest.mark.parametrize(
     "rate, dt, expected",
-    [(1000.0, 0.001, 1), (1000.0, 0.00025, 4), (500.0, 0.001, 2), (1000.0, 1 / 3000, 3), (1000.0, 0.000333333, 3), (1000.0, 0.002, 1), (1000.0, 0.0015, 1)],
+    [
+        (1000.0, 0.001, 1),
+        (1000.0, 0.00025, 4),
+        (500.0, 0.001, 2),
+        (1000.0, 1 / 3000, 3),
+        (1000.0, 0.000333333, 3),
+        (1000.0, 0.002, 1),
+        (1000.0, 0.0015, 1),
+    ],
 )
 def test_engine_steps_per_control_tick(rate, dt, expected):
     assert substeps(rate, dt) == expected

@@ -26,10 +26,46 @@ FLAT = dataclasses.replace(get_scenario("flat"), duration=0.5)
 @pytest.fixture(scope="module")
 def out(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("laws") / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--controller", "all",
-                 "--workers", "1", "--out", str(out)]) == 0
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2",
-                 "--set", "controller.kernel=python", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--scenario",
+                "flat",
+                "--duration",
+                "1.2",
+                "--controller",
+                "all",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--scenario",
+                "flat",
+                "--duration",
+                "1.2",
+                "--set",
+                "controller.kernel=python",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     return out
 
 
@@ -98,7 +134,10 @@ def test_runs_of_other_parameters_are_not_compared():
     base = {"status": "ok", "engine": "mujoco", "scenario": "flat", "controller_us_median": 10.0}
     wbos = RunConfig("mujoco", FLAT).params()
     baseline = RunConfig("mujoco", dataclasses.replace(FLAT, duration=0.7), controller=ControllerParams(law="tsid")).params()
-    rows = [{**base, "controller_law": "wbos", "params_json": json.dumps(wbos)}, {**base, "controller_law": "tsid", "params_json": json.dumps(baseline)}]
+    rows = [
+        {**base, "controller_law": "wbos", "params_json": json.dumps(wbos)},
+        {**base, "controller_law": "tsid", "params_json": json.dumps(baseline)},
+    ]
     assert controllers.groups(rows) == [[rows[1]]]
     assert controllers.comparison(rows)["tick / compiled WBOS"].isna().all()
 
@@ -106,12 +145,23 @@ def test_runs_of_other_parameters_are_not_compared():
 def test_the_answer_says_what_the_qp_bought_and_where_it_had_no_solution():
     def row(law: str, kernel: str, tick: float, pulling: float, **more) -> dict:
         params = json.dumps({"engine": "mujoco", "controller": {"law": law, "kernel": kernel}})
-        return {"status": "ok", "engine": "mujoco", "scenario": "flat", "controller_law": law, "controller_kernel": kernel,
-                "params_json": params, "controller_us_median": tick, "grf_model_pulling_fraction": pulling,
-                "grf_model_outside_cone_fraction": 0.0, "fell": True, **more}
+        return {
+            "status": "ok",
+            "engine": "mujoco",
+            "scenario": "flat",
+            "controller_law": law,
+            "controller_kernel": kernel,
+            "params_json": params,
+            "controller_us_median": tick,
+            "grf_model_pulling_fraction": pulling,
+            "grf_model_outside_cone_fraction": 0.0,
+            "fell": True,
+            **more,
+        }
 
-    table = controllers.comparison([row("wbos", "compiled", 10.0, 0.11), row("wbos", "python", 100.0, 0.11),
-                                    row("tsid", "python", 150.0, 0.01, law_unsolved_ticks=30)])
+    table = controllers.comparison(
+        [row("wbos", "compiled", 10.0, 0.11), row("wbos", "python", 100.0, 0.11), row("tsid", "python", 150.0, 0.01, law_unsolved_ticks=30)]
+    )
     text = controllers.answer(table)
     assert "1.50 x the Python WBOS tick" in text and "WBOS is the cheaper law" in text and "15.0 x the compiled WBOS tick" in text
     assert "pulled in 11.00% of ticks" in text and "TSID's in 1.00%" in text

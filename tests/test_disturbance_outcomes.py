@@ -25,7 +25,9 @@ from scenarios.runner import simulate
 def sweep(out: Path, *args: str) -> int:
     parser = argparse.ArgumentParser(prog="wbos-bench")
     sweep_cli.register(parser.add_subparsers(dest="command", required=True))
-    return sweep_cli.command_sweep(parser.parse_args(["sweep", *args, "--engine", "mujoco", "--workers", "1", "--no-progress", "--out", str(out)]))
+    return sweep_cli.command_sweep(
+        parser.parse_args(["sweep", *args, "--engine", "mujoco", "--workers", "1", "--no-progress", "--out", str(out)])
+    )
 
 
 def run(out: Path, *args: str) -> int:
@@ -53,14 +55,33 @@ def test_a_whole_push_is_complete():
     assert s["push_baseline_complete"] is False  # 1.5 s of the 5 s pre-push window: said, the band is that of a shorter window
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--scenario", "push", "--duration", "3", "--set", "push.time=2.2", "--set", "push.duration=1", "--set", "push.recovery_window=0.5"],
-     "1 s of force and its 0.5 s recovery window need a run of 3.2 s"),
-    (["--scenario", "push", "--set", "push.time=0"], "a push at 0 s has no time before it"),
-    (["--scenario", "obstacle", "--duration", "3", "--set", "obstacle.time=3"], "obstacle.time 3 s is at or past the end of the 3 s run"),
-    (["--scenario", "flat", "--duration", "2", "--set", "settle_time=2"], "settle_time 2 s is at or past the end of the 2 s run"),
-    (["--scenario", "flat", "--duration", "0.5"], "settle_time 1 s is at or past the end of the 0.5 s run"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            [
+                "--scenario",
+                "push",
+                "--duration",
+                "3",
+                "--set",
+                "push.time=2.2",
+                "--set",
+                "push.duration=1",
+                "--set",
+                "push.recovery_window=0.5",
+            ],
+            "1 s of force and its 0.5 s recovery window need a run of 3.2 s",
+        ),
+        (["--scenario", "push", "--set", "push.time=0"], "a push at 0 s has no time before it"),
+        (
+            ["--scenario", "obstacle", "--duration", "3", "--set", "obstacle.time=3"],
+            "obstacle.time 3 s is at or past the end of the 3 s run",
+        ),
+        (["--scenario", "flat", "--duration", "2", "--set", "settle_time=2"], "settle_time 2 s is at or past the end of the 2 s run"),
+        (["--scenario", "flat", "--duration", "0.5"], "settle_time 1 s is at or past the end of the 0.5 s run"),
+    ],
+)
 def test_inputs_that_guarantee_a_figure_cannot_happen_are_refused(tmp_path, capsys, args, message):
     out = tmp_path / "out"
     assert run(out, *args) == 2
@@ -70,7 +91,9 @@ def test_inputs_that_guarantee_a_figure_cannot_happen_are_refused(tmp_path, caps
 
 def test_a_run_that_falls_before_its_settle_time_has_no_settled_figures():
     config = RunConfig("mujoco", dataclasses.replace(get_scenario("flat"), duration=2.0))
-    fallen = dataclasses.replace(config, controller=dataclasses.replace(config.controller, fall=dataclasses.replace(config.controller.fall, min_com_height=0.95)))
+    fallen = dataclasses.replace(
+        config, controller=dataclasses.replace(config.controller, fall=dataclasses.replace(config.controller.fall, min_com_height=0.95))
+    )
     s = simulate(fallen, progress=False).summary
     assert s["fell"] and s["fall_time"] < 1.0
     assert all(math.isnan(s[key]) for key in ("com_z_band", "com_z_min", "com_xy_max_excursion"))
@@ -79,10 +102,28 @@ def test_a_run_that_falls_before_its_settle_time_has_no_settled_figures():
 def test_a_box_never_placed_or_never_reached_is_neither_survived_nor_fallen(tmp_path, capsys):
     out = tmp_path / "out"
     # 5.5 cm: the smooth swing's foot rises 5 cm, the box is never clear of it and never placed
-    assert sweep(out, "obstacle", "--sweep-id", "high", "--set", "duration=3", "--set", "obstacle.time=1.5", "--set", "sweep.heights=0.055") == 0
+    assert (
+        sweep(out, "obstacle", "--sweep-id", "high", "--set", "duration=3", "--set", "obstacle.time=1.5", "--set", "sweep.heights=0.055")
+        == 0
+    )
     # walking 3 s at 0.3 m/s: the box 1.5 m ahead is never reached
-    assert sweep(out, "walk-obstacle", "--sweep-id", "short", "--set", "duration=3", "--set", "settle_time=1",
-                 "--set", "sweep.heights=0.08", "--set", "sweep.offsets=0") == 0
+    assert (
+        sweep(
+            out,
+            "walk-obstacle",
+            "--sweep-id",
+            "short",
+            "--set",
+            "duration=3",
+            "--set",
+            "settle_time=1",
+            "--set",
+            "sweep.heights=0.08",
+            "--set",
+            "sweep.offsets=0",
+        )
+        == 0
+    )
     for sweep_id, missed in (("obstacle-height-high", "obstacle never placed"), ("walk-obstacle-height-short", "box never reached")):
         (row,) = pd.read_parquet(out / "sweeps" / f"{sweep_id}.parquet").to_dict("records")
         assert row["fell"] is False and pd.isna(row["survived"]) and row["disturbance_missed"].startswith(missed), row

@@ -44,8 +44,27 @@ CHANGES = {
 def test_a_changed_setting_reaches_the_engine_and_names_the_run(engine, tmp_path):
     key, value, reported, expected = CHANGES[engine]
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", engine, "--scenario", "flat", "--duration", "0.05", "--set", "settle_time=0",
-                 "--set", f"engine.{key}={value}", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                engine,
+                "--scenario",
+                "flat",
+                "--duration",
+                "0.05",
+                "--set",
+                "settle_time=0",
+                "--set",
+                f"engine.{key}={value}",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     name = f"{engine}__flat__engine.{key}={value},duration=0.05,settle_time=0"
     summary = json.loads((out / "runs" / name / "summary.json").read_text())
     assert summary["engine_settings"][reported] == expected
@@ -76,7 +95,12 @@ def backend_settings(config: RunConfig) -> dict[str, object]:
 )
 def test_a_bad_setting_is_refused_before_anything_runs(engine, assignment, message, tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", engine, "--scenario", "flat", "--duration", "0.05", "--set", assignment, "--out", str(out)]) == 2
+    assert (
+        main(
+            ["run", "--no-progress", "--engine", engine, "--scenario", "flat", "--duration", "0.05", "--set", assignment, "--out", str(out)]
+        )
+        == 2
+    )
     assert message in capsys.readouterr().err
     assert not out.exists()
 

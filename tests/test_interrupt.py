@@ -19,12 +19,29 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 MATRIX = ["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--seed", "0-3", "--duration", "5", "--workers", "2"]
-SWEEP = ["sweep", "obstacle", "--engine", "mujoco", "--no-progress", "--workers", "1", "--sweep-id", "stop",
-         "--set", "duration=1.5", "--set", "obstacle.time=0.5", "--set", "sweep.heights=0,0.01,0.02,0.03,0.04"]
+SWEEP = [
+    "sweep",
+    "obstacle",
+    "--engine",
+    "mujoco",
+    "--no-progress",
+    "--workers",
+    "1",
+    "--sweep-id",
+    "stop",
+    "--set",
+    "duration=1.5",
+    "--set",
+    "obstacle.time=0.5",
+    "--set",
+    "sweep.heights=0,0.01,0.02,0.03,0.04",
+]
 
 
 def bench(*args: str, out: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "commands", *args, "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "commands", *args, "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
 
 
 def interrupt_after_first_run(args: list[str], out: Path, signum: int, group: bool = False) -> tuple[int, list[psutil.Process], str]:
@@ -33,9 +50,15 @@ def interrupt_after_first_run(args: list[str], out: Path, signum: int, group: bo
     it had started that are still alive 3 s later, and its stderr."""
     # SIGINT as a terminal sends it, whatever this test inherited: a job started in the background
     # by a shell without job control has it ignored, and Python then installs no handler for it.
-    process = subprocess.Popen([sys.executable, "-m", "commands", *args, "--out", str(out)], cwd=ROOT,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, process_group=0 if group else None,
-                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    process = subprocess.Popen(
+        [sys.executable, "-m", "commands", *args, "--out", str(out)],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        process_group=0 if group else None,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     family: set[psutil.Process] = set()
     deadline = time.monotonic() + 60
     while not (out / "results.parquet").exists() and time.monotonic() < deadline:
@@ -51,7 +74,9 @@ def interrupt_after_first_run(args: list[str], out: Path, signum: int, group: bo
     return process.returncode, alive, err
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
+@pytest.mark.parametrize(
+    "signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"]
+)
 def test_an_interrupted_matrix_leaves_no_process_and_resume_completes_it(tmp_path, signum):
     out = tmp_path / "out"
     code, alive, err = interrupt_after_first_run(MATRIX, out, signum)
@@ -89,8 +114,23 @@ def test_a_sweep_stopped_from_its_terminal_keeps_a_row_for_every_folder_and_prin
     """The signal reaches every process of the group, the workers too: they ignore it, the sweep
     stops them, and every run folder left has its row (the dt sweep has all its runs out at once)."""
     out = tmp_path / "out"
-    args = ["sweep", "dt", "--engine", "mujoco", "--no-progress", "--workers", "2", "--executor", executor, "--sweep-id", "stop",
-            "--set", "duration=2", "--set", "sweep.steps=0.00025,0.0005,0.001,0.002,0.004"]
+    args = [
+        "sweep",
+        "dt",
+        "--engine",
+        "mujoco",
+        "--no-progress",
+        "--workers",
+        "2",
+        "--executor",
+        executor,
+        "--sweep-id",
+        "stop",
+        "--set",
+        "duration=2",
+        "--set",
+        "sweep.steps=0.00025,0.0005,0.001,0.002,0.004",
+    ]
     code, alive, err = interrupt_after_first_run(args, out, signum, group=True)
     assert code == 130, err
     assert alive == []

@@ -56,7 +56,13 @@ def test_both_kernels_agree_on_random_states_with_every_option(model, profile, f
         ControllerParams().planner, velocity_gain=0.2, desired_velocity=(0.3, -0.1), commanded_velocity=(0.25, -0.05), reach_origin="hip"
     )
     swing = dataclasses.replace(
-        ControllerParams().swing, velocity_feedforward=True, touchdown_depth=0.2, step_down_speed=0.3, step_down_after=0.06, step_delay=0.02, profile=profile
+        ControllerParams().swing,
+        velocity_feedforward=True,
+        touchdown_depth=0.2,
+        step_down_speed=0.3,
+        step_down_after=0.06,
+        step_delay=0.02,
+        profile=profile,
     )
     params = ControllerParams(planner=planner, swing=swing, first_stance="left", wbos=WbosParams(min_normal_force=floor))
     python, compiled = WalkingController(model, params), CompiledController(model, params)

@@ -54,10 +54,17 @@ def test_kinematics(model, kernel_model):
 
 def random_swing(rng: np.random.Generator, profile: SwingProfile) -> SwingParams:
     return SwingParams(
-        height=rng.uniform(0.05, 0.4), omega=rng.uniform(15.0, 40.0), touchdown_depth=rng.uniform(0.0, 0.2),
-        velocity_feedforward=bool(rng.integers(2)), step_down_speed=rng.choice([0.0, rng.uniform(0.1, 0.5)]),
-        step_down_after=rng.uniform(0.0, 0.3), step_delay=rng.uniform(0.0, 0.05), profile=profile,
-        apex_fraction=rng.uniform(0.1, 0.5), max_acceleration=rng.uniform(20.0, 100.0), touchdown_speed=rng.uniform(0.0, 0.6),
+        height=rng.uniform(0.05, 0.4),
+        omega=rng.uniform(15.0, 40.0),
+        touchdown_depth=rng.uniform(0.0, 0.2),
+        velocity_feedforward=bool(rng.integers(2)),
+        step_down_speed=rng.choice([0.0, rng.uniform(0.1, 0.5)]),
+        step_down_after=rng.uniform(0.0, 0.3),
+        step_delay=rng.uniform(0.0, 0.05),
+        profile=profile,
+        apex_fraction=rng.uniform(0.1, 0.5),
+        max_acceleration=rng.uniform(20.0, 100.0),
+        touchdown_speed=rng.uniform(0.0, 0.6),
     )
 
 
@@ -95,9 +102,14 @@ def test_gait_switches_stance_on_touchdown_after_the_minimum_swing():
 def random_planner(rng: np.random.Generator, origin: ReachOrigin) -> PlannerParams:
     gains = rng.choice([0.0, rng.uniform(0.05, 0.3)], size=2)
     return PlannerParams(
-        step_width=rng.uniform(0.0, 0.15), max_reach=rng.uniform(0.88, 1.1), min_vertical_acceleration=rng.uniform(-0.95, -0.5),
-        velocity_gain=gains[0], desired_velocity=tuple(rng.normal(scale=0.3, size=2)), position_gain=gains[1] or 0.1,
-        commanded_velocity=tuple(rng.normal(scale=0.3, size=2)), reach_origin=origin,
+        step_width=rng.uniform(0.0, 0.15),
+        max_reach=rng.uniform(0.88, 1.1),
+        min_vertical_acceleration=rng.uniform(-0.95, -0.5),
+        velocity_gain=gains[0],
+        desired_velocity=tuple(rng.normal(scale=0.3, size=2)),
+        position_gain=gains[1] or 0.1,
+        commanded_velocity=tuple(rng.normal(scale=0.3, size=2)),
+        reach_origin=origin,
     )
 
 
@@ -114,8 +126,16 @@ def test_planner_foot_target(origin):
         centre = reach_origin(torso, rotation, side, hip_width, p)
         assert_close(wbos_kernel.reach_origin(torso, rotation, side, hip_width, twin), centre, CLOSED_FORM, "reach_origin")
         args = (
-            rng.normal(scale=0.3, size=2), rng.normal(scale=1.0, size=2), rng.normal(scale=0.5, size=2), rng.normal(scale=0.3, size=2),
-            rng.uniform(0.6, 1.1), rng.uniform(-15.0, 15.0), side, rng.uniform(-np.pi, np.pi), centre, rng.normal(scale=0.02, size=3),
+            rng.normal(scale=0.3, size=2),
+            rng.normal(scale=1.0, size=2),
+            rng.normal(scale=0.5, size=2),
+            rng.normal(scale=0.3, size=2),
+            rng.uniform(0.6, 1.1),
+            rng.uniform(-15.0, 15.0),
+            side,
+            rng.uniform(-np.pi, np.pi),
+            centre,
+            rng.normal(scale=0.02, size=3),
         )
         target = foot_target(*args, p)
         assert_close(wbos_kernel.foot_target(*args, twin), target, CLOSED_FORM, "target")
@@ -170,6 +190,8 @@ def test_wbos_torques_and_force(model, floor):
         tau_twin, s_twin = wbos_kernel.guarded_torques(kin.A_inv, kin.nle, foot.J, foot.dJv, J, dJv, u, floor)
         assert_close(tau_twin, tau, WBOS, "tau")
         assert s_twin == pytest.approx(s, rel=WBOS, abs=WBOS)
-        assert_close(wbos_kernel.contact_force(kin.A_inv, kin.nle, foot.J, foot.dJv, tau), contact_force(c, kin.nle, foot.dJv, tau), WBOS, "force")
+        assert_close(
+            wbos_kernel.contact_force(kin.A_inv, kin.nle, foot.J, foot.dJv, tau), contact_force(c, kin.nle, foot.dJv, tau), WBOS, "force"
+        )
         guarded += s < 1
     assert guarded == 0 if floor is None else guarded > 10

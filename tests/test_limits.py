@@ -75,8 +75,27 @@ def test_a_seed_range_beyond_the_cap_is_refused_before_it_is_expanded():
 def test_minus_zero_is_zero_one_run_one_folder(tmp_path):
     out = tmp_path / "out"
     for value in ("-0.0", "0", "-0"):
-        assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(out),
-                     "--set", f"controller.planner.position_gain={value}", "--set", f"walk_velocity={value},0"]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    "--no-progress",
+                    "--engine",
+                    "mujoco",
+                    "--scenario",
+                    "flat",
+                    "--duration",
+                    "1.2",
+                    "--out",
+                    str(out),
+                    "--set",
+                    f"controller.planner.position_gain={value}",
+                    "--set",
+                    f"walk_velocity={value},0",
+                ]
+            )
+            == 0
+        )
     assert [p.name for p in (out / "runs").iterdir()] == ["mujoco__flat__controller.planner.position_gain=0,duration=1.2"]
 
 
@@ -101,7 +120,9 @@ def test_a_bad_sweep_value_is_refused_with_exit_2_and_nothing_written(tmp_path, 
 def test_every_numeric_parameter_has_a_range_and_every_range_a_parameter():
     scenario = dataclasses.replace(get_scenario("flat"), push=Push(swing_phase=0.5), obstacle=Obstacle(), noise=SensorNoise())
     numeric = {
-        key for engine in ENGINES for key, value in run_parameters(RunConfig(engine, scenario)).items()
+        key
+        for engine in ENGINES
+        for key, value in run_parameters(RunConfig(engine, scenario)).items()
         if isinstance(value, (int, float, tuple)) and not isinstance(value, bool)
     }
     assert numeric == set(LIMITS)

@@ -46,8 +46,11 @@ class RerunServer:
         """`upstream`: a server to take the stream from, as a viewer connecting to it does."""
         port, self.file = free_port(), file
         self.url = f"rerun+http://127.0.0.1:{port}/proxy"
-        self.process = subprocess.Popen([str(RERUN), *([upstream] if upstream else []), "--bind", "127.0.0.1", "--port", str(port), "--save", str(file)],
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.process = subprocess.Popen(
+            [str(RERUN), *([upstream] if upstream else []), "--bind", "127.0.0.1", "--port", str(port), "--save", str(file)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
             with socket.socket() as probe:
@@ -75,8 +78,24 @@ def server(tmp_path: Path):
 
 def test_a_matrix_streams_each_run_as_its_recording_file_holds_it(server, tmp_path: Path, capsys) -> None:
     out = tmp_path / "out"
-    args = ["run", "--no-progress", "--engine", "mujoco,pybullet", "--scenario", "push", "--duration", "2.5", *PUSH,
-            "--workers", "2", "--out", str(out), "--connect", "--url", server.url]
+    args = [
+        "run",
+        "--no-progress",
+        "--engine",
+        "mujoco,pybullet",
+        "--scenario",
+        "push",
+        "--duration",
+        "2.5",
+        *PUSH,
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        "--connect",
+        "--url",
+        server.url,
+    ]
     assert main(args) == 0
     assert "live_share" in capsys.readouterr().out  # the cost, printed as the recording's share is
     received = server.stop()
@@ -92,13 +111,34 @@ def test_a_matrix_streams_each_run_as_its_recording_file_holds_it(server, tmp_pa
 
 def test_streaming_changes_nothing_of_the_run(server, tmp_path: Path) -> None:
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "push", "--duration", "2.5", *PUSH,
-                 "--out", str(out), "--connect", "--url", server.url]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--scenario",
+                "push",
+                "--duration",
+                "2.5",
+                *PUSH,
+                "--out",
+                str(out),
+                "--connect",
+                "--url",
+                server.url,
+            ]
+        )
+        == 0
+    )
     scenario = dataclasses.replace(get_scenario("push"), duration=2.5, push=Push(time=1.0, recovery_window=1.5, baseline_window=0.5))
     quiet = simulate(RunConfig("mujoco", scenario), progress=False)
     [folder] = (out / "runs").iterdir()
     streamed = pd.read_parquet(folder / "timeseries.parquet")
-    pd.testing.assert_frame_equal(streamed.drop(columns=list(TIMING_COLUMNS)), quiet.timeseries.drop(columns=list(TIMING_COLUMNS)), check_exact=True)
+    pd.testing.assert_frame_equal(
+        streamed.drop(columns=list(TIMING_COLUMNS)), quiet.timeseries.drop(columns=list(TIMING_COLUMNS)), check_exact=True
+    )
     summary = json.loads((folder / "summary.json").read_text())
     for key in ("steps", "swing_time_mean", "com_z_band", "push_impulse_applied", "recovered", "slip_distance"):
         assert summary[key] == quiet.summary[key], key
@@ -107,13 +147,49 @@ def test_streaming_changes_nothing_of_the_run(server, tmp_path: Path) -> None:
 def test_save_and_stdout_stream_the_run_from_this_process(tmp_path: Path) -> None:
     saved = tmp_path / "live.rrd"
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(out), "--save", str(saved)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--scenario",
+                "flat",
+                "--duration",
+                "1.2",
+                "--out",
+                str(out),
+                "--save",
+                str(saved),
+            ]
+        )
+        == 0
+    )
     [folder] = (out / "runs").iterdir()
     assert contents(saved, folder.name) == contents(folder / "recording.rrd")
     piped = tmp_path / "stdout.rrd"
     with open(piped, "wb") as stdout:  # nothing but the stream on stdout: the command's and the engine's output go to stderr
-        done = subprocess.run([*_command(), "run", "--no-progress", "--engine", "pybullet", "--scenario", "flat", "--duration", "1.2",
-                               "--out", str(tmp_path / "piped"), "--stdout"], stdout=stdout, stderr=subprocess.PIPE, text=True, timeout=300)
+        done = subprocess.run(
+            [
+                *_command(),
+                "run",
+                "--no-progress",
+                "--engine",
+                "pybullet",
+                "--scenario",
+                "flat",
+                "--duration",
+                "1.2",
+                "--out",
+                str(tmp_path / "piped"),
+                "--stdout",
+            ],
+            stdout=stdout,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+        )
     assert done.returncode == 0, done.stderr
     assert "pybullet__flat__duration=1.2: ok" in done.stderr  # the command's own output goes to stderr
     [folder] = (tmp_path / "piped" / "runs").iterdir()
@@ -145,8 +221,26 @@ def test_spawn_opens_one_viewer_that_every_run_streams_to(tmp_path: Path, monkey
     monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
     out = tmp_path / "out"
     try:
-        assert main(["run", "--no-progress", "--engine", "mujoco,pybullet", "--scenario", "flat", "--duration", "1.2", "--workers", "2",
-                     "--out", str(out), "--spawn"]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    "--no-progress",
+                    "--engine",
+                    "mujoco,pybullet",
+                    "--scenario",
+                    "flat",
+                    "--duration",
+                    "1.2",
+                    "--workers",
+                    "2",
+                    "--out",
+                    str(out),
+                    "--spawn",
+                ]
+            )
+            == 0
+        )
     finally:
         pid = int((tmp_path / "pid").read_text())
         os.kill(pid, signal.SIGTERM)
@@ -164,8 +258,25 @@ def test_serve_holds_the_runs_for_a_viewer_that_connects_later(tmp_path: Path) -
         assert probe.connect_ex(("127.0.0.1", port)) != 0, f"port {port} is taken: a server already runs here"
     out, log = tmp_path / "out", tmp_path / "serve.log"
     with open(log, "w") as output:
-        serving = subprocess.Popen([*_command(), "run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2",
-                                    "--out", str(out), "--serve", "--headless"], stdout=output, stderr=subprocess.STDOUT)
+        serving = subprocess.Popen(
+            [
+                *_command(),
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--scenario",
+                "flat",
+                "--duration",
+                "1.2",
+                "--out",
+                str(out),
+                "--serve",
+                "--headless",
+            ],
+            stdout=output,
+            stderr=subprocess.STDOUT,
+        )
     viewer = None
     try:
         deadline = time.monotonic() + 120
@@ -176,7 +287,9 @@ def test_serve_holds_the_runs_for_a_viewer_that_connects_later(tmp_path: Path) -
         viewer = RerunServer(tmp_path / "late.rrd", upstream=f"rerun+http://127.0.0.1:{port}/proxy")
         [folder] = (out / "runs").iterdir()
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and not (viewer.file.exists() and viewer.file.stat().st_size > (folder / "recording.rrd").stat().st_size / 2):
+        while time.monotonic() < deadline and not (
+            viewer.file.exists() and viewer.file.stat().st_size > (folder / "recording.rrd").stat().st_size / 2
+        ):
             time.sleep(0.2)
         time.sleep(1.0)
         assert contents(viewer.stop(), folder.name) == contents(folder / "recording.rrd")
@@ -193,7 +306,25 @@ def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypat
 
     monkeypatch.setattr(live.rr, "script_setup", refuse)
     monkeypatch.setattr(live.rr, "spawn", refuse)
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--set", "settle_time=0", "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--scenario",
+                "flat",
+                "--duration",
+                "0.3",
+                "--set",
+                "settle_time=0",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     summary = json.loads(next((tmp_path / "runs").glob("*/summary.json")).read_text())
     assert "live_seconds" not in summary
 
@@ -208,6 +339,25 @@ def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypat
 )
 def test_flags_that_cannot_be_honoured_are_refused_before_any_run(tmp_path: Path, capsys, flags: list[str], message: str) -> None:
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--set", "settle_time=0", "--out", str(out), *flags]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "--no-progress",
+                "--engine",
+                "mujoco",
+                "--scenario",
+                "flat",
+                "--duration",
+                "0.3",
+                "--set",
+                "settle_time=0",
+                "--out",
+                str(out),
+                *flags,
+            ]
+        )
+        == 2
+    )
     assert message in capsys.readouterr().err
     assert not (out / "runs").exists()

@@ -21,7 +21,21 @@ FILE_LIMIT = 1 << 20  # [bytes] below a 5 s run's time series, above every file 
 
 
 def run(out: Path, duration: str) -> list[str]:
-    return [sys.executable, "-m", "commands", "run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", duration, "--out", str(out)]
+    return [
+        sys.executable,
+        "-m",
+        "commands",
+        "run",
+        "--no-progress",
+        "--engine",
+        "mujoco",
+        "--scenario",
+        "flat",
+        "--duration",
+        duration,
+        "--out",
+        str(out),
+    ]
 
 
 def limit_file_size() -> None:
@@ -40,7 +54,9 @@ def test_a_time_series_that_cannot_be_written_is_a_message_exit_2_and_a_failed_r
     assert {p.name: p.read_bytes() for p in (out / "runs" / "mujoco__flat__duration=1.2").iterdir()} == earlier
     table = pd.read_parquet(out / "results.parquet").set_index("run")
     assert table.loc["mujoco__flat__duration=1.2", "status"] == "ok"
-    assert table.loc["mujoco__flat__duration=5", "status"] == "failed" and "File too large" in table.loc["mujoco__flat__duration=5", "error"]
+    assert (
+        table.loc["mujoco__flat__duration=5", "status"] == "failed" and "File too large" in table.loc["mujoco__flat__duration=5", "error"]
+    )
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]  # no staging left
 
 
@@ -48,6 +64,7 @@ def read_only(root: Path, monkeypatch) -> None:
     """What the kernel does under a read-only mount at `root`: creating, opening for writing or
     renaming anything there fails with EROFS, access() denies writing and statvfs says ST_RDONLY
     (a real mount needs privileges a test cannot count on)."""
+
     def refuses(path: str | bytes | os.PathLike[str]) -> bool:
         return Path(os.fsdecode(path)).absolute().is_relative_to(root)
 
@@ -55,10 +72,18 @@ def read_only(root: Path, monkeypatch) -> None:
         raise OSError(errno.EROFS, os.strerror(errno.EROFS), os.fsdecode(path))
 
     real_open, real_mkdir, real_replace, real_access, real_statvfs = os.open, os.mkdir, os.replace, os.access, os.statvfs
-    monkeypatch.setattr(os, "open", lambda path, flags, *a, **k: fail(path) if refuses(path) and flags & (os.O_WRONLY | os.O_RDWR | os.O_CREAT) else real_open(path, flags, *a, **k))
+    monkeypatch.setattr(
+        os,
+        "open",
+        lambda path, flags, *a, **k: (
+            fail(path) if refuses(path) and flags & (os.O_WRONLY | os.O_RDWR | os.O_CREAT) else real_open(path, flags, *a, **k)
+        ),
+    )
     monkeypatch.setattr(os, "mkdir", lambda path, *a, **k: fail(path) if refuses(path) else real_mkdir(path, *a, **k))
     monkeypatch.setattr(os, "replace", lambda src, dst, *a, **k: fail(dst) if refuses(dst) else real_replace(src, dst, *a, **k))
-    monkeypatch.setattr(os, "access", lambda path, mode, *a, **k: False if refuses(path) and mode & os.W_OK else real_access(path, mode, *a, **k))
+    monkeypatch.setattr(
+        os, "access", lambda path, mode, *a, **k: False if refuses(path) and mode & os.W_OK else real_access(path, mode, *a, **k)
+    )
 
     class ReadOnly:
         def __init__(self, real: os.statvfs_result):

@@ -16,8 +16,19 @@ PAPER = PlannerParams(position_gain=0.0)  # eq. (11) plus the step-width term on
 
 
 def target(com_xy, com_vel, side_sign, params=PAPER, z=0.9, zdd=0.0, heading=0.0, torso=(0.0, 0.0, 0.85), stance=(0.0, 0.0, 0.0)):
-    return foot_target(np.asarray(com_xy, float), np.asarray(com_vel, float), np.zeros(2), np.zeros(2),
-                       z, zdd, side_sign, heading, np.asarray(torso, float), np.asarray(stance, float), params)
+    return foot_target(
+        np.asarray(com_xy, float),
+        np.asarray(com_vel, float),
+        np.zeros(2),
+        np.zeros(2),
+        z,
+        zdd,
+        side_sign,
+        heading,
+        np.asarray(torso, float),
+        np.asarray(stance, float),
+        params,
+    )
 
 
 def test_target_is_capture_point_plus_step_width():

@@ -66,7 +66,10 @@ def test_table_is_built_from_the_results_files_and_follows_them(run: RunResult, 
     markdown = build_report(out)["markdown"].read_text()
     [row] = table_rows(markdown, RUNS)
     assert row[4:7] == ["4321", "2160.5", "0.1234"]
-    paper = {r[1]: r for r in table_rows(markdown, next(line[2:-2] for line in markdown.splitlines() if line.startswith("**The paper's figures")))}
+    paper = {
+        r[1]: r
+        for r in table_rows(markdown, next(line[2:-2] for line in markdown.splitlines() if line.startswith("**The paper's figures")))
+    }
     strides = 4321 / 2 * 300 / run.summary["sim_time"]
     assert paper["strides in 300 s (the paper's 717 'steps')"][3:6] == ["717", f"{strides:.4g}", f"{strides - 717:+.4g}"]
     assert paper["mean swing time, alpha 0.2 m"][3:6] == ["0.158", "0.1234", f"{0.1234 - 0.158:+.4g}"]
@@ -81,8 +84,14 @@ def paper_rows(markdown: str) -> dict[str, list[str]]:
 @pytest.mark.parametrize(
     ("figures", "judged"),
     [
-        ({"swing_time_mean": 0.1234, "com_z_band": 0.0011}, {"flat: mean swing time, alpha 0.2 m": "none", "flat: z_CoM band (0.9 m desired)": "all"}),
-        ({"swing_time_mean": 0.1700, "com_z_band": 0.0013}, {"flat: mean swing time, alpha 0.2 m": "all", "flat: z_CoM band (0.9 m desired)": "none"}),
+        (
+            {"swing_time_mean": 0.1234, "com_z_band": 0.0011},
+            {"flat: mean swing time, alpha 0.2 m": "none", "flat: z_CoM band (0.9 m desired)": "all"},
+        ),
+        (
+            {"swing_time_mean": 0.1700, "com_z_band": 0.0013},
+            {"flat: mean swing time, alpha 0.2 m": "all", "flat: z_CoM band (0.9 m desired)": "none"},
+        ),
         ({"fell": True}, {"flat: no fall": "none"}),
     ],
 )
@@ -114,7 +123,9 @@ def test_runs_with_the_previous_default_gains_are_shown_apart_beside_the_paper(r
 
 def test_one_run_per_engine_stands_for_a_scenario_the_defaults_then_the_compiled_kernel(run: RunResult, out: Path) -> None:
     python = RunConfig("mujoco", FLAT, controller=dataclasses.replace(ControllerParams(), kernel="python"))
-    append_results(out, [{**run.summary, "run": python.name, "params": python.params(), "controller_kernel": "python", "com_z_band": 0.0017}])
+    append_results(
+        out, [{**run.summary, "run": python.name, "params": python.params(), "controller_kernel": "python", "com_z_band": 0.0017}]
+    )
     band = paper_rows(build_report(out)["markdown"].read_text())["flat: z_CoM band (0.9 m desired)"]
     assert band[4] == f"{1000 * run.summary['com_z_band']:.4g}"  # the compiled kernel's run
     default = RunConfig("mujoco", get_scenario("flat"))
@@ -201,10 +212,12 @@ def test_only_an_engine_the_folder_ran_can_miss_a_scenario(run: RunResult, out: 
 def test_a_run_file_that_is_not_there_is_named_missing_not_left_out(tmp_path):
     from types import SimpleNamespace
 
+    from reports.document import Bullets
     from reports.files import file_blocks
 
     (tmp_path / "runs" / "r").mkdir(parents=True)
     for name in ("summary.json", "timeseries.parquet"):
         (tmp_path / "runs" / "r" / name).write_text("{}")
-    blocks = file_blocks(SimpleNamespace(out=tmp_path, runs={"r": None}))  # type: ignore[arg-type]
+    blocks = file_blocks(SimpleNamespace(out=tmp_path, runs={"r": None}))  # type: ignore[arg-type]  # only .out and .runs are read
+    assert isinstance(blocks[-1], Bullets)
     assert blocks[-1].items == ("r: [summary](../runs/r/summary.json), [time series](../runs/r/timeseries.parquet); no recording",)

@@ -64,7 +64,23 @@ def test_a_row_reaches_the_table_within_a_second_of_its_run_whatever_comes_next(
 
 
 def run(out: Path, *args: str) -> int:
-    return main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "0.3", "--set", "settle_time=0", "--out", str(out), *args])
+    return main(
+        [
+            "run",
+            "--no-progress",
+            "--engine",
+            "mujoco",
+            "--scenario",
+            "flat",
+            "--duration",
+            "0.3",
+            "--set",
+            "settle_time=0",
+            "--out",
+            str(out),
+            *args,
+        ]
+    )
 
 
 @pytest.fixture
@@ -89,7 +105,9 @@ def test_resume_adds_the_rows_of_complete_folders_and_rebuilds_a_deleted_table(d
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("damage", ["truncate timeseries", "truncate recording", "summary []", "summary null", "summary not json", "summary fell 'no'"])
+@pytest.mark.parametrize(
+    "damage", ["truncate timeseries", "truncate recording", "summary []", "summary null", "summary not json", "summary fell 'no'"]
+)
 def test_a_damaged_folder_is_not_complete_and_is_run_again(done, capsys, damage):
     folder = only_folder(done)
     if damage.startswith("truncate"):
@@ -152,7 +170,13 @@ def test_files_follow_the_umask_and_json_is_strict(tmp_path):
     finally:
         os.umask(old)
     folder = only_folder(tmp_path)
-    for path in (tmp_path / "results.parquet", tmp_path / "results.csv", folder / "summary.json", folder / "timeseries.parquet", folder / "recording.rrd"):
+    for path in (
+        tmp_path / "results.parquet",
+        tmp_path / "results.csv",
+        folder / "summary.json",
+        folder / "timeseries.parquet",
+        folder / "recording.rrd",
+    ):
         assert path.stat().st_mode & 0o777 == 0o644, path
     assert folder.stat().st_mode & 0o777 == 0o755
     assert run(tmp_path / "short", "--duration", "0.1") == 0  # no swing yet: its mean swing time is NaN

@@ -79,7 +79,9 @@ def test_the_unilateral_guard_walks_over_a_5_cm_box_whose_edge_fells_the_paper_l
     assert base.obstacle is not None
     scenario = dataclasses.replace(base, duration=9.0, obstacle=dataclasses.replace(base.obstacle, height=0.05))
     guarded = simulate(RunConfig("pybullet", scenario), progress=False).summary
-    paper = simulate(RunConfig("pybullet", scenario, controller=ControllerParams(wbos=WbosParams(min_normal_force=None))), progress=False).summary
+    paper = simulate(
+        RunConfig("pybullet", scenario, controller=ControllerParams(wbos=WbosParams(min_normal_force=None))), progress=False
+    ).summary
     assert paper["fell"] is True and paper["guarded_fraction"] == 0.0
     assert guarded["fell"] is False and guarded["obstacle_touchdowns"] >= 3
     assert 0 < guarded["guarded_fraction"] < 0.01 and guarded["task_scale_min"] < 1
@@ -212,10 +214,27 @@ def test_push_at_a_swing_phase_starts_inside_the_first_swing_after_its_time():
 def test_a_run_holds_the_memory_of_its_simulated_time_not_of_its_requested_duration(tmp_path):
     """An hour asked for, a fall at once: the time series grows with the ticks run (2 GB if it were
     allocated for the hour). A process of its own measures its child alone."""
-    run = [sys.executable, "-m", "commands", "run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "3600",
-           "--set", "controller.fall.min_com_height=1.2", "--out", str(tmp_path)]
-    measure = (f"import resource, subprocess, sys; subprocess.run({run!r}, check=True, capture_output=True); "
-               "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+    run = [
+        sys.executable,
+        "-m",
+        "commands",
+        "run",
+        "--no-progress",
+        "--engine",
+        "mujoco",
+        "--scenario",
+        "flat",
+        "--duration",
+        "3600",
+        "--set",
+        "controller.fall.min_com_height=1.2",
+        "--out",
+        str(tmp_path),
+    ]
+    measure = (
+        f"import resource, subprocess, sys; subprocess.run({run!r}, check=True, capture_output=True); "
+        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    )
     peak_kib = int(subprocess.run([sys.executable, "-c", measure], capture_output=True, text=True, check=True, cwd=ROOT).stdout)
     summary = pd.read_parquet(tmp_path / "results.parquet").iloc[0]
     assert summary["fell"] and summary["fall_time"] == 0.0

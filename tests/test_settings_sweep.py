@@ -51,10 +51,19 @@ def summaries_of(search: SettingSearch, figures: dict[str, float], threshold: fl
     while proposals := search.proposals():
         for config in proposals:
             impulse = config.scenario.push.impulse if config.scenario.push else 0.0
-            search.record({
-                "run": config.name, "status": "ok", "fell": False, "recovered": impulse <= threshold, "push_impulse_applied": impulse, "push_complete": True,
-                "grf_left_z_peak": figures["peak"], "grf_right_z_peak": figures["peak"] / 2, **figures,
-            })
+            search.record(
+                {
+                    "run": config.name,
+                    "status": "ok",
+                    "fell": False,
+                    "recovered": impulse <= threshold,
+                    "push_impulse_applied": impulse,
+                    "push_complete": True,
+                    "grf_left_z_peak": figures["peak"],
+                    "grf_right_z_peak": figures["peak"] / 2,
+                    **figures,
+                }
+            )
 
 
 def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
@@ -76,7 +85,10 @@ def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
     table.insert(0, "sweep_id", "engine-settings-t")
     write_table(table, tmp_path / SWEEPS / "engine-settings-t")
     captions = [b.caption for b in sweep_blocks(tmp_path, PlotParams()) if isinstance(b, Table)]
-    assert any("spread at their defaults beside each engine's spread over its own settings (one changed at a time; flat runs of 20 s" in c for c in captions)
+    assert any(
+        "spread at their defaults beside each engine's spread over its own settings (one changed at a time; flat runs of 20 s" in c
+        for c in captions
+    )
     assert any("move a figure most" in c for c in captions) and any("every engine and setting" in c for c in captions)
 
 

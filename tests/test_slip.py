@@ -36,7 +36,9 @@ def foot_bottom(model: BipedModel, radius: float) -> np.ndarray:
 
 def test_a_sliding_foot_slips_its_travel_and_a_rolling_one_not(robot):
     model = BipedModel(robot)
-    slid: dict[str, Any] = slip_figures(series(model, lambda i: pin.SE3(np.eye(3), np.array([1e-4 * i, 0.0, 0.0]))), model, robot.foot_radius)
+    slid: dict[str, Any] = slip_figures(
+        series(model, lambda i: pin.SE3(np.eye(3), np.array([1e-4 * i, 0.0, 0.0]))), model, robot.foot_radius
+    )
     assert slid["slip_distance"] == pytest.approx(1e-4 * (TICKS - 1), rel=1e-9)
     assert slid["slip_per_step_mean"] == slid["slip_distance"]  # one stance phase
     bottom = foot_bottom(model, robot.foot_radius)

@@ -13,12 +13,20 @@ def test_speed_prints_the_five_loops_of_an_engine_and_its_checks(capsys):
     status = main(["speed", "--engine", "mujoco", "--duration", "0.3", "--flat-duration", "0.5"])
     printed = capsys.readouterr().out
     assert printed.startswith("mujoco: flat, 0.3 s simulated, dt = 1 ms, controller at 1000 Hz")
-    for row in (speed.ENGINE_ALONE, speed.BARE_LOOP, "closed loop, compiled kernel", "closed loop, python kernel", "closed loop, python kernel, tsid law"):
+    for row in (
+        speed.ENGINE_ALONE,
+        speed.BARE_LOOP,
+        "closed loop, compiled kernel",
+        "closed loop, python kernel",
+        "closed loop, python kernel, tsid law",
+    ):
         assert row in printed
     assert "replay retraces the closed loop exactly" in printed  # the engine alone did the closed loop's work
     checks = [line.strip() for line in printed.split("regression checks:", 1)[1].splitlines() if line.strip()]
     assert [c.split(":")[0].split(None, 1)[1] for c in checks] == [
-        "compiled tick, median [us]", "compiled tick, p99 [us]", "closed loop per tick / bare loop per tick",
+        "compiled tick, median [us]",
+        "compiled tick, p99 [us]",
+        "closed loop per tick / bare loop per tick",
         f"real-time factor, {speed.FULL_FLAT}",
     ]
     assert status == (0 if all(c.startswith("PASS") for c in checks) else 1)  # the figures are this machine's: not asserted

@@ -41,14 +41,45 @@ from .conftest import searches_of
 
 # A push bisection of a few 1.6 s runs: pushed 0.8 s in, 0.4 s to recover, tolerance 2 N*s.
 TINY_PUSH = [
-    "--set", "sweep.directions=90", "--set", "sweep.phases=0.5", "--set", "sweep.tolerance=2", "--set", "sweep.cap=8",
-    "--set", "push.time=0.8", "--set", "push.recovery_window=0.4", "--set", "sweep.swing_allowance=0.4",
+    "--set",
+    "sweep.directions=90",
+    "--set",
+    "sweep.phases=0.5",
+    "--set",
+    "sweep.tolerance=2",
+    "--set",
+    "sweep.cap=8",
+    "--set",
+    "push.time=0.8",
+    "--set",
+    "push.recovery_window=0.4",
+    "--set",
+    "sweep.swing_allowance=0.4",
 ]
 TINY_DT = ["--set", "duration=0.5", "--set", "settle_time=0", "--set", "sweep.steps=0.001,0.002"]
-TIMING = ("real_time_factor", "controller_us_median", "engine_step_us_median", "overhead_us_median")  # sweep-table figures that differ between identical runs
+TIMING = (
+    "real_time_factor",
+    "controller_us_median",
+    "engine_step_us_median",
+    "overhead_us_median",
+)  # sweep-table figures that differ between identical runs
 KEY_FIGURES = [  # of a run's row: all but timing, versions and paths are deterministic given the config
-    "run", "sweep_id", "tag", "status", "fell", "fall_time", "steps", "swing_time_mean", "com_z_min", "com_z_max",
-    "com_xy_max_excursion", "push_impulse_applied", "momentum_change_along_push", "push_peak_excursion", "recovered", "steps_to_recover",
+    "run",
+    "sweep_id",
+    "tag",
+    "status",
+    "fell",
+    "fall_time",
+    "steps",
+    "swing_time_mean",
+    "com_z_min",
+    "com_z_max",
+    "com_xy_max_excursion",
+    "push_impulse_applied",
+    "momentum_change_along_push",
+    "push_peak_excursion",
+    "recovered",
+    "steps_to_recover",
 ]
 
 
@@ -147,9 +178,17 @@ def test_the_report_shows_every_ladder_sweep_whatever_ended_it(tmp_path):
     from reports.sweeps.section import sweep_blocks
 
     endings: dict[str, tuple[list[str], list[dict[str, Any]]]] = {  # kind, --set, the summaries its levels get
-        "obstacle": (["sweep.heights=0.02,0.2"], [{"fell": False, "obstacle_placed_at": 5.0},
-                                                  {"fell": False, "obstacle_placed_at": None, "disturbance_missed": "obstacle never placed"}]),
-        "walk-obstacle": (["sweep.heights=0.02,0.03", "sweep.offsets=0,0.01"], [{"fell": False, "obstacle_placed_at": 0.0}, {"fell": True, "fall_time": 7.1}]),
+        "obstacle": (
+            ["sweep.heights=0.02,0.2"],
+            [
+                {"fell": False, "obstacle_placed_at": 5.0},
+                {"fell": False, "obstacle_placed_at": None, "disturbance_missed": "obstacle never placed"},
+            ],
+        ),
+        "walk-obstacle": (
+            ["sweep.heights=0.02,0.03", "sweep.offsets=0,0.01"],
+            [{"fell": False, "obstacle_placed_at": 0.0}, {"fell": True, "fall_time": 7.1}],
+        ),
         "speed": (["sweep.speeds=0.3,0.6"], [{"fell": False, "walk_speed_error": 0.0}, {"fell": False, "walk_speed_error": -0.3}]),
         "noise": (["sweep.scales=0,2"], [{"fell": False}, {"status": "failed", "fell": None}]),
     }
@@ -157,7 +196,7 @@ def test_the_report_shows_every_ladder_sweep_whatever_ended_it(tmp_path):
         sweep_id, searches = plan(kind, ["mujoco"], parse_assignments(assignments), sweep_id="x")
         for search in searches:
             for summary in summaries:
-                if (proposed := search.proposals()):
+                if proposed := search.proposals():
                     search.record({"status": "ok", "fall_time": None, **summary, "run": proposed[0].name})
         table = pd.DataFrame([row for search in searches for row in search.rows(tmp_path)])
         (tmp_path / "sweeps").mkdir(exist_ok=True)
@@ -176,7 +215,9 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
         assert obstacle.proposals() == []  # one at a time
         seen.append(config)
         placed = 5.0 if config.scenario.obstacle else None
-        obstacle.record({"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None, "obstacle_placed_at": placed})
+        obstacle.record(
+            {"run": config.name, "status": "ok", "fell": fell, "fall_time": 3.0 if fell else None, "obstacle_placed_at": placed}
+        )
     assert obstacle.proposals() == [] and obstacle.runs_left() == 0
     box = seen[2].scenario.obstacle
     assert seen[0].scenario.obstacle is None and box is not None and box.height == 0.04
@@ -184,7 +225,10 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
     assert all(c.sweep_id == "obstacle-height-x" for c in seen)
     assert [r["survived"] for r in obstacle.rows(Path())] == [True, True, False]
     _, (obstacle,) = plan("obstacle", ["mujoco"], parse_assignments(["sweep.heights=0.02,0.2,0.22"]), sweep_id="y")
-    for missed in (None, "obstacle never placed"):  # a box too high for the swing foot to clear is never placed: neither survived nor fallen
+    for missed in (
+        None,
+        "obstacle never placed",
+    ):  # a box too high for the swing foot to clear is never placed: neither survived nor fallen
         (config,) = obstacle.proposals()
         obstacle.record({"run": config.name, "status": "ok", "fell": False, "disturbance_missed": missed})
     assert [r["survived"] for r in obstacle.rows(Path())] == [True, None] and obstacle.proposals() == []  # and the ladder ends there
@@ -199,9 +243,9 @@ def test_ladder_stops_at_the_first_fall_and_scales_the_levels():
     box = config.scenario.obstacle
     assert config.scenario.walk_velocity == (0.3, 0.0) and box is not None and box.height == 0.05 and not box.at_next_landing
     _, (noise,) = plan("noise", ["dart"], parse_assignments(["sweep.scales=0,2"]), sweep_id="x")
-    quiet, = noise.proposals()
+    (quiet,) = noise.proposals()
     noise.record({"run": quiet.name, "status": "ok", "fell": False})
-    loud, = noise.proposals()
+    (loud,) = noise.proposals()
     assert quiet.scenario.noise is None and loud.scenario.noise is not None
     assert (loud.scenario.noise.position_fraction, loud.scenario.noise.velocity_fraction) == (0.14, 0.2)
 
@@ -223,14 +267,20 @@ def test_local_pool_and_dask_give_the_same_rows(tmp_path):
     for kind, table in tables["local"].items():
         pd.testing.assert_frame_equal(_sweep_figures(table), _sweep_figures(tables["dask"][kind]))
     push = tables["local"]["push-envelope"].iloc[0]
-    assert push["runs"] >= 2 and push["verify_impulse"] == PAPER_IMPULSE and push["smallest_failed_impulse"] - push["largest_recovered_impulse"] <= 2
+    assert (
+        push["runs"] >= 2
+        and push["verify_impulse"] == PAPER_IMPULSE
+        and push["smallest_failed_impulse"] - push["largest_recovered_impulse"] <= 2
+    )
     pd.testing.assert_frame_equal(results["local"][KEY_FIGURES], results["dask"][KEY_FIGURES])
     dt = tables["local"]["dt-accuracy"].set_index("dt")  # the controller at 1 kHz, the 2 ms step at its own rate
     assert dt["control_rate"].to_dict() == {0.001: 1000.0, 0.002: 500.0}
     assert dt["controller_at_step_rate"].to_dict() == {0.001: False, 0.002: True}
     rows = results["local"]
     assert set(rows["sweep_id"]) == {"push-envelope-same", "dt-accuracy-same"}
-    verify = next(r for r in set(rows["run"]) if r.startswith("mujoco__push__push_dir090_mid_imp4.20__duration=1.6,"))  # named by the point and its parameters
+    verify = next(
+        r for r in set(rows["run"]) if r.startswith("mujoco__push__push_dir090_mid_imp4.20__duration=1.6,")
+    )  # named by the point and its parameters
     assert rows.set_index("run").loc[verify, "sweep_id"] == "push-envelope-same"
     assert len(rows) == push["runs"] + 2
 
@@ -252,7 +302,9 @@ def test_a_dying_worker_loses_only_its_run(tmp_path, kind):
     one to the same worker after a death and charge the second death to both (DaskExecutor)."""
     out = tmp_path / "out"
     task = functools.partial(crash, markers=tmp_path)
-    sweep_id, searches = plan("dt", ["mujoco"], parse_assignments(["duration=0.3", "settle_time=0", "sweep.steps=0.001,0.002,0.004"]), sweep_id="crash")
+    sweep_id, searches = plan(
+        "dt", ["mujoco"], parse_assignments(["duration=0.3", "settle_time=0", "sweep.steps=0.001,0.002,0.004"]), sweep_id="crash"
+    )
     names = {config.tag: config.name for config in searches_of(DtGrid, searches)[0].configs}
     executor = LocalExecutor(out, 2, task) if kind == "local" else DaskExecutor(out, workers=1, task=task)
     with executor:
@@ -322,8 +374,21 @@ def test_connect_timeout_bounds_the_whole_handshake_with_a_peer_that_is_not_a_sc
     server = socketserver.ThreadingTCPServer(("127.0.0.1", 0), handler)
     server.daemon_threads = True
     threading.Thread(target=server.serve_forever, daemon=True).start()
-    command = [sys.executable, "-m", "commands", "sweep", "dt", "--engine", "mujoco", "--scheduler", f"tcp://127.0.0.1:{server.server_address[1]}",
-               "--connect-timeout", "1", "--out", str(tmp_path / "out")]
+    command = [
+        sys.executable,
+        "-m",
+        "commands",
+        "sweep",
+        "dt",
+        "--engine",
+        "mujoco",
+        "--scheduler",
+        f"tcp://127.0.0.1:{server.server_address[1]}",
+        "--connect-timeout",
+        "1",
+        "--out",
+        str(tmp_path / "out"),
+    ]
     try:
         started = time.monotonic()
         result = subprocess.run(command, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1], timeout=60)
@@ -344,29 +409,70 @@ def _png(fig) -> bytes:
 
 
 def test_envelope_figures_and_table_from_sweep_tables():
-    push = pd.DataFrame([
-        {"engine": e, "direction_deg": float(d), "moment": m, "largest_recovered_impulse": 4.0 + d / 45 + i,
-         "censored": d == 0, "smallest_failed_impulse": None}
-        for i, e in enumerate(("mujoco", "dart")) for d in range(0, 360, 45) for m in ("early", "mid")
-    ])
+    push = pd.DataFrame(
+        [
+            {
+                "engine": e,
+                "direction_deg": float(d),
+                "moment": m,
+                "largest_recovered_impulse": 4.0 + d / 45 + i,
+                "censored": d == 0,
+                "smallest_failed_impulse": None,
+            }
+            for i, e in enumerate(("mujoco", "dart"))
+            for d in range(0, 360, 45)
+            for m in ("early", "mid")
+        ]
+    )
     table = envelope_table(push)
     assert list(table.columns) == ["direction_deg", "dart", "mujoco", "paper"]
     assert table.set_index("direction_deg").loc[90.0, "paper"] == PAPER_IMPULSE and table["paper"].isna().sum() == 7
     assert len(push_envelope(push).axes) == 2
-    ladder = pd.DataFrame({"engine": ["mujoco"] * 3, "obstacle_height": [0.0, 0.01, 0.02], "survived": [True, True, False],
-                           "status": ["ok"] * 3, "fell": [False, False, True], "fall_time": [None, None, 7.5]})
+    ladder = pd.DataFrame(
+        {
+            "engine": ["mujoco"] * 3,
+            "obstacle_height": [0.0, 0.01, 0.02],
+            "survived": [True, True, False],
+            "status": ["ok"] * 3,
+            "fell": [False, False, True],
+            "fall_time": [None, None, 7.5],
+        }
+    )
     assert survival_limits(ladder, "obstacle_height").iloc[0].tolist() == ["mujoco", 0.01, 0.02]
     # two box places: 2 cm survived at one of them only, so 1 cm is the highest survived everywhere
-    places = pd.DataFrame({"engine": ["dart"] * 5, "obstacle_offset": [0.0, 0.0, 0.0, 0.01, 0.01], "obstacle_height": [0.0, 0.01, 0.02, 0.01, 0.02],
-                           "survived": [True, True, True, True, False], "status": ["ok"] * 5, "fell": [False] * 4 + [True]})
+    places = pd.DataFrame(
+        {
+            "engine": ["dart"] * 5,
+            "obstacle_offset": [0.0, 0.0, 0.0, 0.01, 0.01],
+            "obstacle_height": [0.0, 0.01, 0.02, 0.01, 0.02],
+            "survived": [True, True, True, True, False],
+            "status": ["ok"] * 5,
+            "fell": [False] * 4 + [True],
+        }
+    )
     limits = survival_limits(places, "obstacle_height").iloc[0].to_dict()
-    assert limits == {"engine": "dart", "highest_obstacle_height_survived": 0.01, "first_obstacle_height_failed": 0.02,
-                      "highest_obstacle_height_survived_somewhere": 0.02, "box_positions": 2}
+    assert limits == {
+        "engine": "dart",
+        "highest_obstacle_height_survived": 0.01,
+        "first_obstacle_height_failed": 0.02,
+        "highest_obstacle_height_survived_somewhere": 0.02,
+        "box_positions": 2,
+    }
     places["fall_time"] = [None, None, None, None, 6.0]
     assert len(survival_curve(places, BOX_HEIGHT).axes[0].get_yticklabels()) == 2  # a row per place
-    dt = pd.DataFrame({"engine": ["mujoco"] * 3, "dt": [0.00025, 0.001, 0.004], "dt_ms": [0.25, 1.0, 4.0], "status": ["ok"] * 3,
-                       "fell": [False, False, True], "real_time_factor": [0.5, 2.0, 6.0], "com_rms_divergence": [0.0, 1e-3, 2e-2],
-                       "reference_dt": [0.00025] * 3, "controller_at_step_rate": [False, False, True]})
+    dt = pd.DataFrame(
+        {
+            "engine": ["mujoco"] * 3,
+            "dt": [0.00025, 0.001, 0.004],
+            "dt_ms": [0.25, 1.0, 4.0],
+            "status": ["ok"] * 3,
+            "fell": [False, False, True],
+            "real_time_factor": [0.5, 2.0, 6.0],
+            "com_rms_divergence": [0.0, 1e-3, 2e-2],
+            "reference_dt": [0.00025] * 3,
+            "controller_at_step_rate": [False, False, True],
+        }
+    )
     for fig in (push_envelope(push, ["mid"]), survival_curve(ladder, BOX_HEIGHT), speed_accuracy(dt)):
         assert _png(fig).startswith(b"\x89PNG")
     rings = [c for ax in speed_accuracy(dt).axes for c in ax.collections if not np.asarray(c.get_facecolor()).any()]
@@ -389,10 +495,12 @@ def test_a_sweep_is_named_by_the_controller_options_and_engine_settings_it_ran_w
     old = json.loads(json.dumps(params))
     old["planner"]["retired_option"] = 2.0  # results written by an older version
     pyramidal = {"engine": "mujoco", "engine_settings": {"integrator": "implicitfast", "cone": "pyramidal", "contact_timeconst": 0.012}}
-    pd.DataFrame({
-        "sweep_id": ["push-envelope-a", "push-envelope-b", "push-envelope-c", "push-envelope-d"],
-        "params_json": [json.dumps({"controller": p, **e}) for p, e in ((params, {}), (hip, {}), (old, {}), (params, pyramidal))],
-    }).to_parquet(tmp_path / "results.parquet")
+    pd.DataFrame(
+        {
+            "sweep_id": ["push-envelope-a", "push-envelope-b", "push-envelope-c", "push-envelope-d"],
+            "params_json": [json.dumps({"controller": p, **e}) for p, e in ((params, {}), (hip, {}), (old, {}), (params, pyramidal))],
+        }
+    ).to_parquet(tmp_path / "results.parquet")
     assert controller_variant(tmp_path, "push-envelope-a") == "reference (the paper's configuration)"
     assert controller_variant(tmp_path, "push-envelope-b") == "controller.planner.reach_origin=hip"
     assert controller_variant(tmp_path, "push-envelope-c") == "controller.planner.retired_option=2.0"

@@ -21,8 +21,20 @@ from reports.sweeps.push import controller_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 # Two levels of a box placed after 0.5 s, 1.2 s runs: a few seconds a sweep.
-OBSTACLE = ["obstacle", "--engine", "mujoco", "--workers", "1", "--no-progress", "--set", "obstacle.time=0.5", "--set", "duration=1.2",
-            "--set", "sweep.heights=0,0.01"]
+OBSTACLE = [
+    "obstacle",
+    "--engine",
+    "mujoco",
+    "--workers",
+    "1",
+    "--no-progress",
+    "--set",
+    "obstacle.time=0.5",
+    "--set",
+    "duration=1.2",
+    "--set",
+    "sweep.heights=0,0.01",
+]
 
 
 def sweep(out: Path, *args: str) -> int:
@@ -120,8 +132,16 @@ def test_concurrent_sweeps_under_one_id_each_keep_their_own_table_and_every_row(
     common = [sys.executable, "-m", "commands", "sweep", *OBSTACLE, "--sweep-id", "p", "--keep-apart", "--out", str(out)]
     engine = common.index("mujoco")
     writers = [(engine_name, kp) for kp in ("1600", "900") for engine_name in ("mujoco", "pybullet")]
-    processes = [subprocess.Popen([*common[:engine], name, *common[engine + 1:], "--set", f"controller.com_gains.kp={kp}"], cwd=ROOT,
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for name, kp in writers]
+    processes = [
+        subprocess.Popen(
+            [*common[:engine], name, *common[engine + 1 :], "--set", f"controller.com_gains.kp={kp}"],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for name, kp in writers
+    ]
     for process in processes:
         _, err = process.communicate(timeout=600)
         assert process.returncode == 0, err
@@ -132,6 +152,9 @@ def test_concurrent_sweeps_under_one_id_each_keep_their_own_table_and_every_row(
         sweep = json.loads(record.read_text())
         kp = sweep["parameters"]["run"]["controller"]["com_gains"]["kp"]
         runs = table(out, record.stem)
-        assert sorted(runs["engine"]) == ["mujoco", "mujoco", "pybullet", "pybullet"] and not runs.duplicated(["engine", "obstacle_height"]).any()
+        assert (
+            sorted(runs["engine"]) == ["mujoco", "mujoco", "pybullet", "pybullet"]
+            and not runs.duplicated(["engine", "obstacle_height"]).any()
+        )
         assert all(json.loads(rows.loc[run, "params_json"])["controller"]["com_gains"]["kp"] == kp for run in runs["run"])
     assert {p.name for p in (out / "runs").iterdir() if not p.name.startswith(".")} == set(rows.index)

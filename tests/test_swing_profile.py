@@ -21,7 +21,9 @@ def test_the_smooth_curve_leaves_at_rest_peaks_at_its_apex_and_lands_at_its_spee
     D = SMOOTH.smooth_duration
     assert smooth_height(0.0, SMOOTH) == (0.0, 0.0, 0.0)  # no step in acceleration at lift-off
     z, _, ddz = smooth_height(D / 2, SMOOTH)
-    assert z == pytest.approx(SMOOTH.apex_fraction * SMOOTH.height + SMOOTH.touchdown_speed * D / 16)  # the bump's apex, and the landing term
+    assert z == pytest.approx(
+        SMOOTH.apex_fraction * SMOOTH.height + SMOOTH.touchdown_speed * D / 16
+    )  # the bump's apex, and the landing term
     assert -ddz == pytest.approx(SMOOTH.max_acceleration)  # the bound is met at the apex
     end = smooth_height(D, SMOOTH)
     assert end[0] == pytest.approx(0.0, abs=1e-12) and end[1] == pytest.approx(-SMOOTH.touchdown_speed)
@@ -55,11 +57,15 @@ def test_bad_smooth_parameters_are_refused(bad):
         SwingParams(**bad)
 
 
-@pytest.mark.parametrize(("engine", "scenario", "paper_swing"), [("mujoco", "flat", 0.158), ("mujoco", "swing_high", 0.177), ("dart", "flat", 0.158)])
+@pytest.mark.parametrize(
+    ("engine", "scenario", "paper_swing"), [("mujoco", "flat", 0.158), ("mujoco", "swing_high", 0.177), ("dart", "flat", 0.158)]
+)
 def test_the_smooth_swing_gives_the_papers_swing_times_and_band_without_a_pulling_stance_force(engine, scenario, paper_swing):
     """DART's rigid contact is where a step in z'' at lift-off made the robot hop and the force pull."""
     swing = dataclasses.replace(ControllerParams().swing, profile="smooth")
-    config = RunConfig(engine, dataclasses.replace(get_scenario(scenario), duration=6.0), controller=ControllerParams(swing=swing), recording=False)
+    config = RunConfig(
+        engine, dataclasses.replace(get_scenario(scenario), duration=6.0), controller=ControllerParams(swing=swing), recording=False
+    )
     s = simulate(config, progress=False).summary
     assert s["fell"] is False
     assert s["swing_time_mean"] == pytest.approx(paper_swing, rel=0.1)

@@ -70,11 +70,14 @@ def wbos_tasks(tick: Tick, com_height: float | None = None) -> TaskStack:
     """WBOS's task stack at the tick, as the walking controller fills it."""
     height = tick.com_height if com_height is None else com_height
     level = Reference(np.zeros(2), np.zeros(2), np.zeros(2))
-    return TaskStack.zeros(6, tick.kin.com.J.shape[1]).fill(tick.kin, (
-        (ComHeightTask(GAINS.com_gains), Reference(np.array([height]), np.zeros(1), np.zeros(1))),
-        (TorsoTiltTask(GAINS.posture_gains), level),
-        (FootPositionTask(GAINS.swing_gains, SWING), tick.swing_ref),
-    ))
+    return TaskStack.zeros(6, tick.kin.com.J.shape[1]).fill(
+        tick.kin,
+        (
+            (ComHeightTask(GAINS.com_gains), Reference(np.array([height]), np.zeros(1), np.zeros(1))),
+            (TorsoTiltTask(GAINS.posture_gains), level),
+            (FootPositionTask(GAINS.swing_gains, SWING), tick.swing_ref),
+        ),
+    )
 
 
 def tsid_law(model, com_height: float, max_torque: float | None = None, **params) -> TsidLaw:

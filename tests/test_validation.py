@@ -17,7 +17,7 @@ def test_validation_tables_cover_every_engine_and_pair(robot):
     assert (agreement["mass_matrix_rel_error"] < 1e-8).all() and (agreement["gravity_rel_error"] < 1e-8).all()
     pairs = {frozenset((a, b)) for a, b in zip(tables["open_loop_divergence"]["a"], tables["open_loop_divergence"]["b"])}
     names = [REFERENCE, *sorted(ENGINES)]
-    assert pairs == {frozenset((a, b)) for i, a in enumerate(names) for b in names[i + 1:]}
+    assert pairs == {frozenset((a, b)) for i, a in enumerate(names) for b in names[i + 1 :]}
     divergence = tables["open_loop_divergence"]
     assert divergence["reference_inside_joint_limits"].all()
     # 0.2 s of smooth torques in free flight: every engine stays within a few mrad of Pinocchio

@@ -41,7 +41,9 @@ class AccuracyParams:
     flight_duration: float = param(5.0, "s", "zero gravity, torques zero: the tumble's length")
     fall_duration: float = param(2.0, "s", "under gravity, no contact: the free fall's length")
     base_speed: float = param(0.5, "m/s", "scale of the tumble's random base velocity")
-    base_rotation: float = param(0.1, "rad/s", "scale of the tumble's random base angular velocity (faster, the free legs reach their limits)")
+    base_rotation: float = param(
+        0.1, "rad/s", "scale of the tumble's random base angular velocity (faster, the free legs reach their limits)"
+    )
     joint_rate: float = param(0.02, "rad/s", "scale of the tumble's random joint rates")
     drop_height: float = param(0.05, "m", "of the feet above the ground at the drop's start")
     drop_duration: float = param(2.5, "s", "the drop and the rest after it")
@@ -62,7 +64,9 @@ class AccuracyParams:
         if not self.steps or min(self.steps) <= 0 or self.refinement < 2 or self.windows_per_kind < 1:
             raise ValueError("accuracy.steps must be > 0 s, accuracy.refinement >= 2, accuracy.windows_per_kind >= 1")
         if self.rest_window >= self.drop_duration or self.walk_settle >= self.walk_duration:
-            raise ValueError("accuracy.rest_window must be shorter than accuracy.drop_duration, accuracy.walk_settle than accuracy.walk_duration")
+            raise ValueError(
+                "accuracy.rest_window must be shorter than accuracy.drop_duration, accuracy.walk_settle than accuracy.walk_duration"
+            )
 
     def flight(self, height: float) -> FlightParams:
         return FlightParams(self.seed, height, self.base_speed, self.base_rotation, self.joint_rate, self.sample_period)
@@ -141,8 +145,9 @@ class AccuracyOutcome:
 Task = tuple[str, Row, Callable[..., list[Row]], tuple[object, ...]]  # table, the columns that say what failed, measure, arguments
 
 
-def run_accuracy(engines: list[str], out: Path, p: AccuracyParams = AccuracyParams(), workers: int | None = None,
-                 progress: bool = True) -> AccuracyOutcome:
+def run_accuracy(
+    engines: list[str], out: Path, p: AccuracyParams = AccuracyParams(), workers: int | None = None, progress: bool = True
+) -> AccuracyOutcome:
     """Every measure for every case, in a pool of `workers` processes (one per core)."""
     start = time.perf_counter()
     workers = max(1, workers or os.cpu_count() or 1)
@@ -150,8 +155,10 @@ def run_accuracy(engines: list[str], out: Path, p: AccuracyParams = AccuracyPara
     with ProcessPoolExecutor(workers) as pool, tqdm(desc="accuracy", unit="task", disable=not progress) as bar:
         walk_futures = {pool.submit(record_walk, e, p.walk_duration, p.walk_settle, p.windows_per_kind): e for e in engines}
         tasks: list[Task] = [
-            *(("conservation", _case_columns(case), conservation_rows, (case, p))
-              for case in [*(Case(REFERENCE, DEFAULT_SETTING, dt) for dt in p.steps), *cases(engines, p)]),
+            *(
+                ("conservation", _case_columns(case), conservation_rows, (case, p))
+                for case in [*(Case(REFERENCE, DEFAULT_SETTING, dt) for dt in p.steps), *cases(engines, p)]
+            ),
             *(("drop", _case_columns(case), drop_rows, (case, p)) for case in cases(engines, p)),
             ("replay", {"engine": ",".join(engines)}, replay_rows, (engines, p)),
             *(("state_contract", {"engine": e}, state_rows, (e, p)) for e in engines),
@@ -173,7 +180,9 @@ def run_accuracy(engines: list[str], out: Path, p: AccuracyParams = AccuracyPara
                 bar.update()
         if len(walks) > 1:
             walked = [e for e in engines if e in walks]
-            futures[pool.submit(guarded, {"a": ",".join(walked)}, cross_engine_rows, walked, p, [walks[e] for e in walked])] = "cross_engine"
+            futures[pool.submit(guarded, {"a": ",".join(walked)}, cross_engine_rows, walked, p, [walks[e] for e in walked])] = (
+                "cross_engine"
+            )
         for future in as_completed(futures):
             rows[futures[future]] += future.result()
             bar.update()

@@ -37,7 +37,9 @@ def invariants(model: BipedModel, trajectory: Trajectory, gravity: float) -> Inv
         for q, v in zip(trajectory.q, trajectory.v):
             q_pin, v_pin = model.to_pinocchio(q, v)
             h = pin.computeCentroidalMomentum(m, data, q_pin, v_pin)
-            rows.append((*h.linear, *h.angular, pin.computeKineticEnergy(m, data, q_pin, v_pin), pin.computePotentialEnergy(m, data, q_pin)))
+            rows.append(
+                (*h.linear, *h.angular, pin.computeKineticEnergy(m, data, q_pin, v_pin), pin.computePotentialEnergy(m, data, q_pin))
+            )
     finally:
         m.gravity.linear[:] = m_gravity
     a = np.array(rows)
@@ -75,13 +77,19 @@ def tumbling_state(robot: BipedDescription, p: FlightParams) -> tuple[np.ndarray
     quat = rng.normal(size=4)
     q[3:7] = quat / np.linalg.norm(quat)
     q[7:] = [np.mean(robot.actuated_joint_range(j)) for j in ACTUATED_JOINTS]
-    v = np.concatenate([
-        rng.normal(scale=p.base_speed, size=3), rng.normal(scale=p.base_rotation, size=3), rng.normal(scale=p.joint_rate, size=len(ACTUATED_JOINTS))
-    ])
+    v = np.concatenate(
+        [
+            rng.normal(scale=p.base_speed, size=3),
+            rng.normal(scale=p.base_rotation, size=3),
+            rng.normal(scale=p.joint_rate, size=len(ACTUATED_JOINTS)),
+        ]
+    )
     return q, v
 
 
-def _measure(case: Case, robot: BipedDescription, world: World, p: FlightParams, duration: float) -> tuple[Trajectory, Invariants, list[str]]:
+def _measure(
+    case: Case, robot: BipedDescription, world: World, p: FlightParams, duration: float
+) -> tuple[Trajectory, Invariants, list[str]]:
     engine = open_engine(case, robot, world)
     try:
         trajectory = step_open_loop(engine, *tumbling_state(robot, p), duration, case.dt, p.sample_period)

@@ -55,8 +55,10 @@ def first_difference(a: pd.DataFrame, b: pd.DataFrame) -> int | None:
 def series_in_fresh_process(engines: list[str], duration: float) -> dict[str, pd.DataFrame]:
     """`flat_series` of each engine, computed by one new Python interpreter: nothing inherited from this one."""
     with tempfile.TemporaryDirectory(prefix="wbos-replay-") as folder:
-        child = ("import sys; from experiments.accuracy.replay import flat_series\n"
-                 "for engine in sys.argv[3:]: flat_series(engine, float(sys.argv[1])).to_parquet(f'{sys.argv[2]}/{engine}.parquet')")
+        child = (
+            "import sys; from experiments.accuracy.replay import flat_series\n"
+            "for engine in sys.argv[3:]: flat_series(engine, float(sys.argv[1])).to_parquet(f'{sys.argv[2]}/{engine}.parquet')"
+        )
         subprocess.run([sys.executable, "-c", child, str(duration), folder, *engines], check=True)
         return {engine: pd.read_parquet(Path(folder) / f"{engine}.parquet") for engine in engines}
 
@@ -68,11 +70,16 @@ def determinism(engines: list[str], duration: float) -> list[dict[str, Any]]:
     for engine in engines:
         first, second = flat_series(engine, duration), flat_series(engine, duration)
         within, across = first_difference(first, second), first_difference(first, others[engine])
-        rows.append({
-            "engine": engine, "ticks": len(first),
-            "same_in_process": within is None, "first_differing_tick_in_process": within,
-            "same_across_processes": across is None, "first_differing_tick_across_processes": across,
-        })
+        rows.append(
+            {
+                "engine": engine,
+                "ticks": len(first),
+                "same_in_process": within is None,
+                "first_differing_tick_in_process": within,
+                "same_across_processes": across is None,
+                "first_differing_tick_across_processes": across,
+            }
+        )
     return rows
 
 
@@ -116,9 +123,11 @@ def state_contract(engine: str, robot: BipedDescription, samples: int, walk_time
         fresh.close()
     return {
         "engine": engine,
-        "round_trip_q_error": round_trip[0], "round_trip_v_error": round_trip[1],
+        "round_trip_q_error": round_trip[0],
+        "round_trip_v_error": round_trip[1],
         "feet_in_contact": in_contact,
-        "restored_step_q_error": same_engine[0], "restored_step_v_error": same_engine[1],
-        "fresh_step_q_error": fresh_engine[0], "fresh_step_v_error": fresh_engine[1],
+        "restored_step_q_error": same_engine[0],
+        "restored_step_v_error": same_engine[1],
+        "fresh_step_q_error": fresh_engine[0],
+        "fresh_step_v_error": fresh_engine[1],
     }
-

@@ -103,8 +103,12 @@ def configuration_error(model: BipedModel, a: Trajectory, b: Trajectory) -> np.n
     n = min(len(a.t), len(b.t))
     if not np.allclose(a.t[:n], b.t[:n]):
         raise ValueError("trajectories sampled at different times")
-    return np.array([np.linalg.norm(pin.difference(model.model, model.to_pinocchio(qa, va)[0], model.to_pinocchio(qb, vb)[0]))
-                     for qa, va, qb, vb in zip(a.q[:n], a.v[:n], b.q[:n], b.v[:n])])
+    return np.array(
+        [
+            np.linalg.norm(pin.difference(model.model, model.to_pinocchio(qa, va)[0], model.to_pinocchio(qb, vb)[0]))
+            for qa, va, qb, vb in zip(a.q[:n], a.v[:n], b.q[:n], b.v[:n])
+        ]
+    )
 
 
 @dataclass(frozen=True)
@@ -144,12 +148,16 @@ def cross_engine(engines: list[str], robot: BipedDescription, walks: list[Walk],
     error between them over the windows of every walk (each engine's walk starts windows on all)."""
     model = BipedModel(robot)
     starts = [(walk, start) for walk in walks for kind in KINDS for start in walk.starts[kind]]
-    runs = {(walk.engine, start, engine): window(Case(engine, dt=dt), robot, walk, start, p.duration, p.sample_period)
-            for walk, start in starts for engine in engines}
+    runs = {
+        (walk.engine, start, engine): window(Case(engine, dt=dt), robot, walk, start, p.duration, p.sample_period)
+        for walk, start in starts
+        for engine in engines
+    }
     rows = []
     for i, a in enumerate(engines):
-        for b in engines[i + 1:]:
-            errors = np.concatenate([configuration_error(model, runs[(walk.engine, start, a)], runs[(walk.engine, start, b)])
-                                     for walk, start in starts])
+        for b in engines[i + 1 :]:
+            errors = np.concatenate(
+                [configuration_error(model, runs[(walk.engine, start, a)], runs[(walk.engine, start, b)]) for walk, start in starts]
+            )
             rows.append({"a": a, "b": b, "dt": dt, "error_mean": float(errors.mean()), "error_max": float(errors.max())})
     return rows

@@ -33,7 +33,9 @@ from .registry import KINDS
 from .search import Search
 
 
-def starts(kind: str, engines: list[str], groups: dict[str, dict[str, str]], seed: int = 0, dt: float | None = None) -> tuple[Any, list[RunConfig]]:
+def starts(
+    kind: str, engines: list[str], groups: dict[str, dict[str, str]], seed: int = 0, dt: float | None = None
+) -> tuple[Any, list[RunConfig]]:
     """The sweep's own parameters and, per engine, the run its searches start from (no sweep id
     yet), every value checked. `groups` are --set assignments as commands.arguments.parse_assignments
     groups them; scenario keys `sweep.KEY` set the sweep's own parameters."""
@@ -56,8 +58,14 @@ def starts(kind: str, engines: list[str], groups: dict[str, dict[str, str]], see
     for engine in engines:
         # sweeps make hundreds of runs: their recordings (megabytes each) are left out
         base = RunConfig(
-            engine, scenario, seed=seed, dt=dt or 0.001, controller=controller, robot=robot,
-            settings=engine_settings(engine, setting_keys, every_engine=len(engines) > 1), recording=False,
+            engine,
+            scenario,
+            seed=seed,
+            dt=dt or 0.001,
+            controller=controller,
+            robot=robot,
+            settings=engine_settings(engine, setting_keys, every_engine=len(engines) > 1),
+            recording=False,
         )
         check_values(run_parameters(base))  # before the searches compute from them
         bases.append(base)
@@ -78,7 +86,9 @@ def check_sweep_values(params: Any) -> None:
 def identity(kind: str, params: Any, bases: list[RunConfig], sweep_id: str) -> SweepRecord:
     """What the sweep is, for its record: its parameters but the engine's, and each engine's settings."""
     common = {k: v for k, v in bases[0].params().items() if k not in ("engine", "engine_settings", "sweep_id", "tag")} if bases else {}
-    return record(sweep_id, kind, {"sweep": dataclasses.asdict(params), "run": common}, {b.engine: dataclasses.asdict(b.settings) for b in bases})
+    return record(
+        sweep_id, kind, {"sweep": dataclasses.asdict(params), "run": common}, {b.engine: dataclasses.asdict(b.settings) for b in bases}
+    )
 
 
 def plan(
@@ -123,11 +133,18 @@ class SweepOutcome:
     def throughput(self, branching: bool, executor: str) -> dict[str, object]:
         """The figures of how fast the sweep went, and where: recorded beside its table."""
         return {
-            "runs": len(self.summaries), "wall_time": self.wall_time, "runs_per_minute": self.runs_per_minute,
-            "sim_time": self.sim_time, "sim_seconds_per_wall_second": self.sim_time / self.wall_time if self.wall_time > 0 else None,
-            "branching": branching, "branched_runs": self.branched_runs, "saved_sim_time": self.saved_sim_time,
+            "runs": len(self.summaries),
+            "wall_time": self.wall_time,
+            "runs_per_minute": self.runs_per_minute,
+            "sim_time": self.sim_time,
+            "sim_seconds_per_wall_second": self.sim_time / self.wall_time if self.wall_time > 0 else None,
+            "branching": branching,
+            "branched_runs": self.branched_runs,
+            "saved_sim_time": self.saved_sim_time,
             "saved_share": self.saved_sim_time / self.sim_time if self.sim_time > 0 else 0.0,
-            "engines": sorted({str(s.get("engine")) for s in self.summaries}), "executor": executor, **machine(),
+            "engines": sorted({str(s.get("engine")) for s in self.summaries}),
+            "executor": executor,
+            **machine(),
         }
 
 
@@ -158,7 +175,10 @@ def run_sweep(
                 pending += search.proposals()
 
     started = time.perf_counter()
-    with ResultsAppender(out) as results, tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar:
+    with (
+        ResultsAppender(out) as results,
+        tqdm(total=sum(s.runs_left() for s in searches), desc=sweep_id, unit="run", disable=not progress) as bar,
+    ):
         with rows_of_stopped_runs(executor, results, out):
             for search in searches:
                 launch(search)

@@ -29,7 +29,8 @@ COM = ("com_x", "com_y", "com_z")
 @dataclass(frozen=True)
 class DtSweep:
     steps: tuple[float, ...] = param(
-        (0.00025, 0.0005, 0.001, 0.002, 0.004), "s",
+        (0.00025, 0.0005, 0.001, 0.002, 0.004),
+        "s",
         "engine time steps under the controller at controller.rate (those longer than its period run it at the step's rate); "
         "the finest is the reference",
     )
@@ -68,26 +69,30 @@ class DtGrid(Search):
             s = self.summaries[config.name]
             rms = peak = None
             if s["status"] == "ok" and reference is not None:
-                rms, peak = com_divergence(pd.read_parquet(out / "runs" / config.name / "timeseries.parquet", columns=["t", *COM]), reference)
-            rows.append({
-                "engine": config.engine,
-                "dt": config.dt,
-                "dt_ms": config.dt * 1e3,
-                "status": s["status"],
-                "fell": s["fell"],
-                "fall_time": s.get("fall_time"),
-                "real_time_factor": s.get("real_time_factor"),
-                **{f"{column}_median": s.get(f"{column}_median") for column in TIMING_COLUMNS},
-                "control_rate": 1.0 / config.control_period,
-                "controller_at_step_rate": control_rate.at_step_rate(config.controller.rate, config.dt),
-                "com_rms_divergence": rms,
-                "com_max_divergence": peak,
-                "reference_dt": ran[0].dt if ran else None,
-                "steps": s.get("steps"),
-                "swing_time_mean": s.get("swing_time_mean"),
-                "com_z_band": s.get("com_z_band"),
-                "run": config.name,
-            })
+                rms, peak = com_divergence(
+                    pd.read_parquet(out / "runs" / config.name / "timeseries.parquet", columns=["t", *COM]), reference
+                )
+            rows.append(
+                {
+                    "engine": config.engine,
+                    "dt": config.dt,
+                    "dt_ms": config.dt * 1e3,
+                    "status": s["status"],
+                    "fell": s["fell"],
+                    "fall_time": s.get("fall_time"),
+                    "real_time_factor": s.get("real_time_factor"),
+                    **{f"{column}_median": s.get(f"{column}_median") for column in TIMING_COLUMNS},
+                    "control_rate": 1.0 / config.control_period,
+                    "controller_at_step_rate": control_rate.at_step_rate(config.controller.rate, config.dt),
+                    "com_rms_divergence": rms,
+                    "com_max_divergence": peak,
+                    "reference_dt": ran[0].dt if ran else None,
+                    "steps": s.get("steps"),
+                    "swing_time_mean": s.get("swing_time_mean"),
+                    "com_z_band": s.get("com_z_band"),
+                    "run": config.name,
+                }
+            )
         return rows
 
 
@@ -110,7 +115,16 @@ def refuse_dt(dt: float | None, settings: dict[str, str]) -> None:
         raise ValueError("the dt sweep sets the time step itself: --set sweep.steps=...")
 
 
-KINDS.add(SweepKind(
-    "dt", 60, "real-time factor against divergence",
-    "dt-accuracy", dataclasses.replace(SCENARIOS["flat"], duration=10.0), DtSweep(), (), dt_searches, refuse_dt,
-))
+KINDS.add(
+    SweepKind(
+        "dt",
+        60,
+        "real-time factor against divergence",
+        "dt-accuracy",
+        dataclasses.replace(SCENARIOS["flat"], duration=10.0),
+        DtSweep(),
+        (),
+        dt_searches,
+        refuse_dt,
+    )
+)

@@ -32,7 +32,9 @@ MOMENTS = {0.2: "early", 0.5: "mid", 0.8: "late"}  # swing phase -> name in tags
 
 @dataclass(frozen=True)
 class PushSweep:
-    directions: tuple[float, ...] = param(tuple(float(a) for a in range(0, 360, 45)), "deg", "horizontal push directions, (cos, sin, 0) in the world")
+    directions: tuple[float, ...] = param(
+        tuple(float(a) for a in range(0, 360, 45)), "deg", "horizontal push directions, (cos, sin, 0) in the world"
+    )
     phases: tuple[float, ...] = param(tuple(MOMENTS), "", "moments of the gait, as push.swing_phase (early, mid, late swing)")
     tolerance: float = param(0.5, "N*s", "the bisection stops when the bracket is this narrow")
     verify: float = param(PAPER_IMPULSE, "N*s", "the first probe (0 is assumed recovered): the paper's impulse")
@@ -133,23 +135,25 @@ class PushSearch(Search):
         b = self.bisection
         verify = self.probes[0] if self.probes else None
         standing = [p.impulse for p in self.probes if p.valid and not p.fell]
-        return [{
-            "engine": self.base.engine,
-            "direction_deg": self.direction,
-            "moment": moment_name(self.phase),
-            "swing_phase": self.phase,
-            "largest_recovered_impulse": b.lo,
-            "smallest_failed_impulse": b.hi,
-            "censored": b.censored,
-            # not recovered is not fallen: still stepping at the end of the window, off the band
-            "largest_probe_not_fallen": max(standing, default=None),
-            "tolerance": b.tolerance,
-            "verify_impulse": verify.impulse if verify else None,
-            "verify_recovered": verify.recovered if verify else None,
-            "paper_impulse": PAPER_IMPULSE,
-            "runs": len(self.probes),
-            "invalid_runs": sum(not p.valid for p in self.probes),
-        }]
+        return [
+            {
+                "engine": self.base.engine,
+                "direction_deg": self.direction,
+                "moment": moment_name(self.phase),
+                "swing_phase": self.phase,
+                "largest_recovered_impulse": b.lo,
+                "smallest_failed_impulse": b.hi,
+                "censored": b.censored,
+                # not recovered is not fallen: still stepping at the end of the window, off the band
+                "largest_probe_not_fallen": max(standing, default=None),
+                "tolerance": b.tolerance,
+                "verify_impulse": verify.impulse if verify else None,
+                "verify_recovered": verify.recovered if verify else None,
+                "paper_impulse": PAPER_IMPULSE,
+                "runs": len(self.probes),
+                "invalid_runs": sum(not p.valid for p in self.probes),
+            }
+        ]
 
 
 def push_searches(base: RunConfig, params: PushSweep) -> list[Search]:
@@ -168,7 +172,15 @@ def push_searches(base: RunConfig, params: PushSweep) -> list[Search]:
 PUSH_PROBE = dataclasses.replace(SCENARIOS["push"], push=Push(time=6.0, recovery_window=5.0))
 PUSH_SWEPT = ("duration", "push", "push.force", "push.direction", "push.point", "push.swing_phase")
 
-KINDS.add(SweepKind(
-    "push", 10, "largest recovered impulse per direction and gait moment",
-    "push-envelope", PUSH_PROBE, PushSweep(), PUSH_SWEPT, push_searches,
-))
+KINDS.add(
+    SweepKind(
+        "push",
+        10,
+        "largest recovered impulse per direction and gait moment",
+        "push-envelope",
+        PUSH_PROBE,
+        PushSweep(),
+        PUSH_SWEPT,
+        push_searches,
+    )
+)

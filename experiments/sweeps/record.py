@@ -43,7 +43,13 @@ class SweepRecord:
     finished: list[str] = field(default_factory=list)  # engines whose table rows are complete
 
     def to_json(self) -> dict[str, object]:
-        return {"sweep_id": self.sweep_id, "kind": self.kind, "parameters": self.parameters, "engines": self.engines, "finished": self.finished}
+        return {
+            "sweep_id": self.sweep_id,
+            "kind": self.kind,
+            "parameters": self.parameters,
+            "engines": self.engines,
+            "finished": self.finished,
+        }
 
     def differences(self, other: SweepRecord) -> list[str]:
         """What differs between two sweeps, one phrase each ("controller.com_gains.kp: 1600 there, 900 here")."""
@@ -51,11 +57,17 @@ class SweepRecord:
             return [f"kind: {self.kind} there, {other.kind} here"]
         there, here = flatten(self.parameters), flatten(other.parameters)
         found = [
-            f"{_key(key)}: {_show(there.get(key))} there, {_show(here.get(key))} here" for key in sorted({*there, *here}) if there.get(key) != here.get(key)
+            f"{_key(key)}: {_show(there.get(key))} there, {_show(here.get(key))} here"
+            for key in sorted({*there, *here})
+            if there.get(key) != here.get(key)
         ]
         for engine in sorted(set(self.engines) & set(other.engines)):
             a, b = flatten(self.engines[engine]), flatten(other.engines[engine])
-            found += [f"engine.{key} ({engine}): {_show(a.get(key))} there, {_show(b.get(key))} here" for key in sorted({*a, *b}) if a.get(key) != b.get(key)]
+            found += [
+                f"engine.{key} ({engine}): {_show(a.get(key))} there, {_show(b.get(key))} here"
+                for key in sorted({*a, *b})
+                if a.get(key) != b.get(key)
+            ]
         return found
 
 
@@ -100,7 +112,9 @@ def read_record(out: Path, sweep_id: str) -> SweepRecord | None:
     except FileNotFoundError:
         return None
     except (OSError, ValueError, KeyError, TypeError) as error:
-        raise ValueError(f"{path} is not a sweep's record ({type(error).__name__}: {error}): move it away, or choose another --sweep-id") from None
+        raise ValueError(
+            f"{path} is not a sweep's record ({type(error).__name__}: {error}): move it away, or choose another --sweep-id"
+        ) from None
 
 
 def _write(out: Path, sweep: SweepRecord) -> None:
@@ -142,10 +156,13 @@ def _claim(out: Path, sweep: SweepRecord) -> tuple[SweepRecord, bool]:
     if there is None and not _taken_by_unknown(out, sweep.sweep_id):
         _write(out, sweep)
         return sweep, False
-    differences = there.differences(sweep) if there is not None else ["its table is there, with no record of its parameters (an earlier version's)"]
+    differences = (
+        there.differences(sweep) if there is not None else ["its table is there, with no record of its parameters (an earlier version's)"]
+    )
     if differences or there is None:  # None comes with a difference above; said for the type checker
         raise SweepIdTaken(
-            f"sweep id {sweep.sweep_id} names another sweep in {folder(out)}: " + "; ".join(differences)
+            f"sweep id {sweep.sweep_id} names another sweep in {folder(out)}: "
+            + "; ".join(differences)
             + ". Choose another --sweep-id, or pass --keep-apart to run this one under an id of its own"
         )
     there.engines |= sweep.engines
@@ -191,7 +208,9 @@ def write_sweep_table(out: Path, sweep_id: str, table: pd.DataFrame) -> pd.DataF
         kept = earlier[~earlier["engine"].isin(engines)] if "engine" in earlier else earlier.iloc[:0]
         whole = pd.concat([kept, table], ignore_index=True) if len(kept) else table
         order = list(dict.fromkeys([*earlier.get("engine", []), *table["engine"]]))
-        whole = whole.sort_values("engine", key=lambda engine: engine.map(order.index), kind="stable", ignore_index=True)  # engines where they were
+        whole = whole.sort_values(
+            "engine", key=lambda engine: engine.map(order.index), kind="stable", ignore_index=True
+        )  # engines where they were
         write_table(whole, stem)
         there = read_record(out, sweep_id)
         if there is not None:
@@ -201,6 +220,16 @@ def write_sweep_table(out: Path, sweep_id: str, table: pd.DataFrame) -> pd.DataF
 
 
 __all__ = [
-    "SWEEPS", "SweepIdTaken", "SweepRecord", "apart", "claim", "read_record", "record", "same_sweeps", "table_stem", "to_resume",
-    "unique_id", "write_sweep_table",
+    "SWEEPS",
+    "SweepIdTaken",
+    "SweepRecord",
+    "apart",
+    "claim",
+    "read_record",
+    "record",
+    "same_sweeps",
+    "table_stem",
+    "to_resume",
+    "unique_id",
+    "write_sweep_table",
 ]

@@ -122,19 +122,21 @@ class Ladder(Search):
 
     def record(self, summary: Summary) -> None:
         level, config = self.levels[len(self.results)]
-        self.results.append({
-            "engine": config.engine,
-            **self.labels,
-            self.level_name: level,
-            "survived": (survived(summary) and self.took_place(level, summary)) if happened(summary) else None,
-            "status": summary["status"],
-            "fell": summary["fell"],
-            "disturbance_missed": summary.get("disturbance_missed"),
-            "fall_time": summary.get("fall_time"),
-            "steps": summary.get("steps"),
-            **{key: summary.get(key) for key in self.extras},
-            "run": summary["run"],
-        })
+        self.results.append(
+            {
+                "engine": config.engine,
+                **self.labels,
+                self.level_name: level,
+                "survived": (survived(summary) and self.took_place(level, summary)) if happened(summary) else None,
+                "status": summary["status"],
+                "fell": summary["fell"],
+                "disturbance_missed": summary.get("disturbance_missed"),
+                "fall_time": summary.get("fall_time"),
+                "steps": summary.get("steps"),
+                **{key: summary.get(key) for key in self.extras},
+                "run": summary["run"],
+            }
+        )
         self.waiting = False
 
     def runs_left(self) -> int:

@@ -26,7 +26,15 @@ from .search import Search
 # Per engine, the settings the settings sweep changes, one at a time from the defaults
 # (scenarios.engine_settings), chosen to span what a user of that engine might pick.
 ALTERNATIVES: dict[str, tuple[tuple[str, str], ...]] = {
-    "mujoco": (("integrator", "euler"), ("integrator", "implicit"), ("integrator", "rk4"), ("cone", "pyramidal"), ("impratio", "1"), ("contact_timeconst", "0.002"), ("contact_timeconst", "0.02")),
+    "mujoco": (
+        ("integrator", "euler"),
+        ("integrator", "implicit"),
+        ("integrator", "rk4"),
+        ("cone", "pyramidal"),
+        ("impratio", "1"),
+        ("contact_timeconst", "0.002"),
+        ("contact_timeconst", "0.02"),
+    ),
     "pybullet": (("solver_iterations", "10"), ("solver_iterations", "200"), ("contact_erp", "0.02"), ("contact_erp", "0.8")),
     "dart": (("lcp_solver", "pgs"), ("collision_detector", "fcl"), ("collision_detector", "dart")),
     "drake": (("discrete_solver", "sap"), ("discrete_solver", "tamsi"), ("contact_model", "hydroelastic")),
@@ -39,7 +47,9 @@ LANDING_PEAKS = ("grf_left_z_peak", "grf_right_z_peak")
 class SettingsSweep(PushSweep):
     directions: tuple[float, ...] = param((90.0, 270.0), "deg", "push directions of the envelope: the robot's left and right")
     phases: tuple[float, ...] = param((0.5,), "", "moments of the gait of the envelope, as push.swing_phase: mid swing")
-    flat_duration: float = param(20.0, "s", "the flat run's simulated time (shorter than the paper's 300 s: Drake runs it for every setting)")
+    flat_duration: float = param(
+        20.0, "s", "the flat run's simulated time (shorter than the paper's 300 s: Drake runs it for every setting)"
+    )
 
     LIMITS: ClassVar[dict[str, Range]] = {**PushSweep.LIMITS, "sweep.flat_duration": Range(0, 3600, "s", open_low=True)}
 
@@ -81,26 +91,30 @@ class SettingSearch(Search):
     def rows(self, out: Path) -> list[dict[str, object]]:
         flat, push = self.summaries[self.flat.name], self.summaries[self.push.name]
         ok = flat["status"] == "ok"
-        envelope = {f"recovered_impulse_dir{s.direction:g}": cast(float, s.rows(out)[0]["largest_recovered_impulse"]) for s in self.envelope}
-        return [{
-            "engine": self.flat.engine,
-            "setting": self.setting,
-            "flat_status": flat["status"],
-            "flat_fell": flat.get("fell"),
-            "swing_time_mean": flat.get("swing_time_mean"),
-            "com_z_band": flat.get("com_z_band"),
-            "landing_force_peak": max(flat[k] for k in LANDING_PEAKS) if ok else None,
-            "real_time_factor": flat.get("real_time_factor"),
-            "push_status": push["status"],
-            "push_fell": push.get("fell"),
-            "push_recovered": push.get("recovered"),
-            **envelope,
-            "recovered_impulse": min(envelope.values()),
-            "envelope_censored": any(s.bisection.censored for s in self.envelope),
-            "flat_duration": self.flat.scenario.duration,
-            "runs": 2 + sum(len(s.probes) for s in self.envelope),
-            "flat_run": self.flat.name,
-        }]
+        envelope = {
+            f"recovered_impulse_dir{s.direction:g}": cast(float, s.rows(out)[0]["largest_recovered_impulse"]) for s in self.envelope
+        }
+        return [
+            {
+                "engine": self.flat.engine,
+                "setting": self.setting,
+                "flat_status": flat["status"],
+                "flat_fell": flat.get("fell"),
+                "swing_time_mean": flat.get("swing_time_mean"),
+                "com_z_band": flat.get("com_z_band"),
+                "landing_force_peak": max(flat[k] for k in LANDING_PEAKS) if ok else None,
+                "real_time_factor": flat.get("real_time_factor"),
+                "push_status": push["status"],
+                "push_fell": push.get("fell"),
+                "push_recovered": push.get("recovered"),
+                **envelope,
+                "recovered_impulse": min(envelope.values()),
+                "envelope_censored": any(s.bisection.censored for s in self.envelope),
+                "flat_duration": self.flat.scenario.duration,
+                "runs": 2 + sum(len(s.probes) for s in self.envelope),
+                "flat_run": self.flat.name,
+            }
+        ]
 
 
 def settings_searches(base: RunConfig, params: SettingsSweep) -> list[Search]:
@@ -112,14 +126,18 @@ def settings_searches(base: RunConfig, params: SettingsSweep) -> list[Search]:
     searches: list[Search] = []
     for key, value in ((None, None), *ALTERNATIVES[base.engine]):
         setting = DEFAULT_SETTING if key is None else f"{key}={value}"
-        at = dataclasses.replace(base, settings=engine_settings(base.engine, {} if key is None or value is None else {key: value}), tag=setting)
+        at = dataclasses.replace(
+            base, settings=engine_settings(base.engine, {} if key is None or value is None else {key: value}), tag=setting
+        )
         envelope = [s for s in push_searches(at, params) if isinstance(s, PushSearch)]
-        searches.append(SettingSearch(
-            setting,
-            dataclasses.replace(at, scenario=flat_scenario, tag=f"{setting}_flat"),
-            dataclasses.replace(at, tag=f"{setting}_push", scenario=push_scenario),
-            envelope,
-        ))
+        searches.append(
+            SettingSearch(
+                setting,
+                dataclasses.replace(at, scenario=flat_scenario, tag=f"{setting}_flat"),
+                dataclasses.replace(at, tag=f"{setting}_push", scenario=push_scenario),
+                envelope,
+            )
+        )
     return searches
 
 
@@ -128,7 +146,16 @@ def refuse_settings(dt: float | None, settings: dict[str, str]) -> None:
         raise ValueError(f"the settings sweep sets the engines' settings itself ({', '.join(PREFIX + k for k in settings)})")
 
 
-KINDS.add(SweepKind(
-    "settings", 70, "each engine's own settings, one changed at a time: flat, push and the lateral envelope at mid swing",
-    "engine-settings", PUSH_PROBE, SettingsSweep(), PUSH_SWEPT, settings_searches, refuse_settings,
-))
+KINDS.add(
+    SweepKind(
+        "settings",
+        70,
+        "each engine's own settings, one changed at a time: flat, push and the lateral envelope at mid swing",
+        "engine-settings",
+        PUSH_PROBE,
+        SettingsSweep(),
+        PUSH_SWEPT,
+        settings_searches,
+        refuse_settings,
+    )
+)

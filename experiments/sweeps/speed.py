@@ -20,7 +20,9 @@ from .search import Ladder, Search
 @dataclass(frozen=True)
 class SpeedSweep:
     speeds: tuple[float, ...] = param(tuple(v / 10 for v in range(21)), "m/s", "commanded forward speeds, ascending")
-    speed_tolerance: float = param(0.1, "", "a speed is sustained when the run does not fall and its mean is within this fraction of the command")
+    speed_tolerance: float = param(
+        0.1, "", "a speed is sustained when the run does not fall and its mean is within this fraction of the command"
+    )
 
     LIMITS: ClassVar[dict[str, Range]] = {
         "sweep.speeds": Range(0, 2, "m/s"),
@@ -40,7 +42,15 @@ def speed_searches(base: RunConfig, params: SpeedSweep) -> list[Search]:
     return [Ladder("walk_speed", levels, ("walk_speed_mean", "walk_speed_std", "walk_speed_error", "yaw_drift"), tracked)]
 
 
-KINDS.add(SweepKind(
-    "speed", 40, "commanded walking speed raised until not sustained",
-    "walk-speed", dataclasses.replace(SCENARIOS["walk"], duration=30.0), SpeedSweep(), ("walk_velocity",), speed_searches,
-))
+KINDS.add(
+    SweepKind(
+        "speed",
+        40,
+        "commanded walking speed raised until not sustained",
+        "walk-speed",
+        dataclasses.replace(SCENARIOS["walk"], duration=30.0),
+        SpeedSweep(),
+        ("walk_velocity",),
+        speed_searches,
+    )
+)

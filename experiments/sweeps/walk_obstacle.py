@@ -13,7 +13,15 @@ from .registry import KINDS, SweepKind
 # (docs/design.md §4): the sweep tries the box at five places a centimetre apart, over about a step.
 WALK_OBSTACLE_OFFSETS = (0.0, 0.01, 0.02, 0.03, 0.04)
 
-KINDS.add(SweepKind(
-    "walk-obstacle", 30, "box height in the path of the walking robot, at five places, raised until the first fall",
-    "walk-obstacle-height", SCENARIOS["walk_obstacle"], ObstacleSweep(offsets=WALK_OBSTACLE_OFFSETS), OBSTACLE_SWEPT, obstacle_searches,
-))
+KINDS.add(
+    SweepKind(
+        "walk-obstacle",
+        30,
+        "box height in the path of the walking robot, at five places, raised until the first fall",
+        "walk-obstacle-height",
+        SCENARIOS["walk_obstacle"],
+        ObstacleSweep(offsets=WALK_OBSTACLE_OFFSETS),
+        OBSTACLE_SWEPT,
+        obstacle_searches,
+    )
+)

@@ -39,13 +39,21 @@ def speed_accuracy(table: pd.DataFrame) -> Figure:
         slow = slow[slow["dt"] > slow["reference_dt"]]
         accuracy.scatter(slow["real_time_factor"], slow["com_rms_divergence"], **ring)
         for _, r in compared.iterrows():
-            accuracy.annotate(f"{r['dt_ms']:g} ms", (r["real_time_factor"], r["com_rms_divergence"]),
-                              textcoords="offset points", xytext=(4, 4), fontsize="x-small", color=color)
+            accuracy.annotate(
+                f"{r['dt_ms']:g} ms",
+                (r["real_time_factor"], r["com_rms_divergence"]),
+                textcoords="offset points",
+                xytext=(4, 4),
+                fontsize="x-small",
+                color=color,
+            )
     speed.set(xscale="log", yscale="log", xlabel="time step [ms]", ylabel="real-time factor", title="speed")
     speed.set_xticks(sorted(table["dt_ms"].unique()))
     reference = table["reference_dt"].dropna()
     note = f" from the {1e3 * reference.min():g} ms run" if len(reference) else ""
-    accuracy.set(xscale="log", yscale="log", xlabel="real-time factor", ylabel=f"CoM RMS divergence{note} [m]", title="speed against accuracy")
+    accuracy.set(
+        xscale="log", yscale="log", xlabel="real-time factor", ylabel=f"CoM RMS divergence{note} [m]", title="speed against accuracy"
+    )
     for ax in (speed, accuracy):
         for axis in (ax.xaxis, ax.yaxis):  # plain numbers at 1, 2, 5 x 10^n
             if axis is not speed.xaxis:
@@ -69,6 +77,11 @@ def dt_blocks(out: Path, sweeps: Sweeps, params: plots.PlotParams) -> list[Block
     ]
 
 
-SECTIONS.add(Section(
-    "dt", 70, ("engine", "dt", "dt_ms", "status", "fell", "real_time_factor", "com_rms_divergence", "reference_dt"), dt_blocks,
-))
+SECTIONS.add(
+    Section(
+        "dt",
+        70,
+        ("engine", "dt", "dt_ms", "status", "fell", "real_time_factor", "com_rms_divergence", "reference_dt"),
+        dt_blocks,
+    )
+)

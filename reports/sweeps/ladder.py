@@ -89,8 +89,11 @@ def survival_limits(table: pd.DataFrame, level: str) -> pd.DataFrame:
         positions = box_places(runs)
         # a level survived at every position; level 0 (no box) is one run, whatever the box's place
         everywhere = [h for h, at in runs.groupby(level) if (at["survived"] == True).all() and (len(at) == positions or h == 0)]  # noqa: E712
-        row = {"engine": engine, f"highest_{level}_survived": max(everywhere) if everywhere else None,
-               f"first_{level}_failed": runs[failed][level].min() if failed.any() else None}
+        row = {
+            "engine": engine,
+            f"highest_{level}_survived": max(everywhere) if everywhere else None,
+            f"first_{level}_failed": runs[failed][level].min() if failed.any() else None,
+        }
         if absent.any():
             row[f"first_{level}_not_happened"] = runs[absent][level].min()
         if positions > 1:
@@ -105,22 +108,38 @@ def ladder_blocks(level: Level, out: Path, sweeps: Sweeps, params: plots.PlotPar
     blocks: list[Block] = []
     for sweep_id, table in sweeps:
         places = box_places(table) > 1
-        where = (" at every box place (where the steps land against the box's edges decides a fall: "
-                 "the box is moved a centimetre at a time over about a step)") if places else ""
+        where = (
+            (
+                " at every box place (where the steps land against the box's edges decides a fall: "
+                "the box is moved a centimetre at a time over about a step)"
+            )
+            if places
+            else ""
+        )
         blocks += [
-            Image(plots._png(survival_curve(table, level), params),
-                  f"{sweep_id}: survival per level, raised until the first fall{', a row per box place' if places else ''}."),
-            Table(survival_limits(table, level.column).map(fmt), f"{sweep_id}: the highest level survived{where}, and the first that was not"),
+            Image(
+                plots._png(survival_curve(table, level), params),
+                f"{sweep_id}: survival per level, raised until the first fall{', a row per box place' if places else ''}.",
+            ),
+            Table(
+                survival_limits(table, level.column).map(fmt), f"{sweep_id}: the highest level survived{where}, and the first that was not"
+            ),
         ]
     return blocks
 
 
 def ladder_figures(level: Level, table: pd.DataFrame) -> Figures:
     """The highest level survived and the first failed, per engine."""
-    return {(str(row["engine"]), column): value for row in survival_limits(table, level.column).to_dict("records")
-            for column, value in row.items() if column != "engine"}
+    return {
+        (str(row["engine"]), column): value
+        for row in survival_limits(table, level.column).to_dict("records")
+        for column, value in row.items()
+        if column != "engine"
+    }
 
 
 def ladder_section(kind: str, order: int, level: Level) -> Section:
     """The section of a ladder kind whose table's level is `level`."""
-    return Section(kind, order, (*LADDER_COLUMNS, level.column), functools.partial(ladder_blocks, level), functools.partial(ladder_figures, level))
+    return Section(
+        kind, order, (*LADDER_COLUMNS, level.column), functools.partial(ladder_blocks, level), functools.partial(ladder_figures, level)
+    )

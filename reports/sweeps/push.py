@@ -108,10 +108,18 @@ def push_envelope(table: pd.DataFrame, moments: Sequence[str] | None = None) -> 
             color = engine_color_hex(str(engine))
             ax.plot(theta, impulse, color=color, marker="o", ms=4, label=str(engine))
             censored = group[group["censored"].astype(bool)]
-            ax.scatter(np.radians(censored["direction_deg"].to_numpy(float)), censored["largest_recovered_impulse"],
-                       s=110, facecolors="none", edgecolors=color, linewidths=1.5)
+            ax.scatter(
+                np.radians(censored["direction_deg"].to_numpy(float)),
+                censored["largest_recovered_impulse"],
+                s=110,
+                facecolors="none",
+                edgecolors=color,
+                linewidths=1.5,
+            )
         ring = np.linspace(0, 2 * np.pi, 181)
-        ax.plot(ring, np.full_like(ring, PAPER_IMPULSE), "k--", lw=0.9, label=f"paper: {PAPER_IMPULSE:.1f} N*s at {PAPER_DIRECTION:.0f} deg")
+        ax.plot(
+            ring, np.full_like(ring, PAPER_IMPULSE), "k--", lw=0.9, label=f"paper: {PAPER_IMPULSE:.1f} N*s at {PAPER_DIRECTION:.0f} deg"
+        )
         ax.set_ylim(0, limit)
         ax.set_rlabel_position(157.5)  # between the pushed directions
         ax.yaxis.set_major_locator(MaxNLocator(4))
@@ -160,8 +168,11 @@ def push_blocks(out: Path, sweeps: Sweeps, params: plots.PlotParams) -> list[Blo
 def push_figures(table: pd.DataFrame) -> Figures:
     """The largest recovered impulse per direction and engine, the smallest over the moments."""
     wide = envelope_table(table).drop(columns="paper").set_index("direction_deg")
-    return {(str(engine), f"largest recovered impulse at {direction:g} deg [N*s]"): value
-            for direction, row in wide.iterrows() for engine, value in row.items()}
+    return {
+        (str(engine), f"largest recovered impulse at {direction:g} deg [N*s]"): value
+        for direction, row in wide.iterrows()
+        for engine, value in row.items()
+    }
 
 
 SECTIONS.add(Section("push", 10, ("engine", "direction_deg", "moment", "largest_recovered_impulse", "censored"), push_blocks, push_figures))

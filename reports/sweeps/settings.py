@@ -70,11 +70,16 @@ def largest_moves(table: pd.DataFrame, count: int = 3) -> pd.DataFrame:
             for _, row in rows[rows["setting"] != DEFAULT_SETTING].iterrows():
                 value = _number(row[column])
                 if default and value is not None:
-                    moves.append({
-                        "engine": engine, "setting": row["setting"], "figure": label,
-                        "default": f"{scale * default:.4g} {unit}".strip(), "changed": f"{scale * value:.4g} {unit}".strip(),
-                        "change": (value - default) / abs(default),
-                    })
+                    moves.append(
+                        {
+                            "engine": engine,
+                            "setting": row["setting"],
+                            "figure": label,
+                            "default": f"{scale * default:.4g} {unit}".strip(),
+                            "changed": f"{scale * value:.4g} {unit}".strip(),
+                            "change": (value - default) / abs(default),
+                        }
+                    )
     frame = pd.DataFrame(moves, columns=["engine", "setting", "figure", "default", "changed", "change"])
     frame = frame.reindex(frame["change"].abs().sort_values(ascending=False).index).head(count)
     return frame.assign(change=frame["change"].map("{:+.0%}".format))
@@ -83,10 +88,19 @@ def largest_moves(table: pd.DataFrame, count: int = 3) -> pd.DataFrame:
 def rows_table(table: pd.DataFrame) -> pd.DataFrame:
     """One row per engine and setting, the figures in their units and the outcomes."""
     columns = {
-        "engine": "engine", "setting": "setting", "flat_fell": "flat fell", "swing_time_mean": "swing [s]", "com_z_band": "z band [mm]",
-        "landing_force_peak": "landing peak [N]", "real_time_factor": "real-time factor", "push_fell": "push fell",
-        "push_recovered": "push recovered", "recovered_impulse_dir90": "envelope 90 deg [N*s]",
-        "recovered_impulse_dir270": "envelope 270 deg [N*s]", "envelope_censored": "censored", "flat_duration": "flat run [s]",
+        "engine": "engine",
+        "setting": "setting",
+        "flat_fell": "flat fell",
+        "swing_time_mean": "swing [s]",
+        "com_z_band": "z band [mm]",
+        "landing_force_peak": "landing peak [N]",
+        "real_time_factor": "real-time factor",
+        "push_fell": "push fell",
+        "push_recovered": "push recovered",
+        "recovered_impulse_dir90": "envelope 90 deg [N*s]",
+        "recovered_impulse_dir270": "envelope 270 deg [N*s]",
+        "envelope_censored": "censored",
+        "flat_duration": "flat run [s]",
     }
     shown = table[[c for c in columns if c in table]].rename(columns=columns)
     if "z band [mm]" in shown:
@@ -105,14 +119,30 @@ def settings_blocks(out: Path, sweeps: Sweeps, params: plots.PlotParams) -> list
                 f"(one changed at a time; flat runs of {flat} s, push as the push sweep's, envelope at mid swing, 90 and 270 deg): "
                 "low (who) .. high (who): spread",
             ),
-            Table(largest_moves(table).map(fmt), f"{sweep_id}: the settings that move a figure most from their engine's default "
-                                                 "(the real-time factor left out: it moves with the machine's load)"),
+            Table(
+                largest_moves(table).map(fmt),
+                f"{sweep_id}: the settings that move a figure most from their engine's default "
+                "(the real-time factor left out: it moves with the machine's load)",
+            ),
             Table(rows_table(table).map(fmt), f"{sweep_id}: every engine and setting"),
         ]
     return blocks
 
 
-SECTIONS.add(Section(
-    "settings", 60, ("engine", "setting", "flat_duration", "swing_time_mean", "com_z_band", "landing_force_peak", "recovered_impulse", "real_time_factor"),
-    settings_blocks,
-))
+SECTIONS.add(
+    Section(
+        "settings",
+        60,
+        (
+            "engine",
+            "setting",
+            "flat_duration",
+            "swing_time_mean",
+            "com_z_band",
+            "landing_force_peak",
+            "recovered_impulse",
+            "real_time_factor",
+        ),
+        settings_blocks,
+    )
+)

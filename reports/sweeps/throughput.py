@@ -28,14 +28,19 @@ def throughput_table(out: Path, notes: list[str]) -> pd.DataFrame:
         for e in entries:
             if not isinstance(e, dict):
                 continue
-            records.append({
-                "sweep": sweep_id, "engines": ", ".join(e.get("engines") or []), "runs": e.get("runs"),
-                "wall time [min]": _spec((e.get("wall_time") or 0) / 60, "{:.1f}"), "runs/min": _spec(e.get("runs_per_minute"), "{:.1f}"),
-                "simulated s per wall s": _spec(e.get("sim_seconds_per_wall_second"), "{:.1f}"),
-                "branched runs": e.get("branched_runs") if e.get("branching") else "not branched",
-                "simulated time saved": _spec(e.get("saved_share"), "{:.0%}") if e.get("branching") else "-",
-                "on": f"{e.get('executor')}; {e.get('cpu_cores')} cores, {e.get('cpu_model')}",
-            })
+            records.append(
+                {
+                    "sweep": sweep_id,
+                    "engines": ", ".join(e.get("engines") or []),
+                    "runs": e.get("runs"),
+                    "wall time [min]": _spec((e.get("wall_time") or 0) / 60, "{:.1f}"),
+                    "runs/min": _spec(e.get("runs_per_minute"), "{:.1f}"),
+                    "simulated s per wall s": _spec(e.get("sim_seconds_per_wall_second"), "{:.1f}"),
+                    "branched runs": e.get("branched_runs") if e.get("branching") else "not branched",
+                    "simulated time saved": _spec(e.get("saved_share"), "{:.0%}") if e.get("branching") else "-",
+                    "on": f"{e.get('executor')}; {e.get('cpu_cores')} cores, {e.get('cpu_model')}",
+                }
+            )
     return pd.DataFrame(records)
 
 
@@ -47,5 +52,10 @@ def throughput_blocks(out: Path, notes: list[str]) -> list[Block]:
     speeds = throughput_table(out, notes)
     if speeds.empty:
         return []
-    return [Table(speeds.astype(str), "How fast each sweep ran, and on what: runs per minute, simulated seconds per wall second "
-                  "(every run counted from t = 0), and the share of that simulated time that runs branched from a shared past saved")]
+    return [
+        Table(
+            speeds.astype(str),
+            "How fast each sweep ran, and on what: runs per minute, simulated seconds per wall second "
+            "(every run counted from t = 0), and the share of that simulated time that runs branched from a shared past saved",
+        )
+    ]
