@@ -14,11 +14,13 @@ import pytest
 from commands.cli import main
 from scenarios.summary_check import summary_problem
 
+from .flat_runs import run_flat
+
 
 @pytest.fixture(scope="module")
 def flat_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("flat")
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.5", "--out", str(out)]) == 0
+    assert run_flat(out, "--duration", "1.5") == 0
     return out / "runs" / "mujoco__flat__duration=1.5"
 
 

@@ -11,13 +11,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from commands.cli import main
 from core_controller.controller import ControllerParams
 from reports import controllers
 from reports.report import build_report
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
 
+from .flat_runs import run_flat
 from .test_report import RUNS, table_rows
 
 FLAT = dataclasses.replace(get_scenario("flat"), duration=0.5)
@@ -26,46 +26,8 @@ FLAT = dataclasses.replace(get_scenario("flat"), duration=0.5)
 @pytest.fixture(scope="module")
 def out(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("laws") / "out"
-    assert (
-        main(
-            [
-                "run",
-                "--no-progress",
-                "--engine",
-                "mujoco",
-                "--scenario",
-                "flat",
-                "--duration",
-                "1.2",
-                "--controller",
-                "all",
-                "--workers",
-                "1",
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
-    assert (
-        main(
-            [
-                "run",
-                "--no-progress",
-                "--engine",
-                "mujoco",
-                "--scenario",
-                "flat",
-                "--duration",
-                "1.2",
-                "--set",
-                "controller.kernel=python",
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    assert run_flat(out, "--duration", "1.2", "--controller", "all", "--workers", "1") == 0
+    assert run_flat(out, "--duration", "1.2", "--set", "controller.kernel=python") == 0
     return out
 
 
@@ -99,7 +61,7 @@ def test_a_bad_law_is_refused_before_anything_runs(tmp_path, capsys, args, messa
     target = tmp_path / "out"
     code: int | str | None
     try:
-        code = main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", *args, "--out", str(target)])
+        code = run_flat(target, *args)
     except SystemExit as exit_info:
         code = exit_info.code
     assert code == 2 and message in capsys.readouterr().err
@@ -109,10 +71,10 @@ def test_a_bad_law_is_refused_before_anything_runs(tmp_path, capsys, args, messa
 def test_without_tsid_its_law_is_refused_before_anything_runs_and_wbos_still_runs(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "tsid", None)  # `import tsid` now raises ImportError
     target = tmp_path / "out"
-    code = main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--controller", "all", "--out", str(target)])
+    code = run_flat(target, "--controller", "all")
     assert code == 2 and "the TSID law needs the tsid package" in capsys.readouterr().err
     assert not target.exists()
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(target)]) == 0
+    assert run_flat(target, "--duration", "1.2") == 0
 
 
 @pytest.mark.xdist_group("laws")

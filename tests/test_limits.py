@@ -16,6 +16,8 @@ from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS, Obstacle, Push, SensorNoise, get_scenario
 from scenarios.limits import LIMITS, run_parameters
 
+from .flat_runs import run_flat
+
 BAD_RUNS = [
     (["--duration", "inf"], "duration must be a finite number"),
     (["--duration", "1e9"], "duration = 1e+09 is outside (0, 3600] s"),
@@ -76,24 +78,7 @@ def test_minus_zero_is_zero_one_run_one_folder(tmp_path):
     out = tmp_path / "out"
     for value in ("-0.0", "0", "-0"):
         assert (
-            main(
-                [
-                    "run",
-                    "--no-progress",
-                    "--engine",
-                    "mujoco",
-                    "--scenario",
-                    "flat",
-                    "--duration",
-                    "1.2",
-                    "--out",
-                    str(out),
-                    "--set",
-                    f"controller.planner.position_gain={value}",
-                    "--set",
-                    f"walk_velocity={value},0",
-                ]
-            )
+            run_flat(out, "--duration", "1.2", "--set", f"controller.planner.position_gain={value}", "--set", f"walk_velocity={value}, 0")
             == 0
         )
     assert [p.name for p in (out / "runs").iterdir()] == ["mujoco__flat__controller.planner.position_gain=0,duration=1.2"]

@@ -26,6 +26,7 @@ from scenarios.files import process_alive
 from scenarios.runner import simulate
 from scenarios.timeseries import TIMING_COLUMNS
 
+from .flat_runs import run_flat
 from .recording_contents import contents, recording_ids
 
 RERUN = Path(rerun_cli.__file__).parent / "rerun"
@@ -147,25 +148,7 @@ def test_streaming_changes_nothing_of_the_run(server, tmp_path: Path) -> None:
 def test_save_and_stdout_stream_the_run_from_this_process(tmp_path: Path) -> None:
     saved = tmp_path / "live.rrd"
     out = tmp_path / "out"
-    assert (
-        main(
-            [
-                "run",
-                "--no-progress",
-                "--engine",
-                "mujoco",
-                "--scenario",
-                "flat",
-                "--duration",
-                "1.2",
-                "--out",
-                str(out),
-                "--save",
-                str(saved),
-            ]
-        )
-        == 0
-    )
+    assert run_flat(out, "--duration", "1.2", "--save", str(saved)) == 0
     [folder] = (out / "runs").iterdir()
     assert contents(saved, folder.name) == contents(folder / "recording.rrd")
     piped = tmp_path / "stdout.rrd"
@@ -306,25 +289,7 @@ def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypat
 
     monkeypatch.setattr(live.rr, "script_setup", refuse)
     monkeypatch.setattr(live.rr, "spawn", refuse)
-    assert (
-        main(
-            [
-                "run",
-                "--no-progress",
-                "--engine",
-                "mujoco",
-                "--scenario",
-                "flat",
-                "--duration",
-                "0.3",
-                "--set",
-                "settle_time=0",
-                "--out",
-                str(tmp_path),
-            ]
-        )
-        == 0
-    )
+    assert run_flat(tmp_path, "--duration", "0.3", "--set", "settle_time=0") == 0
     summary = json.loads(next((tmp_path / "runs").glob("*/summary.json")).read_text())
     assert "live_seconds" not in summary
 
@@ -339,25 +304,6 @@ def test_without_a_flag_nothing_is_streamed_or_spawned(tmp_path: Path, monkeypat
 )
 def test_flags_that_cannot_be_honoured_are_refused_before_any_run(tmp_path: Path, capsys, flags: list[str], message: str) -> None:
     out = tmp_path / "out"
-    assert (
-        main(
-            [
-                "run",
-                "--no-progress",
-                "--engine",
-                "mujoco",
-                "--scenario",
-                "flat",
-                "--duration",
-                "0.3",
-                "--set",
-                "settle_time=0",
-                "--out",
-                str(out),
-                *flags,
-            ]
-        )
-        == 2
-    )
+    assert run_flat(out, "--duration", "0.3", "--set", "settle_time=0", *flags) == 2
     assert message in capsys.readouterr().err
     assert not (out / "runs").exists()

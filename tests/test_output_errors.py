@@ -16,6 +16,8 @@ import pandas as pd
 
 from commands.cli import main
 
+from .flat_runs import run_flat
+
 ROOT = Path(__file__).resolve().parents[1]
 FILE_LIMIT = 1 << 20  # [bytes] below a 5 s run's time series, above every file of a 1.2 s run
 
@@ -101,7 +103,7 @@ def read_only(root: Path, monkeypatch) -> None:
 
 def test_a_report_on_a_read_only_filesystem_is_a_message_and_exit_2(tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
-    assert main(["run", "--no-progress", "--engine", "mujoco", "--scenario", "flat", "--duration", "1.2", "--out", str(out)]) == 0
+    assert run_flat(out, "--duration", "1.2") == 0
     read_only(out, monkeypatch)
     assert main(["report", "--out", str(out)]) == 2
     assert f"cannot write to output folder {str(out / 'report')!r}: a read-only filesystem" in capsys.readouterr().err

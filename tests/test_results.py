@@ -15,10 +15,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from commands.cli import main
 from scenarios.files import HOST, clean_stale, json_text
 from scenarios.results import ResultsAppender, append_results, write_run
 
+from .flat_runs import run_flat
 from .results_rows import append_many, row
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,23 +64,7 @@ def test_a_row_reaches_the_table_within_a_second_of_its_run_whatever_comes_next(
 
 
 def run(out: Path, *args: str) -> int:
-    return main(
-        [
-            "run",
-            "--no-progress",
-            "--engine",
-            "mujoco",
-            "--scenario",
-            "flat",
-            "--duration",
-            "0.3",
-            "--set",
-            "settle_time=0",
-            "--out",
-            str(out),
-            *args,
-        ]
-    )
+    return run_flat(out, "--duration", "0.3", "--set", "settle_time=0", *args)
 
 
 @pytest.fixture
