@@ -17,8 +17,9 @@ find_package(nanobind CONFIG REQUIRED)
 find_package(pinocchio REQUIRED)
 
 # NOMINSIZE: nanobind builds for size (-Os) by default, which makes the Eigen code several times slower.
+# The longest compiles first, so that the build starts them first (docs/design.md §1).
 nanobind_add_module(wbos_kernel NB_STATIC NOMINSIZE
-  src/module.cpp src/stages.cpp src/controller.cpp src/model.cpp src/poses.cpp)
+  src/inverse_inertia.cpp src/model.cpp src/stages.cpp src/poses.cpp src/controller.cpp src/module.cpp)
 target_link_libraries(wbos_kernel PRIVATE pinocchio::pinocchio)
 # Installed into site-packages beside cmeel.prefix: find Pinocchio's libraries there at run time.
 set_target_properties(wbos_kernel PROPERTIES INSTALL_RPATH "$ORIGIN/cmeel.prefix/lib")

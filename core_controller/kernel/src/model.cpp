@@ -2,7 +2,6 @@
 
 #include <stdexcept>
 
-#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
@@ -10,6 +9,8 @@
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 #include <pinocchio/parsers/urdf.hpp>
+
+#include "inverse_inertia.hpp"
 
 namespace wbos {
 
@@ -65,7 +66,7 @@ const Kinematics& BipedModel::kinematics(const double* q, const double* v) {
   // Only what the tick reads, each pass once, which costs less than computeAllTerms as in
   // dynamics.py. A^-1 as there (an LLT of M instead gave torques 2e-9 apart, relative, on a stiff
   // tick); A^-1 and b + g first, as their passes overwrite the kinematics.
-  pin::computeMinverse(m.model, d, m.q);
+  compute_inverse_inertia(m.model, d, m.q);
   d.Minv.triangularView<Eigen::StrictlyLower>() = d.Minv.transpose().triangularView<Eigen::StrictlyLower>();
   k.A_inv = d.Minv;
   pin::nonLinearEffects(m.model, d, m.q, m.v);
