@@ -184,7 +184,10 @@ def read_results(out: Path) -> pd.DataFrame:
     if not path.exists():
         return pd.DataFrame({"run": pd.Series(dtype=str)})
     try:
-        table = pd.read_parquet(path)
+        # through one open file: a writer may replace the path meanwhile, and pyarrow reading the
+        # path would take one file's size and another's bytes
+        with path.open("rb") as file:
+            table = pd.read_parquet(file)
     except Exception as error:  # truncated or not Parquet: pyarrow raises several kinds
         raise ResultsUnreadable(path, f"{type(error).__name__}: {error}") from None
     if "run" not in table.columns:
@@ -284,7 +287,7 @@ class ResultsAppender:
 
 def _write_results(out: Path, table: pd.DataFrame, rows: list[dict[str, object]]) -> pd.DataFrame:
     if rows:
-        new = pd.DataFrame(rows)
+        new = pd.DataFrame(rows).drop_duplicates("run", keep="last")  # one row per run, the latest
         table = pd.concat([table[~table["run"].isin(new["run"])], new], ignore_index=True) if len(table) else new
     table = table.sort_values("run", kind="stable").reset_index(drop=True)
     write_table(table, out / Path(RESULTS_PARQUET).stem)

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from scenarios.files import HOST, clean_stale, json_text
-from scenarios.results import ResultsAppender, append_results, write_run
+from scenarios.results import ResultsAppender, append_results, read_results, write_run
 
 from .flat_runs import run_flat
 from .results_rows import append_many, row
@@ -38,7 +38,7 @@ def test_many_parallel_writers_lose_no_row(tmp_path):
 
 
 def test_rows_that_wait_for_the_next_write_are_written_on_leaving_even_by_an_error(tmp_path):
-    table = lambda: sorted(pd.read_parquet(tmp_path / "results.parquet")["run"])  # noqa: E731
+    table = lambda: sorted(read_results(tmp_path)["run"])  # noqa: E731
     with pytest.raises(KeyboardInterrupt), ResultsAppender(tmp_path, share=1e-6, max_wait=60) as results:  # a write, then a long wait
         results.add(row("first"))
         assert table() == ["first"]  # the first row is written at once
@@ -53,7 +53,7 @@ def test_rows_that_wait_for_the_next_write_are_written_on_leaving_even_by_an_err
 
 
 def test_a_row_reaches_the_table_within_a_second_of_its_run_whatever_comes_next(tmp_path):
-    table = lambda: sorted(pd.read_parquet(tmp_path / "results.parquet")["run"])  # noqa: E731
+    table = lambda: sorted(read_results(tmp_path)["run"])  # noqa: E731
     with ResultsAppender(tmp_path, share=1e-6) as results:  # so small a share of the time for writing that the next write would wait hours
         results.add(row("first"))
         results.add(row("second"))  # and no row after it
@@ -202,3 +202,9 @@ def test_mujoco_log_goes_into_the_run_folder(tmp_path, monkeypatch):
     assert run(tmp_path / "out") == 0
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     assert "QPOS" in (only_folder(tmp_path / "out") / "MUJOCO_LOG.TXT").read_text()
+
+
+def test_a_run_added_twice_in_one_write_is_one_row_the_latest(tmp_path):
+    first, again = row("same"), {**row("same"), "steps": 7}
+    table = append_results(tmp_path, [first, again])
+    assert list(table["run"]) == ["same"] and list(read_results(tmp_path)["steps"]) == [7]
