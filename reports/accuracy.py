@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from experiments.accuracy import ACCURACY, TABLES
 from experiments.accuracy.stepping import DEFAULT_SETTING, REFERENCE
+from scenarios.files import read_table
 from scenarios.style import engine_color_hex
 
 from .document import Block, Heading, Image, Paragraph, Table
@@ -32,7 +33,7 @@ def read_tables(out: Path, notes: list[str]) -> dict[str, pd.DataFrame]:
         if not path.exists():
             continue
         try:
-            tables[name] = pd.read_parquet(path)
+            tables[name] = read_table(path)
         except Exception as error:  # truncated or not Parquet: said, not raised
             notes.append(f"{ACCURACY}/{name}.parquet is unreadable ({type(error).__name__}).")
     return tables

@@ -14,6 +14,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from backends import ENGINES
+from scenarios.files import read_table
 from scenarios.results import RESULTS_PARQUET, ResultsUnreadable, read_results, read_summary, result_row, summary_or_problem
 
 from . import controllers, paper
@@ -54,7 +55,7 @@ class Run:
         path = self.folder / "timeseries.parquet"
         try:
             names = pq.read_schema(path).names
-            return pd.read_parquet(path, columns=names if self.columns is None else [c for c in self.columns if c in names])
+            return read_table(path, columns=names if self.columns is None else [c for c in self.columns if c in names])
         except Exception:  # missing, truncated or unreadable: the run is reported without plots
             return None
 
@@ -173,7 +174,7 @@ def _read_validation(out: Path, notes: list[str]) -> dict[str, pd.DataFrame]:
         if not path.exists():
             continue
         try:
-            tables[name] = pd.read_parquet(path)
+            tables[name] = read_table(path)
         except Exception as error:
             notes.append(f"validation/{name}.parquet is unreadable ({type(error).__name__}).")
     return tables

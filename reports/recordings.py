@@ -8,11 +8,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
 import rerun as rr
 from rerun.chunk import RrdReader
 
 from core_controller.robot import BipedDescription
+from scenarios.files import read_table
 from scenarios.recording import RecordingParams, write_atomically, write_recording
 from scenarios.results import read_summary
 
@@ -54,5 +54,5 @@ def record_run_folder(folder: Path, params: RecordingParams = RecordingParams())
     summary = read_summary(folder)
     if summary is None:
         raise ValueError(f"{folder}: no readable summary.json")
-    timeseries = pd.read_parquet(folder / "timeseries.parquet")
+    timeseries = read_table(folder / "timeseries.parquet")
     return write_recording(folder / "recording.rrd", summary, timeseries, robot_from_params(summary.get("params") or {}), params)

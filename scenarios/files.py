@@ -97,6 +97,14 @@ def write_json(path: Path, value: object) -> Path:
     return write_text(path, json_text(value) + "\n")
 
 
+def read_table(path: Path, columns: list[str] | None = None) -> pd.DataFrame:
+    """A Parquet file the project writes (atomic_write, publish), read through one open file: a
+    writer may replace the path meanwhile, and pyarrow given the path would take one file's size
+    and another's bytes."""
+    with path.open("rb") as file:
+        return pd.read_parquet(file, columns=columns)
+
+
 def write_table(table: pd.DataFrame, stem: Path) -> None:
     """`stem`.parquet for tools and `stem`.csv for people, each written atomically (a dot in the
     stem's name is kept: it is not a suffix)."""

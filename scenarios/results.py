@@ -23,7 +23,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 from filelock import FileLock
 
-from .files import OutputNotWritable, publish, staging_folder, strict, write_json, write_table, writing
+from .files import OutputNotWritable, publish, read_table, staging_folder, strict, write_json, write_table, writing
 from .interrupts import interrupts_deferred
 from .summary_check import summary_problem
 
@@ -184,10 +184,7 @@ def read_results(out: Path) -> pd.DataFrame:
     if not path.exists():
         return pd.DataFrame({"run": pd.Series(dtype=str)})
     try:
-        # through one open file: a writer may replace the path meanwhile, and pyarrow reading the
-        # path would take one file's size and another's bytes
-        with path.open("rb") as file:
-            table = pd.read_parquet(file)
+        table = read_table(path)
     except Exception as error:  # truncated or not Parquet: pyarrow raises several kinds
         raise ResultsUnreadable(path, f"{type(error).__name__}: {error}") from None
     if "run" not in table.columns:

@@ -15,6 +15,7 @@ import pandas as pd
 from scenarios import control_rate
 from scenarios.config import RunConfig
 from scenarios.definitions import SCENARIOS
+from scenarios.files import read_table
 from scenarios.limits import Range
 from scenarios.parameters import param
 from scenarios.timeseries import TIMING_COLUMNS
@@ -63,15 +64,13 @@ class DtGrid(Search):
 
     def rows(self, out: Path) -> list[dict[str, object]]:
         ran = [c for c in sorted(self.configs, key=lambda c: c.dt) if self.summaries[c.name]["status"] == "ok"]
-        reference = pd.read_parquet(out / "runs" / ran[0].name / "timeseries.parquet", columns=["t", *COM]) if ran else None
+        reference = read_table(out / "runs" / ran[0].name / "timeseries.parquet", columns=["t", *COM]) if ran else None
         rows = []
         for config in self.configs:
             s = self.summaries[config.name]
             rms = peak = None
             if s["status"] == "ok" and reference is not None:
-                rms, peak = com_divergence(
-                    pd.read_parquet(out / "runs" / config.name / "timeseries.parquet", columns=["t", *COM]), reference
-                )
+                rms, peak = com_divergence(read_table(out / "runs" / config.name / "timeseries.parquet", columns=["t", *COM]), reference)
             rows.append(
                 {
                     "engine": config.engine,

@@ -22,7 +22,7 @@ from typing import Any
 import pandas as pd
 from filelock import FileLock
 
-from scenarios.files import json_text, strict, write_table, write_text
+from scenarios.files import json_text, read_table, strict, write_table, write_text
 from scenarios.interrupts import interrupts_deferred
 from scenarios.parameters import flatten
 
@@ -199,7 +199,7 @@ def write_sweep_table(out: Path, sweep_id: str, table: pd.DataFrame) -> pd.DataF
         stem = table_stem(out, sweep_id)
         engines = set(table["engine"]) if "engine" in table else set()
         try:
-            earlier = pd.read_parquet(stem.with_name(f"{stem.name}.parquet"))
+            earlier = read_table(stem.with_name(f"{stem.name}.parquet"))
         except FileNotFoundError:
             earlier = table.iloc[:0]
         except Exception as error:  # truncated or not Parquet: pyarrow raises several kinds

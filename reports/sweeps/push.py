@@ -22,6 +22,7 @@ from experiments.sweeps.push import MOMENTS, PAPER_IMPULSE
 from experiments.sweeps.record import read_record
 from scenarios.definitions import SCENARIO_OWNED
 from scenarios.engine_settings import PREFIX, default_settings
+from scenarios.files import read_table
 from scenarios.parameters import flatten
 from scenarios.style import engine_color_hex
 
@@ -44,7 +45,7 @@ def controller_variant(out: Path, sweep_id: str) -> str:
     if sweep is not None:
         return _variant(dict(sweep.parameters.get("run", {})).get("controller") or {}, sweep.engines)
     try:
-        rows = pd.read_parquet(out / "results.parquet", columns=["sweep_id", "params_json"])
+        rows = read_table(out / "results.parquet", columns=["sweep_id", "params_json"])
     except (OSError, ValueError, KeyError):
         return "unknown"
     rows = rows[rows["sweep_id"] == sweep_id]

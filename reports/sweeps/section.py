@@ -12,6 +12,7 @@ import pandas as pd
 
 from experiments.sweeps.record import SWEEPS
 from experiments.sweeps.registry import KINDS, Registry
+from scenarios.files import read_table
 
 from ..document import Block, Heading
 from ..plots import PlotParams
@@ -47,7 +48,7 @@ def sweep_tables(out: Path, notes: list[str] | None = None) -> dict[str, Sweeps]
     for kind, stems in found.items():
         for _, sweep_id in sorted(stems):
             try:
-                table = pd.read_parquet(out / SWEEPS / f"{sweep_id}.parquet")
+                table = read_table(out / SWEEPS / f"{sweep_id}.parquet")
             except Exception as error:  # truncated or not Parquet: pyarrow raises several kinds
                 notes.append(f"{SWEEPS}/{sweep_id}.parquet is unreadable ({type(error).__name__}): not shown.")
                 continue
