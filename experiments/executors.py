@@ -35,9 +35,10 @@ from urllib.parse import urlsplit
 
 import psutil
 
-from scenarios.branching import branch_point, run_branched, trunk
+from scenarios.branching import GroupRun, branch_point, run_branched, trunk
 from scenarios.config import RunConfig
 from scenarios.execute import execute
+from scenarios.kept_pasts import close_pasts
 from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary, write_run
 from scenarios.runner import failed_summary
 
@@ -52,9 +53,13 @@ def run_quietly(config: RunConfig, out: Path) -> Summary:
     return execute(config, out, progress=False)
 
 
-def run_group(task: Task, configs: list[RunConfig], out: Path) -> list[Summary]:
-    """A worker's runs: one by `task`, several that share a past branched from it (scenarios.branching)."""
-    return run_branched(configs, out) if len(configs) > 1 else [task(configs[0], out)]
+def run_group(task: Task, configs: list[RunConfig], out: Path, pasts: str | None = None) -> GroupRun:
+    """A worker's runs: one by `task`, or several that share a past branched from it
+    (scenarios.branching); with `pasts` (the runs branch), a run alone of a trunk continues a
+    kept past too (scenarios.kept_pasts)."""
+    if len(configs) > 1 or (pasts is not None and trunk(configs[0]) is not None):
+        return run_branched(configs, out, pasts)
+    return GroupRun([task(configs[0], out)], kept_past=False)
 
 
 class ExecutorUnavailable(RuntimeError):
@@ -72,12 +77,17 @@ class Executor(ABC):
         self.branched_runs = 0  # runs that continued a past they shared with others
         self.saved_sim_time = 0.0  # [s] simulated once for those runs instead of once each
         self._returning: RunConfig | None = None  # handed back, its row not yet taken by the caller
+        # the name under which workers keep the pasts of trunks for the groups to come: one per
+        # executor, so that no other sweep's (or other code's) past is continued
+        self.pasts = f"wbos-pasts-{uuid.uuid4().hex[:16]}" if branch else None
+        self._cost: dict[str, tuple[float, float]] = {}  # engine -> wall and simulated seconds of its runs so far
 
     def _take(self, free: int) -> list[RunConfig]:
-        """The next waiting run; when runs branch, with the waiting runs that share its past: all
-        of them, unless the other free workers would then find nothing to do, in which case
-        they are shared out among them."""
-        first = self._waiting.popleft()
+        """The next waiting run, the one expected to take longest (docs/design.md §6.1); when runs
+        branch, with the waiting runs that share its past: all of them, unless the other free
+        workers would then find nothing to do, in which case they are shared out among them."""
+        first = max(self._waiting, key=self._expected_seconds)  # the longest first: no slow run left for the end
+        self._waiting.remove(first)
         key = self._trunk(first)
         if key is None:
             return [first]
@@ -95,11 +105,21 @@ class Executor(ABC):
             self._trunks[config.name] = trunk(config)
         return self._trunks[config.name]
 
-    def _branched(self, group: list[RunConfig]) -> None:
-        """Count what a group that ran branched saved."""
-        if len(group) > 1:
+    def _expected_seconds(self, config: RunConfig) -> float:
+        """[s] of wall time `config`'s run is expected to take, from its engine's runs so far (an
+        engine none of whose runs has ended yet counts as the slowest)."""
+        rates = {engine: wall / simulated for engine, (wall, simulated) in self._cost.items() if simulated > 0}
+        return config.scenario.duration * rates.get(config.engine, max(rates.values(), default=0.0))
+
+    def _ended(self, group: list[RunConfig], run: GroupRun) -> None:
+        """Count what a group saved by branching, and what its runs cost."""
+        shared = len(group) - (0 if run.kept_past else 1)  # runs whose past was not simulated for them
+        if shared > 0:
             self.branched_runs += len(group)
-            self.saved_sim_time += (len(group) - 1) * (branch_point(group[0]) or 0) * group[0].control_period
+            self.saved_sim_time += shared * (branch_point(group[0]) or 0) * group[0].control_period
+        for config, summary in zip(group, run.summaries):
+            wall, simulated = self._cost.get(config.engine, (0.0, 0.0))
+            self._cost[config.engine] = (wall + float(summary.get("wall_time") or 0.0), simulated + float(summary.get("sim_time") or 0.0))
 
     @property
     @abstractmethod
@@ -211,7 +231,7 @@ class LocalExecutor(Executor):
     def _start(self) -> None:
         while (run := self._next()) is not None:
             try:
-                future = self._pool.submit(run_group, self.task, run[0], self.out)
+                future = self._pool.submit(run_group, self.task, run[0], self.out, None if run[1] else self.pasts)
             except BrokenProcessPool:  # a process died since the last wait: its run's future says so
                 (self._retrying if run[1] else self._waiting).extendleft(reversed(run[0]))
                 if self._running:
@@ -238,8 +258,9 @@ class LocalExecutor(Executor):
                     raise error  # the output takes no more: the caller stops, this run still in flight
                 group, alone = self._running.pop(future)
                 if error is None:
-                    self._branched(group)
-                    yield from self._hand_back(group, future.result())
+                    run = future.result()
+                    self._ended(group, run)
+                    yield from self._hand_back(group, run.summaries)
                     continue
                 for config in group:
                     if not (isinstance(error, BrokenProcessPool) and self._retry(config, alone)):
@@ -269,6 +290,8 @@ class LocalExecutor(Executor):
         # Waited for either way: a pool left to shut down at interpreter exit may find its wake-up
         # pipe closed and print a "Bad file descriptor" traceback after the results (seen once).
         self._pool.shutdown(wait=True, cancel_futures=True)
+        if self.pasts is not None:
+            close_pasts(self.pasts)
 
 
 WATCH_PERIOD = 0.5  # [s] how often a pool worker checks that the process that started it is there
@@ -463,7 +486,7 @@ class DaskExecutor(Executor):
         # run of the same name on a shared cluster) instead of running this one. A group's past
         # lives in the worker that runs it, for as long as the task runs.
         key = f"{group[0].name}-{uuid.uuid4().hex}"
-        future = self.client.submit(run_group, self.task, group, self.out, key=key)
+        future = self.client.submit(run_group, self.task, group, self.out, self.pasts, key=key)
         self._groups[key] = group
         self._futures.add(future)
 
@@ -472,7 +495,7 @@ class DaskExecutor(Executor):
         for future in self._futures:
             group = self._groups[future.key]  # still in flight while its result is fetched
             try:
-                summaries = future.result()
+                run = future.result()
             except OutputNotWritable:
                 raise  # the output takes no more: the caller stops, this run still in flight
             except Exception as error:  # KilledWorker: its workers died on every allowed attempt
@@ -484,7 +507,8 @@ class DaskExecutor(Executor):
                 summaries = [self._lost(group[0], error)]
             else:
                 del self._groups[future.key]
-                self._branched(group)
+                self._ended(group, run)
+                summaries = run.summaries
             future.release()
             yield from self._hand_back(group, summaries)
             self._start()  # with what the caller submitted meanwhile
@@ -503,6 +527,9 @@ class DaskExecutor(Executor):
                 self.client.run(quiet_dask)
             quiet_dask()
         workers = [psutil.Process(nanny.pid) for nanny in self.cluster.workers.values() if nanny.pid] if self.cluster is not None else []
+        if self.pasts is not None and not abort:  # a worker's kept pasts end with it too, or when idle
+            with contextlib.suppress(Exception):
+                self.client.run(close_pasts, self.pasts)
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
@@ -513,6 +540,8 @@ class DaskExecutor(Executor):
             with contextlib.suppress(psutil.NoSuchProcess):
                 process.kill()
         psutil.wait_procs(alive, timeout=5)
+        if self.pasts is not None:
+            close_pasts(self.pasts)  # what the workers of this machine left of theirs
 
 
 __all__ = [

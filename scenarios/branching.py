@@ -1,7 +1,8 @@
 """Runs that share a past, run once (docs/design.md §6.1): the probes of a push envelope at one engine,
 setting, controller and moment of the gait walk the same seconds before their push, bit for bit,
-and differ only from it on. The past runs once, in one process; each run then continues in a fork of
-that process made at the branch point, which copies everything a run carries exactly: the engine
+and differ only from it on. The past runs once, in one process (and is kept there for the trunk's
+later groups: scenarios.kept_pasts); each run then continues in a fork of that process made at the
+branch point, which copies everything a run carries exactly: the engine
 with its warm starts and contact caches, either controller kernel, the disturbances and their
 random generators, the time series so far. So a branched run's folder, row and summary are those of
 the same run made from t = 0 (tests/test_branching.py), its timings aside: its wall time is the
@@ -9,19 +10,24 @@ past's and its own."""
 
 from __future__ import annotations
 
-import ctypes
+import contextlib
 import math
 import os
 import pickle
-import signal
+import secrets
+import shutil
+import tempfile
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from .config import RunConfig
 from .engine_log import engine_log
 from .execute import execute
 from .files import json_text, temporary_name
+from .forks import fork_child
+from .kept_pasts import KeeperLost, ask_keeper, keep, past_address
 from .results import write_run
 from .runner import RunResult, Simulation, failed_summary
 
@@ -56,21 +62,62 @@ class BranchDied(RuntimeError):
     """A branch's process ended without handing back its summary."""
 
 
-def run_branched(configs: list[RunConfig], out: Path) -> list[Summary]:
-    """Each run into its folder as `execute` writes it, their shared past run once (one trunk)."""
-    if len({trunk(config) for config in configs}) != 1 or trunk(configs[0]) is None:
+@dataclass
+class GroupRun:
+    """What a group of runs of one trunk gave: their summaries, and whether their past was a kept
+    one (scenarios.kept_pasts) rather than simulated for them."""
+
+    summaries: list[Summary]
+    kept_past: bool
+
+
+def run_branched(configs: list[RunConfig], out: Path, pasts: str | None = None) -> GroupRun:
+    """Each run into its folder as `execute` writes it, their shared past run once (one trunk); with
+    `pasts`, the name of an executor's kept pasts (scenarios.kept_pasts): the past of an earlier
+    group of the trunk if one is kept on this machine, else this one, kept for the groups to come."""
+    key = trunk(configs[0])
+    if key is None or any(trunk(config) != key for config in configs):
         raise ValueError("runs branch together only from one trunk (scenarios.branching.trunk)")
+    if pasts is not None:
+        with contextlib.suppress(KeeperLost):  # its keeper ended meanwhile: the past runs here
+            answer = ask_keeper(past_address(pasts, key), (configs, out))
+            if answer is not None:
+                kind, value = answer
+                if kind == "error":
+                    raise value
+                return GroupRun(value, kept_past=True)
     first = configs[0]
     (out / "runs").mkdir(parents=True, exist_ok=True)
     log = temporary_name(out / "runs" / f"{first.name}.trunk")
     try:
-        with engine_log(first.engine, log), Simulation(first, progress=False) as past:
-            past.loop.advance(branch_point(first))
-            return [branch(past, config, out, log) for config in configs]
-    except Exception:  # the shared past itself failed (an engine that diverged): each run alone fails as it does
-        return [execute(config, out, progress=False) for config in configs]
+        with contextlib.ExitStack() as open_past:
+            try:
+                open_past.enter_context(engine_log(first.engine, log))
+                past = open_past.enter_context(Simulation(first, progress=False))
+                past.loop.advance(branch_point(first))
+            except Exception:  # the shared past itself failed (an engine that diverged): each run alone fails as it does
+                open_past.close()
+                return GroupRun([execute(config, out, progress=False) for config in configs], kept_past=False)
+            if pasts is not None:
+                keep_past(past, log, past_address(pasts, key))
+            return GroupRun([branch(past, config, out, log) for config in configs], kept_past=False)
     finally:
         log.unlink(missing_ok=True)
+
+
+def keep_past(past: Simulation, log: Path, address: str) -> None:
+    """A keeper of `past` at `address`, with its own copy of the past's engine log, which each run
+    continuing it then starts with."""
+    kept_log = Path(tempfile.gettempdir()) / f"wbos-past-{os.getpid()}-{secrets.token_hex(4)}.log"
+    if log.exists():
+        shutil.copyfile(log, kept_log)
+
+    def serve(request: object) -> list[Summary]:
+        configs, out = cast(tuple[list[RunConfig], Path], request)  # what run_branched sends
+        return [branch(past, config, out, kept_log) for config in configs]
+
+    if keep(address, serve, fork_child, own=(kept_log,)) is None:
+        kept_log.unlink(missing_ok=True)
 
 
 def branch(past: Simulation, config: RunConfig, out: Path, log: Path) -> Summary:
@@ -91,25 +138,21 @@ def branch(past: Simulation, config: RunConfig, out: Path, log: Path) -> Summary
 
 
 def forked(work: Callable[[], Summary]) -> Summary:
-    """`work()` in a fork of this process, which dies with it; its result, or the exception it
+    """`work()` in a fork of this process (scenarios.forks); its result, or the exception it
     raised (an output that cannot be written), handed back through a pipe."""
     read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:
+
+    def hand_back() -> None:
         os.close(read)
-        code = 1
         try:
-            _die_with_parent()
-            try:
-                outcome: tuple[str, object] = ("result", work())
-            except Exception as error:
-                outcome = ("error", error)
-            data = pickle.dumps(outcome)
-            with os.fdopen(write, "wb") as pipe:
-                pipe.write(data)
-            code = 0
-        finally:
-            os._exit(code)  # no parent's atexit handler, no flush of its buffers twice
+            outcome: tuple[str, object] = ("result", work())
+        except Exception as error:
+            outcome = ("error", error)
+        data = pickle.dumps(outcome)
+        with os.fdopen(write, "wb") as pipe:
+            pipe.write(data)
+
+    pid = fork_child(hand_back)
     os.close(write)
     with os.fdopen(read, "rb") as pipe:
         data = pipe.read()
@@ -120,15 +163,3 @@ def forked(work: Callable[[], Summary]) -> Summary:
     if kind == "error":
         raise value
     return value
-
-
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
-
-
-def _die_with_parent() -> None:
-    """The kernel sends SIGKILL when the process that forked this one ends: a sweep killed or
-    stopped leaves no branch behind."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):  # not Linux: the branch runs to its end alone
-        pass

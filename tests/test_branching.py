@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import psutil
 import pytest
 
 from backends import ENGINES
@@ -17,6 +19,8 @@ from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
 from scenarios.execute import execute
 from scenarios.files import json_text
+from scenarios.forks import fork_child
+from scenarios.kept_pasts import ask_keeper, close_pasts, keep, past_address
 from scenarios.timeseries import TIMING_COLUMNS
 
 from .recording_contents import contents
@@ -55,7 +59,13 @@ def test_a_branched_run_is_the_run_made_from_its_start(engine: str, tmp_path: Pa
         push_run(engine, 4000.0, (1.0, 0.0, 0.0)),
         push_run(engine, 1000.0, (0.0, -1.0, 0.0)),
     ]
-    branched = run_branched(configs, tmp_path / "branched")
+    pasts = f"test-pasts-{tmp_path.name}-{engine}"
+    first = run_branched(configs[:2], tmp_path / "branched", pasts)
+    later = run_branched(configs[2:], tmp_path / "branched", pasts)  # a later group of the trunk: the kept past
+    close_pasts(pasts)
+    assert (first.kept_past, later.kept_past) == (False, True)
+    assert ask_keeper(past_address(pasts, trunk(configs[0]) or ""), None) is None  # stopped
+    branched = first.summaries + later.summaries
     alone = [execute(config, tmp_path / "alone", progress=False) for config in configs]
     assert [s["status"] for s in branched] == ["ok"] * 3
     assert (
@@ -111,3 +121,43 @@ def test_a_sweep_gives_the_same_table_branched_or_not(engine: str, tmp_path: Pat
         assert (throughput["saved_share"] > 0) is (mode == "branched")
     for kind in ("push-envelope", "obstacle-height"):
         pd.testing.assert_frame_equal(tables["branched"][kind], tables["alone"][kind], check_exact=True)
+
+
+def test_a_group_whose_kept_past_is_gone_runs_the_past_itself(tmp_path: Path) -> None:
+    configs = [push_run("mujoco", force, (0.0, 1.0, 0.0)) for force in (1000.0, 2100.0, 3000.0)]
+    pasts, out = f"test-pasts-{tmp_path.name}", tmp_path / "branched"
+    before = set(psutil.Process().children())
+    assert not run_branched(configs[:1], out, pasts).kept_past
+    (keeper,) = set(psutil.Process().children()) - before
+    keeper.kill()  # killed outright
+    keeper.wait(5)
+    again = run_branched(configs[1:2], out, pasts)  # nobody answers: the past runs here, and is kept again
+    assert not again.kept_past
+    last = run_branched(configs[2:], out, pasts)
+    assert last.kept_past
+    close_pasts(pasts)
+    summaries = [s for run in (again, last) for s in run.summaries]
+    alone = [execute(config, tmp_path / "alone", progress=False) for config in configs[1:]]
+    assert [json_text({k: v for k, v in s.items() if k not in WALL}) for s in summaries] == [
+        json_text({k: v for k, v in s.items() if k not in WALL}) for s in alone
+    ]
+
+
+def test_a_keeper_answers_in_a_fork_of_itself_and_ends_when_idle(tmp_path: Path) -> None:
+    address, log = past_address(f"test-pasts-{tmp_path.name}", "a trunk"), tmp_path / "past.log"
+    log.write_text("the past's log")
+    state = {"calls": 0}
+
+    def serve(request: object) -> object:
+        state["calls"] += 1  # in the handler's copy of the keeper: the keeper's stays 0
+        return (request, state["calls"], os.getpid())
+
+    pid = keep(address, serve, fork_child, own=(log,), idle=0.5)
+    assert pid is not None and keep(address, serve, fork_child) is None  # one keeper per past
+    keeper = psutil.Process(pid)
+    answers = [ask_keeper(address, n) for n in (1, 2)]
+    assert [a[0] for a in answers] == ["result", "result"]
+    assert [a[1][:2] for a in answers] == [(1, 1), (2, 1)]  # each request from the kept state, not the last one's
+    assert len({a[1][2] for a in answers} | {keeper.pid, os.getpid()}) == 4  # each in a process of its own
+    keeper.wait(5)  # idle for half a second: it ends, and takes its files with it
+    assert not log.exists() and ask_keeper(address, 1) is None

@@ -4,6 +4,7 @@ a dying worker that loses only its run, bad input, and the envelope figures."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import http.server
 import io
@@ -25,7 +26,7 @@ import pytest
 
 from commands import sweep_cli
 from commands.arguments import parse_assignments
-from experiments.executors import DaskExecutor, LocalExecutor, run_quietly
+from experiments.executors import DaskExecutor, Executor, LocalExecutor, run_quietly
 from experiments.sweeps.driver import plan, run_sweep
 from experiments.sweeps.dt import DtGrid
 from experiments.sweeps.push import PAPER_IMPULSE, PushSweep, far_side_point
@@ -34,8 +35,9 @@ from reports.sweeps.dt import speed_accuracy
 from reports.sweeps.ladder import survival_curve, survival_limits
 from reports.sweeps.obstacle import BOX_HEIGHT
 from reports.sweeps.push import controller_variant, envelope_comparison, envelope_table, push_envelope
+from scenarios.branching import GroupRun
 from scenarios.config import RunConfig
-from scenarios.definitions import Push
+from scenarios.definitions import Push, get_scenario
 
 from .conftest import searches_of
 
@@ -317,6 +319,39 @@ def test_a_dying_worker_loses_only_its_run(tmp_path, kind):
     assert (out / "runs" / names["dt_4ms"] / "summary.json").exists()
     if kind == "local":
         assert executor.retries >= 2  # 2 ms and 4 ms, and 1 ms if it was running beside 2 ms
+
+
+class Queue(Executor):
+    """An executor that only queues: what `_take` hands out, in which order."""
+
+    description = "a queue"
+
+    def completed(self):
+        return iter(())
+
+    def close(self, abort=False):
+        pass
+
+    def _running_runs(self):
+        return []
+
+
+def test_the_run_expected_to_take_longest_is_handed_out_first(tmp_path):
+    queue = Queue(tmp_path, run_quietly)
+    flat = get_scenario("flat")
+
+    def run(engine, duration):
+        return RunConfig(engine, dataclasses.replace(flat, duration=duration))
+
+    first = [run("mujoco", 10.0), run("drake", 2.0), run("dart", 5.0)]
+    for config in first:
+        queue.submit(config)
+    assert queue._take(1) == [first[0]]  # nothing has ended yet: in the order submitted
+    queue._ended([first[0]], GroupRun([{"wall_time": 1.0, "sim_time": 10.0}], kept_past=False))  # 0.1 s a simulated s
+    queue._ended([run("drake", 1.0)], GroupRun([{"wall_time": 4.0, "sim_time": 2.0}], kept_past=False))  # 2 s a simulated s
+    queue.submit(run("mujoco", 30.0))
+    # dart: none of its runs has ended, so it counts as the slowest (10 s); drake 4 s; mujoco 3 s
+    assert [queue._take(1)[0].engine for _ in range(3)] == ["dart", "drake", "mujoco"]
 
 
 def test_unknown_sweep_is_an_argparse_error(capsys):
