@@ -86,7 +86,10 @@ class Executor(ABC):
         """The next waiting run, the one expected to take longest (docs/design.md §6.1); when runs
         branch, with the waiting runs that share its past: all of them, unless the other free
         workers would then find nothing to do, in which case they are shared out among them."""
-        first = max(self._waiting, key=self._expected_seconds)  # the longest first: no slow run left for the end
+        rates = self._seconds_per_simulated_second()
+        fallback = max(rates.values(), default=0.0)  # an engine none of whose runs has ended yet counts as the slowest
+        # the longest first: no slow run left for the end
+        first = max(self._waiting, key=lambda config: config.scenario.duration * rates.get(config.engine, fallback))
         self._waiting.remove(first)
         key = self._trunk(first)
         if key is None:
@@ -105,11 +108,9 @@ class Executor(ABC):
             self._trunks[config.name] = trunk(config)
         return self._trunks[config.name]
 
-    def _expected_seconds(self, config: RunConfig) -> float:
-        """[s] of wall time `config`'s run is expected to take, from its engine's runs so far (an
-        engine none of whose runs has ended yet counts as the slowest)."""
-        rates = {engine: wall / simulated for engine, (wall, simulated) in self._cost.items() if simulated > 0}
-        return config.scenario.duration * rates.get(config.engine, max(rates.values(), default=0.0))
+    def _seconds_per_simulated_second(self) -> dict[str, float]:
+        """Per engine, the wall time a simulated second of its runs has taken so far in this sweep."""
+        return {engine: wall / simulated for engine, (wall, simulated) in self._cost.items() if simulated > 0}
 
     def _ended(self, group: list[RunConfig], run: GroupRun) -> None:
         """Count what a group saved by branching, and what its runs cost."""
@@ -284,14 +285,14 @@ class LocalExecutor(Executor):
         if self._closed:
             return
         self._closed = True
+        if self.pasts is not None:  # stopped, they remove their files; killed with their worker, they could not
+            close_pasts(self.pasts)
         if abort:  # the pool has no public way to stop a running task; its processes are its own
             for process in list((self._pool._processes or {}).values()):
                 process.kill()
         # Waited for either way: a pool left to shut down at interpreter exit may find its wake-up
         # pipe closed and print a "Bad file descriptor" traceback after the results (seen once).
         self._pool.shutdown(wait=True, cancel_futures=True)
-        if self.pasts is not None:
-            close_pasts(self.pasts)
 
 
 WATCH_PERIOD = 0.5  # [s] how often a pool worker checks that the process that started it is there
@@ -527,7 +528,7 @@ class DaskExecutor(Executor):
                 self.client.run(quiet_dask)
             quiet_dask()
         workers = [psutil.Process(nanny.pid) for nanny in self.cluster.workers.values() if nanny.pid] if self.cluster is not None else []
-        if self.pasts is not None and not abort:  # a worker's kept pasts end with it too, or when idle
+        if self.pasts is not None and not abort:  # stopped, they remove their files; else they end with their worker, or idle
             with contextlib.suppress(Exception):
                 self.client.run(close_pasts, self.pasts)
         self.client.close()
@@ -540,8 +541,6 @@ class DaskExecutor(Executor):
             with contextlib.suppress(psutil.NoSuchProcess):
                 process.kill()
         psutil.wait_procs(alive, timeout=5)
-        if self.pasts is not None:
-            close_pasts(self.pasts)  # what the workers of this machine left of theirs
 
 
 __all__ = [

@@ -26,7 +26,7 @@ from .config import RunConfig
 from .engine_log import engine_log
 from .execute import execute
 from .files import json_text, temporary_name
-from .forks import fork_child
+from .forks import fork_child, outcome, result_of
 from .kept_pasts import KeeperLost, ask_keeper, keep, past_address
 from .results import write_run
 from .runner import RunResult, Simulation, failed_summary
@@ -82,10 +82,7 @@ def run_branched(configs: list[RunConfig], out: Path, pasts: str | None = None) 
         with contextlib.suppress(KeeperLost):  # its keeper ended meanwhile: the past runs here
             answer = ask_keeper(past_address(pasts, key), (configs, out))
             if answer is not None:
-                kind, value = answer
-                if kind == "error":
-                    raise value
-                return GroupRun(value, kept_past=True)
+                return GroupRun(result_of(answer), kept_past=True)
     first = configs[0]
     (out / "runs").mkdir(parents=True, exist_ok=True)
     log = temporary_name(out / "runs" / f"{first.name}.trunk")
@@ -116,7 +113,7 @@ def keep_past(past: Simulation, log: Path, address: str) -> None:
         configs, out = cast(tuple[list[RunConfig], Path], request)  # what run_branched sends
         return [branch(past, config, out, kept_log) for config in configs]
 
-    if keep(address, serve, fork_child, own=(kept_log,)) is None:
+    if keep(address, serve, own=(kept_log,)) is None:
         kept_log.unlink(missing_ok=True)
 
 
@@ -144,11 +141,7 @@ def forked(work: Callable[[], Summary]) -> Summary:
 
     def hand_back() -> None:
         os.close(read)
-        try:
-            outcome: tuple[str, object] = ("result", work())
-        except Exception as error:
-            outcome = ("error", error)
-        data = pickle.dumps(outcome)
+        data = pickle.dumps(outcome(work))
         with os.fdopen(write, "wb") as pipe:
             pipe.write(data)
 
@@ -159,7 +152,4 @@ def forked(work: Callable[[], Summary]) -> Summary:
     _, status = os.waitpid(pid, 0)
     if status != 0 or not data:
         raise BranchDied(f"the branch's process ended with status {status} before its summary")
-    kind, value = pickle.loads(data)
-    if kind == "error":
-        raise value
-    return value
+    return cast(Summary, result_of(pickle.loads(data)))

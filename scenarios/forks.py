@@ -1,5 +1,5 @@
 """Processes forked from this one that die with it: a branch of a shared past, and the keeper of a
-past (scenarios.branching, scenarios.kept_pasts)."""
+past (scenarios.branching, scenarios.kept_pasts); and what they hand back, a value or an error."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import ctypes
 import os
 import signal
 from collections.abc import Callable
+from typing import Any
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -27,6 +28,23 @@ def fork_child(work: Callable[[], object]) -> int:
     return pid
 
 
+def outcome(work: Callable[[], object]) -> tuple[str, object]:
+    """What `work()` gave, to hand across processes: ("result", its value) or ("error", the exception it raised)."""
+    try:
+        return ("result", work())
+    except Exception as error:
+        return ("error", error)
+
+
+def result_of(handed: tuple[str, object]) -> Any:
+    """The value an `outcome` holds, or its exception raised here."""
+    kind, value = handed
+    if kind == "error":
+        assert isinstance(value, BaseException)
+        raise value
+    return value
+
+
 def _die_with_parent() -> None:
     """The kernel sends SIGKILL when the thread that forked this process ends: a sweep killed or
     stopped leaves no fork behind."""
@@ -36,4 +54,4 @@ def _die_with_parent() -> None:
         pass
 
 
-__all__ = ["fork_child"]
+__all__ = ["fork_child", "outcome", "result_of"]

@@ -25,6 +25,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .forks import fork_child, outcome
+
 KEEP_IDLE = 300.0  # [s] a keeper no group has reached for this long ends
 STOP = "stop"  # the request that ends a keeper
 
@@ -76,13 +78,10 @@ def ask_keeper(address: str, request: object) -> Any:
             raise KeeperLost(f"the keeper of the past ended: {error}") from error
 
 
-Fork = Callable[[Callable[[], object]], int]  # scenarios.forks.fork_child: runs a callable in a child, gives its pid
-
-
 _keepers: set[int] = set()  # the pids of the keepers this process forked, reaped once they end
 
 
-def keep(address: str, serve: Callable[[object], object], fork: Fork, own: tuple[Path, ...] = (), idle: float = KEEP_IDLE) -> int | None:
+def keep(address: str, serve: Callable[[object], object], own: tuple[Path, ...] = (), idle: float = KEEP_IDLE) -> int | None:
     """Fork a keeper of this process's state, which answers each request sent to `address` with
     `serve(request)`, run in a fork of itself, and removes the files `own` when it ends; its pid,
     or None if another keeper already listens there (or the system has no abstract sockets)."""
@@ -94,13 +93,13 @@ def keep(address: str, serve: Callable[[object], object], fork: Fork, own: tuple
         listener.close()
         return None
     listener.listen()
-    pid = fork(lambda: _serve(listener, own, serve, fork, idle))
+    pid = fork_child(lambda: _serve(listener, own, serve, idle))
     listener.close()
     _keepers.add(pid)
     return pid
 
 
-def _serve(listener: socket.socket, own: tuple[Path, ...], serve: Callable[[object], object], fork: Fork, idle: float) -> None:
+def _serve(listener: socket.socket, own: tuple[Path, ...], serve: Callable[[object], object], idle: float) -> None:
     """The keeper: a fork of itself per request, until told to stop or idle for `idle` seconds."""
     listener.settimeout(idle)
     handlers: set[int] = set()
@@ -121,7 +120,7 @@ def _serve(listener: socket.socket, own: tuple[Path, ...], serve: Callable[[obje
                     continue
                 if request == STOP:
                     return
-                handlers.add(fork(functools.partial(_answer, listener, connection, serve, request)))
+                handlers.add(fork_child(functools.partial(_answer, listener, connection, serve, request)))
             handlers = {pid for pid in handlers if not _ended(pid)}
     finally:
         for path in own:
@@ -138,11 +137,7 @@ def _ended(child: int) -> bool:
 
 def _answer(listener: socket.socket, connection: socket.socket, serve: Callable[[object], object], request: object) -> None:
     listener.close()  # the keeper's own: a handler that outlives it must not hold its address
-    try:
-        outcome: tuple[str, object] = ("result", serve(request))
-    except Exception as error:
-        outcome = ("error", error)
-    send(connection, outcome)
+    send(connection, outcome(lambda: serve(request)))
 
 
 def close_pasts(pasts: str, timeout: float = 5.0) -> None:

@@ -19,7 +19,6 @@ from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
 from scenarios.execute import execute
 from scenarios.files import json_text
-from scenarios.forks import fork_child
 from scenarios.kept_pasts import ask_keeper, close_pasts, keep, past_address
 from scenarios.timeseries import TIMING_COLUMNS
 
@@ -152,8 +151,8 @@ def test_a_keeper_answers_in_a_fork_of_itself_and_ends_when_idle(tmp_path: Path)
         state["calls"] += 1  # in the handler's copy of the keeper: the keeper's stays 0
         return (request, state["calls"], os.getpid())
 
-    pid = keep(address, serve, fork_child, own=(log,), idle=0.5)
-    assert pid is not None and keep(address, serve, fork_child) is None  # one keeper per past
+    pid = keep(address, serve, own=(log,), idle=0.5)
+    assert pid is not None and keep(address, serve) is None  # one keeper per past
     keeper = psutil.Process(pid)
     answers = [ask_keeper(address, n) for n in (1, 2)]
     assert [a[0] for a in answers] == ["result", "result"]
