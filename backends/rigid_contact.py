@@ -70,8 +70,9 @@ LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ANDERSON = 4  # iterates of the ADMM's Anderson acceleration
 # The ADMM's proximal parameters, tried in turn: it changes how fast ADMM converges, not to what.
 # The first suits a walk's problems; on two feet's nearly dependent spin rows it can crawl, where
-# the stronger one converges. The first is also the least conditioning it solves at.
-PROXIMAL = (1e-4, 1e-3)
+# the stronger one converges, or the weakest, on a slide whose rows are nearly singular (the two
+# feet's spin impulses' difference moves nothing). The first is also the least conditioning it solves at.
+PROXIMAL = (1e-4, 1e-3, 1e-7)
 SPIN_PASSES = 20  # of the spin boxes' fixed point; each moves the bounds less (a spin barely changes a normal impulse)
 
 
@@ -299,7 +300,8 @@ def _solver(name: str, settings: ReferenceSettings, proximal: float) -> Solver:
     s = solver[1]
     s.absolute_feasibility_tol = s.absolute_complementarity_tol = settings.tolerance
     s.relative_feasibility_tol = s.relative_complementarity_tol = 0.0
-    s.max_iterations, s.solve_ncp = settings.max_iterations, True
+    s.max_iterations = settings.admm_max_iterations if name == "admm" else settings.pgs_max_iterations
+    s.solve_ncp = True
     if isinstance(s, pin.ADMMSolverSettings):
         # its penalty from the Delassus' spectrum, Anderson acceleration and a stronger proximal
         # term: with Pinocchio's defaults (the OSQP rule, none, 1e-6) ADMM stalls short of 1e-10

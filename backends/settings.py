@@ -74,7 +74,11 @@ class ReferenceSettings:
     tolerance: float = _setting(
         1e-10, "", "absolute tolerance of the contact problem: impulses [N*s], velocities [m/s, rad/s] and their complementarity"
     )
-    max_iterations: int = _setting(2000, "", "of the solver per solve; a solve that does not reach the tolerance stops the run")
+    # PGS first and briefly: where it does not converge in a few thousand iterations it cycles, and more do not help
+    pgs_max_iterations: int = _setting(2000, "", "of PGS per solve; where PGS does not reach the tolerance, ADMM solves (pgs+admm)")
+    admm_max_iterations: int = _setting(
+        10000, "", "of ADMM per solve and proximal parameter; a solve that no solver brings to the tolerance stops the run"
+    )
 
     def __post_init__(self) -> None:
         _choice("solver", self.solver, ("pgs+admm", "pgs", "admm"))

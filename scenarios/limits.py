@@ -111,7 +111,7 @@ LIMITS: dict[str, Range] = {
     "engine.solver_iterations": Range(1, 10000),
     "engine.contact_erp": Range(0, 1),
     "engine.tolerance": Range(1e-14, 1e-3),
-    "engine.max_iterations": Range(1, 1e6),
+    **dict.fromkeys(("engine.pgs_max_iterations", "engine.admm_max_iterations"), Range(1, 1e6)),
 }
 
 

@@ -311,3 +311,15 @@ def test_the_reference_passes_every_known_answer_case():
     assert [r["case"] for r in rows] == ["slide"] * 3 + ["incline_stick", "incline_slip", "rest", "touchdown"]
     for row in rows:
         assert row["verdict"] == "pass", (row["case"], row.get("motion"), row["reason"])
+
+
+def test_the_reference_converges_on_a_diagonal_slides_nearly_singular_problems():
+    """Sliding along the feet's diagonal at mu 0.5, the two feet's spin impulses' difference moves
+    nothing: the Delassus operator is nearly singular there, and the solvers crawl for thousands of
+    iterations; every step must still converge, and the slide keep its known answer."""
+    from experiments.accuracy.sliding import SlideParams, slide
+    from experiments.accuracy.stepping import Case
+
+    row = slide(Case("reference", "default", DT), BipedDescription(), SlideParams(1.0, 0.5, 45.0, 45.0, 0.2, 150.0, 0.001))
+    assert row["valid"], row["invalid_reasons"]
+    assert row["verdict"] == "pass", row["reason"]
