@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import math
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -53,9 +54,11 @@ def as_slice(indices: Sequence[int] | np.ndarray) -> slice | np.ndarray:
     return slice(first, first + len(array)) if np.array_equal(array, np.arange(first, first + len(array))) else array
 
 
-def write_urdf(robot: RobotDescription) -> Path:
-    """The robot's URDF in a fresh temporary file with an absolute path (DART fails on relative ones)."""
-    directory = Path(tempfile.mkdtemp(prefix="wbos-urdf-"))
-    path = directory / f"{robot.name}.urdf"
-    path.write_text(robot.to_urdf())
-    return path.resolve()
+@contextmanager
+def urdf_file(robot: RobotDescription) -> Iterator[Path]:
+    """The robot's URDF in a temporary file of this user's alone, with an absolute path (DART
+    fails on relative ones), for an engine to load while the context lasts; removed after it."""
+    with tempfile.TemporaryDirectory(prefix="wbos-urdf-") as directory:
+        path = Path(directory, f"{robot.name}.urdf").resolve()
+        path.write_text(robot.to_urdf())
+        yield path

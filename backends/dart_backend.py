@@ -37,7 +37,7 @@ import numpy as np
 from core_controller.robot import SIDES, RobotDescription
 
 from .base import Backend, FootContact, World
-from .coordinates import as_slice, rotation_from_xyzw, write_urdf
+from .coordinates import as_slice, rotation_from_xyzw, urdf_file
 from .introspection import Introspection
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 from .settings import DartSettings
@@ -74,7 +74,8 @@ class DartBackend(Backend, Introspection):
         self.torsional_friction = torsional_friction and robot.foot_torsional_friction > 0
         _set_contact_error_allowance(contact_slop)
         loader = dart.utils.DartLoader()
-        self.skeleton = loader.parseSkeleton(str(write_urdf(robot)))
+        with urdf_file(robot) as urdf:
+            self.skeleton = loader.parseSkeleton(str(urdf))
         if self.skeleton is None:
             raise RuntimeError("DART could not load the robot's URDF")
         root = self.skeleton.getRootJoint()

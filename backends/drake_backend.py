@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import logging
 import math
-import shutil
 import xml.etree.ElementTree as ET
 from importlib import metadata
 from typing import Any
@@ -85,7 +84,7 @@ from scipy.linalg.lapack import dposv
 from core_controller.robot import SIDES, RobotDescription
 
 from .base import Backend, FootContact, World
-from .coordinates import rotate_into_base, rotation_from_xyzw, write_urdf
+from .coordinates import rotate_into_base, rotation_from_xyzw, urdf_file
 from .introspection import Introspection
 from .point_contact import Contact, feet_contacts, spin_axes, spin_stopping_torque
 from .settings import DrakeSettings
@@ -121,9 +120,8 @@ class DrakeBackend(Backend, Introspection):
         plant, scene_graph = AddMultibodyPlant(config, builder)
         self.plant = plant
         # From a file: Drake refuses the absolute mesh paths of a URDF given as a string.
-        urdf = write_urdf(robot)
-        (self._robot_instance,) = Parser(plant).AddModels(str(urdf))
-        shutil.rmtree(urdf.parent)
+        with urdf_file(robot) as urdf:
+            (self._robot_instance,) = Parser(plant).AddModels(str(urdf))
         plant.mutable_gravity_field().set_gravity_vector(world.gravity_vector)
         joints = [plant.GetJointByName(name) for name in robot.joint_names]
         for joint in joints:  # in ACTUATED_JOINTS order: the actuation vector is tau itself

@@ -38,7 +38,6 @@ adapter, and it only translates.)
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Sequence
 from importlib import metadata
 from typing import Any
@@ -49,7 +48,7 @@ import pybullet as p
 from core_controller.robot import SIDES, RobotDescription
 
 from .base import Backend, FootContact, World
-from .coordinates import rotation_from_xyzw, write_urdf
+from .coordinates import rotation_from_xyzw, urdf_file
 from .introspection import Introspection
 from .settings import PybulletSettings
 
@@ -119,9 +118,8 @@ class PybulletBackend(Backend, Introspection):
         p.setTimeStep(dt, physicsClientId=c)
         p.setPhysicsEngineParameter(numSolverIterations=settings.solver_iterations, contactERP=settings.contact_erp, physicsClientId=c)
         p.setGravity(*world.gravity_vector, physicsClientId=c)
-        urdf = write_urdf(robot)
-        self._body = b = p.loadURDF(str(urdf), useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
-        shutil.rmtree(urdf.parent)
+        with urdf_file(robot) as urdf:
+            self._body = b = p.loadURDF(str(urdf), useFixedBase=False, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
         n = p.getNumJoints(b, physicsClientId=c)
         infos = [p.getJointInfo(b, j, physicsClientId=c) for j in range(n)]
         joint_index = {info[1].decode(): info[0] for info in infos}

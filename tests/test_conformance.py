@@ -4,6 +4,8 @@ figure is the paper biped's, scaled to the robot as its profile scales it (core_
 
 from __future__ import annotations
 
+import tempfile
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -275,3 +277,10 @@ def test_a_restored_state_steps_as_the_engine_does_to_the_adapters_tolerance(eng
     assert row["restored_step_v_error"] <= tolerance and row["fresh_step_v_error"] <= tolerance
     if tolerance > 1e-6:
         assert row["restored_step_v_error"] > 1e-6
+
+
+def test_an_engine_leaves_no_file_of_the_robots_in_the_temporary_folder(engine, robot, tmp_path, monkeypatch):
+    """An engine that loads the robot from a file has it from a temporary one, removed once loaded."""
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    make(engine, robot).close()
+    assert list(tmp_path.iterdir()) == []
