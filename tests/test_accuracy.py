@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from core_controller.dynamics import BipedModel
-from core_controller.robot import STANDARD_GRAVITY, BipedDescription
+from core_controller.robot import STANDARD_GRAVITY, BipedDescription, RobotDescription
+from core_controller.robots import ROBOTS
 from experiments.accuracy import AccuracyParams, fall_height
 from experiments.accuracy.conservation import free_fall, free_flight, tumbling_state
 from experiments.accuracy.divergence import divergence
@@ -60,20 +61,24 @@ def test_tumbling_past_a_joint_limit_is_not_a_conservation_figure(robot: BipedDe
     assert not row["valid"] and "limit" in row["invalid_reasons"]
 
 
-def rest_penetration(robot: BipedDescription, engine: str) -> float | None:
+def rest_penetration(robot: RobotDescription, engine: str) -> float | None:
     """What an engine's contact should rest at, where it is known: Drake's point contact is a spring
     of 1e6 N/m per geometry in series with the ground's, each foot carrying half the weight; DART
     corrects penetration down to the adapter's contact_slop."""
-    weight = sum(link.mass for link in robot.links().values()) * STANDARD_GRAVITY
+    weight = BipedModel(robot).mass * STANDARD_GRAVITY
     return {"drake": (weight / 2) / 5e5, "dart": 1e-4}.get(engine)
 
 
-def short_drop(robot: BipedDescription, engine: str, dt: float = 0.001) -> dict:
+def short_drop(robot: RobotDescription, engine: str, dt: float = 0.001) -> dict:
     return drop_and_rest(Case(engine, dt=dt), robot, dataclasses.replace(PARAMS.drop(), duration=1.2, rest_window=0.5))
 
 
 @pytest.mark.parametrize("engine", ["mujoco", "pybullet", "dart", "drake"])
-def test_dropped_robot_comes_to_rest(robot: BipedDescription, engine: str) -> None:
+@pytest.mark.parametrize("robot_key", sorted(ROBOTS))
+def test_dropped_robot_comes_to_rest(robot_key: str, engine: str) -> None:
+    """On either robot: Bolt's weight is not over its feet's line, and held by its joints alone it
+    would tip over within the drop."""
+    robot = ROBOTS[robot_key]()
     row = short_drop(robot, engine)
     assert row["valid"], row["invalid_reasons"]
     assert row["rest_jitter"] < 1e-4  # [m/s]

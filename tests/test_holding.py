@@ -39,7 +39,7 @@ def test_the_couple_changes_angular_momentum_only(engine: str, model: BipedModel
     integration of a turning body)."""
     dt, steps, torque = 0.001, 50, np.array([30.0, -40.0, 0.0])
     backend = backend_class(engine)(model.description, World(gravity=0.0), dt)
-    joints = Hold.joints(np.zeros(len(ACTUATED_JOINTS)), 800.0, 40.0)
+    joints = Hold.stiff(model, np.zeros(len(ACTUATED_JOINTS)), 150.0, level=False)
     backend.set_state(standing_pose(model, joints.target, height=2.0), np.zeros(model.nv))
     for _ in range(steps):
         q, v = backend.state()

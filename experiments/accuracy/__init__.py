@@ -59,8 +59,6 @@ class AccuracyParams:
     drop_height: float = param(0.05, "m", "of the feet above the ground at the drop's start")
     drop_duration: float = param(2.5, "s", "the drop and the rest after it")
     rest_window: float = param(1.0, "s", "at the drop's end, over which rest is measured")
-    hold_kp: float = param(800.0, "N*m/rad", "stiffness of the joint hold during the drop")
-    hold_kd: float = param(40.0, "N*m*s/rad", "damping of the joint hold during the drop")
     known_answer_steps: tuple[float, ...] = param(
         (0.001,), "s", "engine time steps of the known-answer contact cases at the alternative settings (the defaults: accuracy.steps)"
     )
@@ -71,7 +69,9 @@ class AccuracyParams:
     incline_headings: tuple[float, ...] = param((0.0, 45.0), "deg", "downhill directions of the incline in the world")
     incline_margin: float = param(2.0, "deg", "the incline's slope below and above the friction angle atan(mu)")
     case_hold_frequency: float = param(
-        150.0, "rad/s", "natural frequency of the known-answer cases' hold of the joints and the torso (the robot in the air)"
+        150.0,
+        "rad/s",
+        "natural frequency of the drop's and the known-answer cases' hold of the joints and the torso (the robot in the air)",
     )
     walk_duration: float = param(6.0, "s", "the closed-loop flat walk whose states start the windows")
     walk_settle: float = param(2.0, "s", "windows start after this time of the walk")
@@ -93,8 +93,6 @@ class AccuracyParams:
         "accuracy.joint_rate": Range(0, 10, "rad/s"),
         "accuracy.drop_height": Range(0, 1, "m", open_low=True),
         "accuracy.rest_window": Range(0, 60, "s", open_low=True),
-        "accuracy.hold_kp": Range(0, 1e6, "N*m/rad", open_low=True),
-        "accuracy.hold_kd": Range(0, 1e4, "N*m*s/rad"),
         **dict.fromkeys(("accuracy.walk_duration", "accuracy.replay_duration"), Range(0.01, 600, "s")),
         "accuracy.walk_settle": Range(0, 600, "s"),
         "accuracy.windows_per_kind": Range(1, 100),
@@ -134,7 +132,7 @@ class AccuracyParams:
         return FlightParams(self.seed, height, self.base_speed, self.base_rotation, self.joint_rate, self.sample_period)
 
     def drop(self) -> DropParams:
-        return DropParams(self.drop_height, self.drop_duration, self.rest_window, self.hold_kp, self.hold_kd)
+        return DropParams(self.drop_height, self.drop_duration, self.rest_window, self.case_hold_frequency)
 
     def windows(self) -> WindowParams:
         return WindowParams(self.window, self.refinement, self.sample_period)

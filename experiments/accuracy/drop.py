@@ -1,8 +1,9 @@
-"""Drop and rest (docs/design.md §9): the robot, legs straight and held by a stiff joint PD
-computed from the state at every engine step (the same law on every engine), dropped from a few
-centimetres onto flat ground. Two point feet cannot hold a body up against tipping about the line
-between them, so the legs are straight: the robot is then mirror-symmetric front to back and its
-weight passes through that line, an equilibrium it keeps (the gate checks it did). Peak and
+"""Drop and rest (docs/design.md §9): the robot held as one block, legs straight, by the stiff hold
+of the known-answer cases (holding.py: its joints by a PD, its torso level by a pure couple),
+dropped from a few centimetres onto flat ground. Two point feet cannot hold a body up against
+tipping about the line between them, and a robot whose weight is not over that line, or a small one
+that tips fast, falls over whatever holds its joints; the couple holds it, and being pure, leaves
+the centre of mass to gravity and the contact (the gate checks that it did not tip). Peak and
 resting penetration, rest jitter and bounce, sampled at every step.
 
 The peak penetration mixes two things: how far the fall overshoots the ground within the step that
@@ -37,8 +38,7 @@ class DropParams:
     height: float  # [m] of the feet above the ground at the start
     duration: float  # [s]
     rest_window: float  # [s] at the end over which rest is measured
-    kp: float  # [N m/rad] of the joint hold
-    kd: float  # [N m s/rad]
+    hold_frequency: float  # [rad/s] of the hold (Hold.stiff)
 
 
 def _left_share(model: BipedModel, q: np.ndarray, com: np.ndarray) -> float:
@@ -52,7 +52,7 @@ def _left_share(model: BipedModel, q: np.ndarray, com: np.ndarray) -> float:
 def drop_and_rest(case: Case, robot: RobotDescription, p: DropParams) -> dict[str, Any]:
     model = BipedModel(robot)
     q0 = standing_pose(model, np.zeros(model.n_actuated), height=p.height)  # level torso, legs straight down
-    hold = Hold.joints(q0[7:], p.kp, p.kd)
+    hold = Hold.stiff(model, q0[7:], p.hold_frequency)
     engine = open_backend(case, robot, World())
     try:
         trajectory = step_held(engine, hold, q0, np.zeros(6 + len(ACTUATED_JOINTS)), p.duration, case.dt, case.dt)

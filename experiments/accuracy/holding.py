@@ -55,12 +55,6 @@ class Hold:
     level: bool = False
 
     @classmethod
-    def joints(cls, target: np.ndarray, kp: float, kd: float) -> Hold:
-        """The joints alone, each by the same scalar PD."""
-        eye = np.eye(len(target))
-        return cls(target, kp * eye, kd * eye)
-
-    @classmethod
     def stiff(cls, model: BipedModel, target: np.ndarray, frequency: float, damping_ratio: float = 1.0, level: bool = True) -> Hold:
         """Gains of natural frequency `frequency` [rad/s] for every held coordinate of the robot in
         the air at the held pose (its inverse inertia there, a full matrix)."""
