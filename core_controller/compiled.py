@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .controller import ControllerParams, ControlOutput
+from .controller import OUTPUT_SLICES, ControllerParams, ControlOutput
 from .dynamics import BipedModel
 from .gait import GaitState
 from .robot import SIDES, Side
@@ -34,8 +34,17 @@ PYTHON_ONLY: dict[type, frozenset[str]] = {ControllerParams: frozenset({"kernel"
 
 
 class KernelMismatch(ImportError):
-    """The built kernel does not declare the parameters core_controller does: it was built from other
-    sources, or a field was declared on one side only (params.hpp and the dataclasses)."""
+    """The built kernel does not declare the parameters or the output layout core_controller does: it
+    was built from other sources, or a field was declared on one side only (params.hpp and the
+    dataclasses)."""
+
+
+_LAYOUT = {name: at.start for name, at in OUTPUT_SLICES.items()} | {"size": max(at.stop for at in OUTPUT_SLICES.values())}
+if dict(wbos_kernel.OUTPUT_LAYOUT) != _LAYOUT:  # the output views and a record's one copy of the buffer rely on it
+    raise KernelMismatch(
+        f"the compiled kernel's output layout {dict(wbos_kernel.OUTPUT_LAYOUT)} is not controller.OUTPUT_LAYOUT's "
+        f"{_LAYOUT}: rebuild it with make venv"
+    )
 
 
 def annotation(hint: Any) -> str:
@@ -100,6 +109,15 @@ def to_kernel(params: Any) -> Any:
     return target
 
 
+class KernelOutput(ControlOutput):
+    """A ControlOutput over the kernel's output buffer: its arrays are views of it, and `flat` is it."""
+
+    buffer: np.ndarray
+
+    def flat(self) -> np.ndarray:
+        return self.buffer
+
+
 class CompiledController:
     unsolved_ticks = 0  # WBOS, the one law compiled, always has a solution
 
@@ -117,27 +135,28 @@ class CompiledController:
             robot,
         )
         self.gait = GaitState(stance=params.first_stance)  # the record of switches the runner reads
-        buffer, at = self._kernel.outputs, wbos_kernel.OUTPUT_LAYOUT
+        buffer = self._kernel.outputs
 
-        def view(name: str, n: int) -> np.ndarray:
-            return buffer[at[name] : at[name] + n]
+        def view(name: str) -> np.ndarray:
+            return buffer[OUTPUT_SLICES[name]]
 
-        self._feet: dict[Side, np.ndarray] = {"left": view("foot_left", 3), "right": view("foot_right", 3)}
-        self._out = ControlOutput(
-            tau=view("tau", 6),
+        self._feet: dict[Side, np.ndarray] = {"left": view("foot_left"), "right": view("foot_right")}
+        self._out = KernelOutput(
+            tau=view("tau"),
             stance=params.first_stance,
             switched=False,
-            target_xy=view("target_xy", 2),
-            swing_ref=view("swing_ref", 3),
-            swing_pos=view("swing_pos", 3),
+            target_xy=view("target_xy"),
+            swing_ref=view("swing_ref"),
+            swing_pos=view("swing_pos"),
             feet_pos=self._feet,
-            com_pos=view("com_pos", 3),
-            com_vel=view("com_vel", 3),
+            com_pos=view("com_pos"),
+            com_vel=view("com_vel"),
             com_acc_cmd=0.0,
-            grf_model=view("grf_model", 3),
+            grf_model=view("grf_model"),
             fell=False,
         )
-        self._buffer, self._acc_index, self._scale_index = buffer, at["com_acc_cmd"], at["task_scale"]
+        self._out.buffer = buffer
+        self._buffer, self._acc_index, self._scale_index = buffer, OUTPUT_SLICES["com_acc_cmd"].start, OUTPUT_SLICES["task_scale"].start
         self._started = False
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, contact: dict[str, bool]) -> ControlOutput:

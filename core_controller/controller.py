@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,33 @@ class ControllerParams:
             raise ValueError(f"first_stance must be one of {SIDES}, got {self.first_stance!r}")
 
 
+# The outputs of a tick as one vector (`ControlOutput.flat`), the compiled kernel's buffer: name, size.
+OUTPUT_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("tau", 6),
+    ("target_xy", 2),
+    ("swing_ref", 3),
+    ("swing_pos", 3),
+    ("foot_left", 3),
+    ("foot_right", 3),
+    ("com_pos", 3),
+    ("com_vel", 3),
+    ("com_acc_cmd", 1),
+    ("grf_model", 3),
+    ("task_scale", 1),
+)
+
+
+def places(sizes: Iterable[tuple[str, int]]) -> dict[str, slice]:
+    """Each named piece's place in the vector the pieces make, one after the other."""
+    found, start = {}, 0
+    for name, size in sizes:
+        found[name], start = slice(start, start + size), start + size
+    return found
+
+
+OUTPUT_SLICES = places(OUTPUT_LAYOUT)
+
+
 @dataclass
 class ControlOutput:
     """One tick's torques and what the controller saw and planned. The position and velocity arrays
@@ -72,6 +100,14 @@ class ControlOutput:
     grf_model: np.ndarray  # eq. (13): force of the ground on the stance foot implied by tau
     fell: bool
     task_scale: float = 1.0  # s of the unilateral guard: the tasks ran at s u (1: untouched)
+
+    def flat(self) -> np.ndarray:
+        """The outputs as one vector in OUTPUT_LAYOUT's order: what a record copies in one go."""
+        feet = self.feet_pos
+        return np.concatenate(
+            (self.tau, self.target_xy, self.swing_ref, self.swing_pos, feet["left"], feet["right"], self.com_pos, self.com_vel)
+            + ((self.com_acc_cmd,), self.grf_model, (self.task_scale,))
+        )
 
 
 class WalkingController:

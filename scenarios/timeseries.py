@@ -1,9 +1,11 @@
-"""Per-tick record of a run: preallocated columns, filled row by row, saved as Parquet.
+"""Per-tick record of a run: preallocated columns, filled a block of rows at a time, saved as Parquet.
 
-One row per control tick. `record` writes each quantity as one slice of the row (cheaper than a
-~80-element tuple built with * unpacking every tick); the push is written by its own method, so a
-scenario without a push writes nothing for it. The timings are kept aside in a list per column (an
-append costs a tenth of a numpy call) and written into their columns a block at a time.
+One row per control tick. `record` keeps each row aside as it arrives, in pieces as the loop holds
+them: the controller's outputs as one vector (core_controller.controller.OUTPUT_LAYOUT), q, v and
+each foot's contact force, a numpy copy apiece, then the scalars; a block of them is written into
+the columns (COLUMNS' order) at once. The push is written by its own method, so a scenario without
+a push writes nothing for it. The timings are kept aside in a list per column (an append costs a
+tenth of a numpy call) and written into their columns a block at a time too.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from backends.base import FootContact
-from core_controller.controller import ControlOutput
+from core_controller.controller import OUTPUT_LAYOUT, OUTPUT_SLICES, ControlOutput, places
 from core_controller.robot import ACTUATED_JOINTS, SIDES
 
 PUSH_COLUMNS = ("push_x", "push_y", "push_z")  # external force on the torso during this tick [N], world frame
@@ -79,8 +81,44 @@ DQ = _span(f"dq_{ACTUATED_JOINTS[0]}", len(ACTUATED_JOINTS))
 PUSH, TIMING = _span(PUSH_COLUMNS[0], 3), _span(TIMING_COLUMNS[0], 3)
 
 
+OUTPUT_COLUMNS = {  # where each of the controller's outputs goes
+    "tau": TAU,
+    "target_xy": TARGET,
+    "swing_ref": SWING_REF,
+    "swing_pos": SWING,
+    "foot_left": FOOT["left"],
+    "foot_right": FOOT["right"],
+    "com_pos": COM_POS,
+    "com_vel": COM_VEL,
+    "com_acc_cmd": slice(COM_AZ, COM_AZ + 1),
+    "grf_model": GRF_MODEL,
+    "task_scale": slice(TASK_SCALE, TASK_SCALE + 1),
+}
+
+
+def _indices(span: slice) -> list[int]:
+    return list(range(span.start, span.stop))
+
+
+# A row as it arrives, piece by piece, each value's column (None: the base velocity, not recorded).
+ARRIVING: dict[str, list[int | None]] = {
+    "outputs": [column for name, _ in OUTPUT_LAYOUT for column in _indices(OUTPUT_COLUMNS[name])],
+    "q": [*_indices(Q)],
+    "v": [*(None,) * 6, *_indices(DQ)],
+    **{f"grf_{side}": [*_indices(GRF[side])] for side in SIDES},
+    "t": [T],
+    "stance": [STANCE],
+    **{f"contact_{side}": [CONTACT[side]] for side in SIDES},
+}
+_at, _arrived = places((name, len(piece)) for name, piece in ARRIVING.items()), [column for piece in ARRIVING.values() for column in piece]
+AT_OUTPUTS, AT_Q, AT_V, AT_T, AT_STANCE = _at["outputs"], _at["q"], _at["v"], _at["t"].start, _at["stance"].start
+AT_GRF, AT_CONTACT = {side: _at[f"grf_{side}"] for side in SIDES}, {side: _at[f"contact_{side}"].start for side in SIDES}
+AT_COM_POS, AT_COM_VEL = OUTPUT_SLICES["com_pos"], OUTPUT_SLICES["com_vel"]  # the outputs are the first piece
+ARRIVED_FROM = np.array([i for i, column in enumerate(_arrived) if column is not None])
+ARRIVED_INTO = np.array([column for column in _arrived if column is not None])
+
 GROWTH_ROWS = 65_536  # rows added at a time: a run's memory follows its simulated time, not its requested duration
-TIMED_ROWS = 1024  # the timings kept aside at most before they go into their columns
+TIMED_ROWS = 1024  # the rows (or timings) kept aside at most before they go into their columns
 
 
 class TimeSeries:
@@ -88,6 +126,8 @@ class TimeSeries:
         self.capacity = capacity  # the rows of the whole run
         self._data = np.empty((0, len(COLUMNS)))
         self.rows = 0
+        self._arriving = np.empty((TIMED_ROWS, len(_arrived)))  # the rows from `_arrived_rows` on, not yet in their columns
+        self._arrived_rows = 0
         # per timing column, those of the rows from `_timed_rows` on, not yet in their columns
         self._timings: tuple[list[float], list[float], list[float]] = ([], [], [])
         self._timed_rows = 0
@@ -110,18 +150,21 @@ class TimeSeries:
         v: np.ndarray,
         com: tuple[np.ndarray, np.ndarray],
     ) -> None:
-        """Start a row; q, v and com (position, velocity) are the true state, not what the controller saw."""
+        """Start a row; q, v and com (position, velocity) are the true state, not what the controller saw
+        (com is the controller's own, out.com_pos and out.com_vel, unless a hook changed what it saw)."""
         if self.rows == len(self._data):
             self._grow()
-        row = self._data[self.rows]
-        row[T], row[COM_AZ], row[STANCE] = t, out.com_acc_cmd, STANCE_CODE[out.stance]
-        row[COM_POS], row[COM_VEL] = com
-        row[TARGET], row[SWING], row[SWING_REF] = out.target_xy, out.swing_pos, out.swing_ref
+        if self.rows - self._arrived_rows == TIMED_ROWS:
+            self._arrived()
+        row = self._arriving[self.rows - self._arrived_rows]
+        row[AT_OUTPUTS] = out.flat()
+        if com[0] is not out.com_pos:
+            row[AT_COM_POS], row[AT_COM_VEL] = com
+        row[AT_Q], row[AT_V] = q, v
         for side in SIDES:
             contact = contacts[side]
-            row[CONTACT[side]], row[GRF[side]], row[FOOT[side]] = contact.in_contact, contact.force, out.feet_pos[side]
-        row[TAU], row[GRF_MODEL], row[TASK_SCALE] = out.tau, out.grf_model, out.task_scale
-        row[Q], row[DQ] = q, v[6:]
+            row[AT_GRF[side]], row[AT_CONTACT[side]] = contact.force, contact.in_contact
+        row[AT_T], row[AT_STANCE] = t, STANCE_CODE[out.stance]
         self.rows += 1
 
     def push(self, force: np.ndarray) -> None:
@@ -137,6 +180,12 @@ class TimeSeries:
         if len(overhead) == TIMED_ROWS:
             self._timed()
 
+    def _arrived(self) -> None:
+        """The rows kept aside, into their columns."""
+        start, rows = self._arrived_rows, self.rows - self._arrived_rows
+        self._data[start : start + rows, ARRIVED_INTO] = self._arriving[:rows, ARRIVED_FROM]
+        self._arrived_rows += rows
+
     def _timed(self) -> None:
         """The timings kept aside, into their columns."""
         start, rows = self._timed_rows, len(self._timings[0])
@@ -148,6 +197,7 @@ class TimeSeries:
     def recorded_since(self, start: int) -> pd.DataFrame:
         """The rows recorded from row `start` on, while the run goes on: a view of the loop's memory,
         to read before the loop goes on (stance and contacts as their codes)."""
+        self._arrived()
         self._timed()
         return pd.DataFrame(self._data[start : self.rows], columns=list(COLUMNS), copy=False)
 
@@ -155,6 +205,7 @@ class TimeSeries:
         """The rows recorded as a table, called once the run has ended: over the same memory when
         the run used all of it (a long run's copy is costly), a copy when it ended early,
         so that a run that fell at once does not keep its whole duration's rows alive."""
+        self._arrived()
         self._timed()
         df = pd.DataFrame(self._data[: self.rows], columns=list(COLUMNS), copy=self.rows < len(self._data))
         df["stance"] = pd.Categorical.from_codes(df["stance"].to_numpy().astype(np.int8), categories=[STANCE_NAME[0], STANCE_NAME[1]])

@@ -13,7 +13,7 @@ import pytest
 import wbos_kernel  # built by `make venv`, which `make test` runs first: missing, these tests fail
 from backends import ENGINES, World, backend_class
 from core_controller.compiled import CompiledController
-from core_controller.controller import ControllerParams, WalkingController
+from core_controller.controller import ControllerParams, ControlOutput, WalkingController
 from core_controller.dynamics import BipedModel
 from core_controller.kernels import make_controller
 from core_controller.profile import controller_params, scale
@@ -48,6 +48,7 @@ def assert_same_tick(python, compiled) -> None:
         np.testing.assert_allclose(compiled.feet_pos[side], python.feet_pos[side], rtol=1e-9, atol=1e-12)
     assert compiled.com_acc_cmd == pytest.approx(python.com_acc_cmd, rel=1e-9, abs=1e-9)
     assert compiled.task_scale == pytest.approx(python.task_scale, rel=1e-9, abs=1e-12)
+    assert np.array_equal(compiled.flat(), ControlOutput.flat(compiled))  # the kernel's buffer is its outputs in OUTPUT_LAYOUT
 
 
 @pytest.mark.parametrize("floor", [250.0, 300.0, None])  # the guard slows the tasks, stops them (the weight is 285 N), is off
@@ -118,6 +119,14 @@ def test_the_kernel_selects_the_controller(model):
     assert isinstance(make_controller(model, ControllerParams(kernel="compiled")), CompiledController)
     with pytest.raises(ValueError, match="kernel must be one of"):
         ControllerParams(kernel="fortran")
+
+
+def test_a_kernel_built_with_another_output_layout_is_refused(monkeypatch):
+    at = wbos_kernel.OUTPUT_LAYOUT
+    monkeypatch.setattr(wbos_kernel, "OUTPUT_LAYOUT", dict(at) | {"com_pos": at["com_vel"], "com_vel": at["com_pos"]})
+    monkeypatch.delitem(sys.modules, "core_controller.compiled")
+    with pytest.raises(ImportError, match="output layout"):  # compiled.KernelMismatch, of the module as imported here
+        importlib.import_module("core_controller.compiled")
 
 
 def test_a_missing_kernel_says_how_to_build_it(monkeypatch):
