@@ -109,7 +109,7 @@ sweep: $(STAMP)
 # A Dask peer runs what it is sent: the scheduler admits only those holding the credentials.
 cluster: $(STAMP)
 	$(BIN)/python -m experiments.processes.cluster $(CLUSTER_TLS)
-	trap 'kill 0' INT TERM EXIT; \
+	trap 'kill 0' INT TERM EXIT; export DASK_DISTRIBUTED__SCHEDULER__HTTP__ROUTES='[]' DASK_DISTRIBUTED__WORKER__HTTP__ROUTES='[]'; \
 	$(BIN)/dask scheduler --protocol tls --host 127.0.0.1 --port $(PORT) --no-dashboard $(TLS) & \
 	for i in $$(seq $(WORKERS)); do $(BIN)/dask worker tls://127.0.0.1:$(PORT) --nthreads 1 --no-dashboard $(TLS) --preload experiments.processes.cluster & done; \
 	wait

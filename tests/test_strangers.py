@@ -170,3 +170,34 @@ def test_a_local_clusters_scheduler_refuses_a_client_without_its_credentials(tmp
                 asyncio.run(handshake(stranger, **arguments))
     finally:
         pool.close()
+
+
+def http_statuses(port: int) -> list[int]:
+    """What a Dask node's HTTP port on this machine answers a stranger for what it serves by default:
+    health, the cluster's identity, its info pages (workers' logs and call stacks) and metrics."""
+    import urllib.error
+    import urllib.request
+
+    statuses = []
+    for path in ("/health", "/json/identity.json", "/info/main/workers.html", "/metrics"):
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}{path}", timeout=5) as answer:
+                statuses.append(answer.status)
+        except urllib.error.HTTPError as error:
+            statuses.append(error.code)
+    return statuses
+
+
+def test_a_local_clusters_http_ports_serve_a_stranger_nothing() -> None:
+    """A scheduler and its workers listen for HTTP in the clear whether or not a dashboard is asked
+    for; a LocalCluster's serve nothing there (404), while their TLS ports serve the sweep."""
+    pool = DaskPool(workers=1)
+    try:
+        info = pool.client.scheduler_info()
+        ports = [info["services"]["dashboard"], *(worker["services"]["dashboard"] for worker in info["workers"].values())]
+        assert len(ports) == 2
+        assert pool.client.submit(sum, [1, 2]).result() == 3
+        for port in ports:
+            assert http_statuses(port) == [404] * 4, port
+    finally:
+        pool.close()

@@ -37,6 +37,9 @@ if TYPE_CHECKING:
     from distributed.security import Security
 
 SCHEMES = ("tcp", "tls")
+# A scheduler and each worker serve HTTP on a loopback port whatever their dashboard flag, in the
+# clear: the cluster's state, its workers' logs and call stacks, a proxy to them. No routes: nothing served.
+NO_HTTP_ROUTES: dict[str, list[str]] = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
 CA, KEY = "ca.pem", "key.pem"  # in a credentials folder: the cluster's own certificate (its CA too) and its key
 
 
@@ -129,7 +132,7 @@ def local_cluster(workers: int) -> LocalCluster:
     from distributed.security import Security
 
     # read when the in-process scheduler and the nannies start; a nanny gives a restarted worker the same preload
-    settings = {"distributed.scheduler.allowed-failures": 1, "distributed.worker.preload": [__name__]}
+    settings = {"distributed.scheduler.allowed-failures": 1, "distributed.worker.preload": [__name__], **NO_HTTP_ROUTES}
     start_resource_tracker()
     with dask.config.set(settings), group_signals_held():  # its event loop's thread starts the workers
         return LocalCluster(
