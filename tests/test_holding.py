@@ -33,18 +33,18 @@ def momenta(model: BipedModel, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray
 
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_the_couple_changes_angular_momentum_only(engine: str, model: BipedModel) -> None:
-    """The robot at rest in zero gravity, its joints held, a constant couple on its torso for 50
+    """The robot at rest in zero gravity, its joints held by a PD of their own, a constant couple on its torso for 50
     steps: its angular momentum grows by the couple's impulse, its linear momentum stays nothing
     (one of the two forces alone would give it 50 N x 50 ms = 2.5 kg m/s; what is left is the
     integration of a turning body)."""
     dt, steps, torque = 0.001, 50, np.array([30.0, -40.0, 0.0])
     backend = backend_class(engine)(model.description, World(gravity=0.0), dt)
-    joints = Hold.stiff(model, np.zeros(len(ACTUATED_JOINTS)), 150.0, level=False)
-    backend.set_state(standing_pose(model, joints.target, height=2.0), np.zeros(model.nv))
+    joints = np.zeros(len(ACTUATED_JOINTS))
+    backend.set_state(standing_pose(model, joints, height=2.0), np.zeros(model.nv))
     for _ in range(steps):
         q, v = backend.state()
         apply_couple(backend, rotation_from_xyzw(q[3:7]), torque)
-        backend.step(joints.act(backend, q, v))
+        backend.step(800.0 * (joints - q[7:]) - 40.0 * v[6:])
     linear, angular = momenta(model, *backend.state())
     assert np.linalg.norm(linear) < 0.01
     np.testing.assert_allclose(angular, torque * steps * dt, atol=0.01 * float(np.linalg.norm(torque)) * steps * dt)

@@ -1,6 +1,6 @@
-"""Holding the robot for the accuracy cases (docs/design.md §9): its joints at given angles and,
-when asked, its torso level, by a PD computed from the state at every engine step, the same law on
-every engine. The torso is held by an external pure couple, two opposite forces of equal size on
+"""Holding the robot for the accuracy cases (docs/design.md §9): its joints at given angles and
+its torso level, by a PD computed from the state at every engine step, the same law on every
+engine. The torso is held by an external pure couple, two opposite forces of equal size on
 the torso, so that nothing but gravity and the contact acts on the robot's centre of mass; the
 couple acts about horizontal axes only, so the robot's yaw is its own.
 
@@ -46,16 +46,15 @@ def apply_couple(engine: Backend, rotation: np.ndarray, torque: np.ndarray) -> N
 
 @dataclass(frozen=True)
 class Hold:
-    """A PD on the held coordinates: the torso's roll and pitch in its heading frame (when `level`),
-    then the joint angles; `stiffness` and `damping` are square over them."""
+    """A PD on the held coordinates: the torso's roll and pitch in its heading frame, then the joint
+    angles; `stiffness` and `damping` are square over them."""
 
     target: np.ndarray  # joint angles, ACTUATED_JOINTS order
     stiffness: np.ndarray  # [N m/rad]
     damping: np.ndarray  # [N m s/rad]
-    level: bool = False
 
     @classmethod
-    def stiff(cls, model: BipedModel, target: np.ndarray, frequency: float, damping_ratio: float = 1.0, level: bool = True) -> Hold:
+    def stiff(cls, model: BipedModel, target: np.ndarray, frequency: float, damping_ratio: float = 1.0) -> Hold:
         """Gains of natural frequency `frequency` [rad/s] for every held coordinate of the robot in
         the air at the held pose (its inverse inertia there, a full matrix)."""
         q = np.zeros(7 + len(target))
@@ -63,16 +62,13 @@ class Hold:
         q_pin, _ = model.to_pinocchio(q, np.zeros(model.nv))
         inverse_mass = pin.computeMinverse(model.model, model.model.createData(), q_pin)
         inverse_mass = np.triu(inverse_mass) + np.triu(inverse_mass, 1).T  # Pinocchio fills the upper triangle
-        rows = [*(LEVEL_ROWS if level else ()), *model.v_index]
+        rows = [*LEVEL_ROWS, *model.v_index]
         inertia = np.linalg.inv(inverse_mass[np.ix_(rows, rows)])
-        return cls(target, frequency**2 * inertia, 2 * damping_ratio * frequency * inertia, level)
+        return cls(target, frequency**2 * inertia, 2 * damping_ratio * frequency * inertia)
 
     def efforts(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """From state (q, v): the couple [N m, world frame; zero unless `level`] and the joint
-        torques for the next step."""
+        """From state (q, v): the couple [N m, world frame] and the joint torques for the next step."""
         error, rate = self.target - q[7:], v[6:]
-        if not self.level:
-            return np.zeros(3), self.stiffness @ error - self.damping @ rate
         R = rotation_from_xyzw(q[3:7])
         # The heading frame's axes (c, s): the torso's x axis on the ground. In it, the tilt
         # z_torso x z_world = (R[1, 2], -R[0, 2], 0) and the torso's spin, horizontal parts.
@@ -86,10 +82,9 @@ class Hold:
         return np.array([c * held[0] - s * held[1], s * held[0] + c * held[1], 0.0]), held[2:]
 
     def act(self, engine: Backend, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Applies the couple for the next step (when `level`) and returns the joint torques for it."""
+        """Applies the couple for the next step and returns the joint torques for it."""
         couple, torques = self.efforts(q, v)
-        if self.level:
-            apply_couple(engine, rotation_from_xyzw(q[3:7]), couple)
+        apply_couple(engine, rotation_from_xyzw(q[3:7]), couple)
         return torques
 
 
