@@ -124,11 +124,11 @@ def test_timings_are_not_judged_across_machines(folders: dict[str, Path], tmp_pa
 def test_compare_reads_what_each_run_says_and_names_the_file_that_disagrees(folders: dict[str, Path], tmp_path: Path) -> None:
     edited = shutil.copytree(folders["again"], tmp_path / "edited")
     [name] = edit_summaries(edited, lambda s: s.update(steps=s["steps"] + 5, com_z_band=s["com_z_band"] * 3), "mujoco*")
-    result = compare(folders["old"], edited)
+    result = compare(folders["again"], edited)  # against its own copy: only the edits differ, no run's timing
     assert {(c.new_run, c.figure) for c in result.flagged} == {(name, "steps"), (name, "com_z_band")}
     assert f"new: run {name}: runs/{name}/summary.json disagrees with its row of results.parquet on steps, com_z_band." in result.notes
     (edited / "runs" / name / "summary.json").write_text("{")  # cannot be read: named, and its row is the table's
-    result = compare(folders["old"], edited)
+    result = compare(folders["again"], edited)
     assert not result.flagged
     [note] = [n for n in result.notes if name in n]
     assert note.startswith(f"new: run {name}: ") and "summary.json is unreadable (JSONDecodeError" in note
