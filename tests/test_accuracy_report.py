@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from experiments.accuracy import ACCURACY, AccuracyParams, run_accuracy
+from experiments.accuracy.verdicts import without_premise
 from reports.report import build_report
 from reports.sections.attribution import envelope_attribution, landing_attribution, model_attribution
 from scenarios.files import write_table
@@ -178,6 +179,30 @@ def test_an_unreadable_accuracy_table_is_named_in_the_status(measured: Path, tmp
     status = markdown.split("## Status", 1)[1].split("\n## ", 1)[0]
     assert f"{ACCURACY}/drop.parquet is unreadable" in status
     assert "Drop from 5 cm" not in markdown and "Local error of 50 ms windows" in markdown
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("accuracy_measured")
+def test_a_case_without_its_premise_is_said_once_and_left_out_of_every_count(measured: Path, tmp_path: Path) -> None:
+    out = tmp_path / "unpremised"
+    shutil.copytree(measured, out)
+    table = pd.read_parquet(out / ACCURACY / "known_answers.parquet")
+    forward = (table["case"] == "slide") & (table["motion"] == "forward")
+    no_premise = without_premise("the slide lifts a foot")
+    table.loc[forward, list(no_premise)] = list(no_premise.values())
+    write_table(table, out / ACCURACY / "known_answers")
+    section = build_report(out)["markdown"].read_text().split("### Known answers", 1)[1].split("\n## ", 1)[0]
+    said = [line for line in section.splitlines() if line.startswith("Not run on this robot")]
+    assert said == [
+        "Not run on this robot, on any engine, and left out of the counts, for want of the case's premise: slide, mu 0.3, "
+        "forward, 45 deg (no premise: the slide lifts a foot)."
+    ]
+    kept = table[~forward]
+    for engine, rows in kept.groupby("engine"):
+        [line] = [line for line in section.splitlines() if line.startswith(f"| {engine} | default")][:1]
+        assert line.rstrip(" |").endswith(f"{int((rows['verdict'] == 'pass').sum())} of {len(rows)}")
+    assert "forward" not in section.split("**Known answers, slide", 1)[1].split("\n\n**", 1)[0]
+    assert "is invalid: no premise" not in section
 
 
 def flat_row(engine: str, peak: float, depth: float) -> dict[str, object]:

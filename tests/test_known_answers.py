@@ -4,6 +4,7 @@ Dantzig solver, a contact report that swaps the feet."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -11,13 +12,19 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from backends import World
+from backends.coordinates import rotation_from_xyzw
+from core_controller.bolt import BoltDescription
 from core_controller.dynamics import BipedModel
-from core_controller.robot import BipedDescription
+from core_controller.robot import STANDARD_GRAVITY, BipedDescription, RobotDescription
 from experiments.accuracy import contact_statics
+from experiments.accuracy import sliding as sliding_module
 from experiments.accuracy.contact_statics import ImpactParams, RestParams, _contact_jacobian, rest, touchdown
-from experiments.accuracy.sliding import InclineParams, SlideParams, incline, slide
+from experiments.accuracy.held_statics import sliding_foot_loads
+from experiments.accuracy.holding import step_held
+from experiments.accuracy.sliding import InclineParams, SlideParams, _held, incline, slide
 from experiments.accuracy.stepping import Case, open_backend
-from experiments.accuracy.verdicts import FAIL, INVALID, PASS, Band, verdict
+from experiments.accuracy.verdicts import FAIL, INVALID, PASS, Band, lacks_premise, verdict
 
 FRICTION_ANGLE = math.degrees(math.atan(0.3))
 
@@ -51,6 +58,47 @@ def test_a_coulomb_engine_slides_at_mu_g_opposite_the_motion(engine: str, headin
     assert row["deceleration_ratio"] == pytest.approx(1.0, abs=0.005)
     assert row["stopping_ratio"] == pytest.approx(1.0, abs=0.01)
     assert abs(row["direction_error"]) < 0.2
+
+
+@pytest.mark.parametrize(("robot", "friction", "across"), [(BoltDescription(), 0.3, 90.0), (BipedDescription(), 0.5, 90.0)])
+def test_the_held_blocks_statics_split_the_weight_between_the_feet_as_the_rigid_reference_does(
+    robot: RobotDescription, friction: float, across: float
+) -> None:
+    """The friction's moment about the centre of mass loads the leading foot; what the feet do not
+    carry of it, the hold's couple does. The reference's steady loads over its last 50 ms of
+    sliding, against the statics (which leave out gravity's change with the hold's give)."""
+    model, hold, q0 = _held(robot, math.radians(-across), 150.0)
+    along = np.array([1.0, 0.0, 0.0])
+    statics = sliding_foot_loads(model, hold, q0, friction, along)
+    assert statics.sum() == pytest.approx(1.0, abs=1e-6) and statics.min() > 0.1
+    engine = open_backend(Case("reference", "default", 0.001), robot, World(ground_friction=friction))
+    try:
+        settled = step_held(engine, hold, q0, np.zeros(model.nv), 0.2, 0.001, 0.001)
+        q, v = settled.q[-1], np.zeros(model.nv)
+        v[:3] = rotation_from_xyzw(q[3:7]).T @ along
+        sliding_part = step_held(engine, hold, q, v, 0.15, 0.001, 0.001)
+    finally:
+        engine.close()
+    assert sliding_part.probes is not None
+    measured = sliding_part.probes[-50:, :2].mean(axis=0) / (model.mass * STANDARD_GRAVITY)
+    np.testing.assert_allclose(measured, statics, atol=0.03)
+
+
+def test_a_slide_that_would_lift_a_foot_has_no_premise_and_is_not_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Bolt's feet, one behind the other along a sideways slide at mu 0.5, cannot hold the friction's
+    moment under its CoM: the trailing foot would lift, and the block slide on the other."""
+
+    def no_engine(*args: object) -> None:
+        raise AssertionError("a case without its premise opened an engine")
+
+    params = SlideParams(1.0, 0.5, 0.0, 90.0, 0.2, 150.0, 0.001)
+    monkeypatch.setattr(sliding_module, "open_backend", no_engine)
+    row = slide(Case("pybullet", "default", 0.001), BoltDescription(), params)
+    assert row["verdict"] == INVALID and lacks_premise(row["reason"]) and row["trailing_load"] < 0
+    assert "lifts a foot" in row["reason"] and "deceleration_ratio" not in row
+    monkeypatch.undo()
+    held_on_both = slide(Case("pybullet", "default", 0.001), BoltDescription(), dataclasses.replace(params, friction=0.3))
+    assert held_on_both["trailing_load"] > 0 and not lacks_premise(held_on_both["reason"])
 
 
 def test_a_friction_pyramid_fails_the_diagonal_slide() -> None:

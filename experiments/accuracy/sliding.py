@@ -8,6 +8,10 @@
   sideways, the friction of each foot has no moment about the vertical, however the weight splits
   between the feet; along the diagonal the friction of the more loaded foot turns the block, which
   the feet's yaw friction (docs/design.md §2) must hold: the block's heading is a measure too.
+  Its premise is that both feet stay loaded: where the friction's moment about the centre of mass
+  lifts the trailing foot in the held block's statics (held_statics.py), the block would slide on
+  one foot at the edge of a lift-off, kept from tipping by the hold alone; such a variant is not
+  run, and its row says why.
 - Incline: gravity tilted by theta (World.gravity_tilt), the block facing downhill. Below
   atan(mu) it stays where it is; above, it slides down at g (sin theta - mu cos theta), a small
   difference of two large forces, so the verdict is on the coefficient that acceleration implies.
@@ -31,9 +35,10 @@ from backends.coordinates import rotation_from_xyzw
 from core_controller.dynamics import BipedModel
 from core_controller.robot import SIDES, STANDARD_GRAVITY, RobotDescription
 
+from .held_statics import sliding_foot_loads
 from .holding import Hold, standing_pose, step_held
 from .stepping import Case, Trajectory, open_backend, trajectory_gates
-from .verdicts import Band, verdict
+from .verdicts import Band, verdict, without_premise
 
 START = 0.01  # [s] of the slide left out of its deceleration: the contact taking the new motion up
 STOPPED = 0.1  # of the slide's speed: below it, the slide's deceleration window ends
@@ -171,6 +176,10 @@ def slide(case: Case, robot: RobotDescription, p: SlideParams) -> dict[str, Any]
     g = STANDARD_GRAVITY
     world = World(ground_friction=p.friction)
     model, hold, q0 = _held(robot, yaw, p.hold_frequency)
+    trailing_load = float(sliding_foot_loads(model, hold, q0, p.friction, along).min())
+    if trailing_load < 0.0:
+        why = f"the slide lifts a foot ({trailing_load:.3f} of the weight in the held block's statics): the block would slide on the other"
+        return {"trailing_load": trailing_load, **without_premise(why)}
     engine = open_backend(case, robot, world)
     try:
         settled = step_held(engine, hold, q0, np.zeros(model.nv), p.settle, case.dt, p.sample_period)
@@ -202,6 +211,7 @@ def slide(case: Case, robot: RobotDescription, p: SlideParams) -> dict[str, Any]
     assert trajectory.probes is not None
     normal = trajectory.probes[start : end + 1, :2].sum(axis=1) / (model.mass * g)
     values = {
+        "trailing_load": trailing_load,
         "deceleration_ratio": float(np.hypot(*friction) / normal_impulse / p.friction),
         "stopping_ratio": float(travelled @ along / distance),
         "direction_error": math.degrees(math.atan2(-friction[1], -friction[0])),

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 PASS, FAIL, INVALID = "pass", "fail", "invalid"
+NO_PREMISE = "no premise"  # how an invalid row's reason starts when the case has no answer on this robot, on any engine
 
 
 @dataclass(frozen=True)
@@ -50,3 +51,12 @@ def verdict(values: Mapping[str, float], bands: Sequence[Band], invalid: Sequenc
         "valid": True,
         "invalid_reasons": None,
     }
+
+
+def without_premise(why: str) -> dict[str, Any]:
+    """The verdict columns of a case that is not run: on this robot its answer is not exact, `why`."""
+    return verdict({}, (), [f"{NO_PREMISE}: {why}"])
+
+
+def lacks_premise(reason: object) -> bool:
+    return isinstance(reason, str) and reason.startswith(NO_PREMISE)

@@ -24,7 +24,7 @@ from experiments.accuracy.sliding import (
     STOPPING,
 )
 from experiments.accuracy.stepping import DEFAULT_SETTING
-from experiments.accuracy.verdicts import FAIL, INVALID, PASS, Band
+from experiments.accuracy.verdicts import FAIL, INVALID, PASS, Band, lacks_premise
 
 from ..document import Block, Bullets, Heading, Paragraph, Table, fmt
 from ..folder import invalid
@@ -188,6 +188,8 @@ def known_answer_blocks(table: pd.DataFrame, engines: Sequence[str]) -> list[Blo
     table = (
         in_case_order(table).sort_values(["_order", "engine", "_default", "setting"], kind="stable").drop(columns=["_order", "_default"])
     )
+    unpremised = table["reason"].map(lacks_premise)
+    without, table = table[unpremised], table[~unpremised]
     steps = sorted(table["dt"].unique())
     shown = SHOWN_DT if any(np.isclose(steps, SHOWN_DT)) else steps[0]
     at = table[np.isclose(table["dt"], shown)]
@@ -208,6 +210,15 @@ def known_answer_blocks(table: pd.DataFrame, engines: Sequence[str]) -> list[Blo
         ),
         Table(verdict_table(at), f"Known-answer verdicts at {step}, every engine and setting"),
     ]
+    if not without.empty:
+        cases = without.drop_duplicates(["case", "friction", "motion", "heading"])
+        blocks.append(
+            Paragraph(
+                "Not run on this robot, on any engine, and left out of the counts, for want of the case's premise: "
+                + "; ".join(f"{variant(row)} ({row['reason']})" for _, row in cases.iterrows())
+                + "."
+            )
+        )
     sentences = defects(at)
     if sentences:
         blocks.append(Paragraph(f"What the cases find at {step}, one sentence per measure an engine gets wrong:"))
