@@ -157,6 +157,21 @@ def test_a_missing_run_is_named_not_fatal(out: Path) -> None:
     assert "results.parquet is missing" in markdown
 
 
+def test_a_folder_of_sweep_points_alone_says_so_in_place_of_tables_without_rows(run: RunResult, tmp_path: Path) -> None:
+    swept = {**run.summary, "sweep_id": "obstacle-height-t"}
+    write_run(tmp_path, swept, run.timeseries)
+    append_results(tmp_path, [swept])
+    markdown = build_report(tmp_path)["markdown"].read_text()
+    for caption in (
+        RUNS,
+        "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor",
+        "Packages, as each run recorded them",
+        "Engines: version and solver settings",
+    ):
+        assert f"**{caption}**" not in markdown
+        assert f"{caption}: this folder has no runs besides its sweeps' 1, in the sweeps' section." in markdown
+
+
 def test_failed_and_fallen_runs_are_shown_as_such(run: RunResult, out: Path) -> None:
     failed = failed_summary(RunConfig("dart", FLAT), RuntimeError("engine exploded"))
     fell = {**run.summary, "run": "pybullet__flat", "engine": "pybullet", "fell": True, "fall_time": 1.234}

@@ -14,7 +14,7 @@ from experiments.sweeps.settings import ALTERNATIVES, DEFAULT_SETTING, SettingSe
 from reports.document import Table
 from reports.plots import PlotParams
 from reports.sweeps import sweep_blocks
-from reports.sweeps.settings import largest_moves, spread_table
+from reports.sweeps.settings import largest_moves, rows_table, spread_table
 from scenarios.assignments import parse_assignments
 from scenarios.engine_settings import SETTINGS
 from scenarios.files import write_table
@@ -90,6 +90,19 @@ def test_rows_and_spreads_from_the_runs_and_in_the_report(tmp_path):
         for c in captions
     )
     assert any("move a figure most" in c for c in captions) and any("every engine and setting" in c for c in captions)
+
+
+def test_a_setting_whose_run_ended_on_an_error_says_so_in_its_row():
+    table = pd.DataFrame(
+        [
+            {"engine": "drake", "setting": s, "flat_status": "ok", "flat_fell": False, "push_status": p, "push_fell": f}
+            for s, p, f in (("default", "ok", False), ("discrete_solver=tamsi", "failed", None))
+        ]
+    )
+    shown = rows_table(table).set_index("setting")
+    assert shown.loc["default", "push fell"] is False and shown.loc["default", "flat fell"] is False
+    assert shown.loc["discrete_solver=tamsi", "push fell"] == "failed: the run ended on an error"
+    assert shown.loc["discrete_solver=tamsi", "flat fell"] is False
 
 
 def test_other_sweeps_take_engine_settings_as_runs_do():

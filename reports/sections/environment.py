@@ -9,10 +9,10 @@ from collections.abc import Mapping
 import pandas as pd
 
 from .. import paper
-from ..document import NA, Block, Heading, Paragraph, Table, fmt
+from ..document import NA, Block, Heading, Paragraph, fmt
 from ..folder import ResultsFolder
 from ..plots import PlotParams
-from .runs import ordered_rows
+from .runs import ordered_rows, runs_or_why_none
 
 
 def _distinct(values: Mapping[str, object]) -> str:
@@ -47,7 +47,7 @@ def blocks(folder: ResultsFolder, params: PlotParams) -> list[Block]:
     }
     return [
         Heading("Versions and machine"),
-        Table(versions, "Packages, as each run recorded them"),
-        Table(engine_table, "Engines: version and solver settings"),
+        runs_or_why_none(folder, versions, "Packages, as each run recorded them"),
+        runs_or_why_none(folder, engine_table, "Engines: version and solver settings"),
         Paragraph(f"Machine: {_distinct(machines) if machines else NA}."),
     ]

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import paper
-from ..document import Block, Heading, Paragraph, Table, fmt
+from ..document import Block, Heading, Paragraph, fmt
 from ..folder import ResultsFolder
 from ..plots import PlotParams
-from .runs import Column, Row, outcome, run_table
+from .runs import Column, Row, outcome, run_table, runs_or_why_none
 
 
 def _scaled(row: Row, key: str, scale: float) -> float | None:
@@ -76,5 +76,5 @@ def blocks(folder: ResultsFolder, params: PlotParams) -> list[Block]:
             "other: 0.158 s swings make 949 strides in 300 s, 717 strides make 0.209 s swings. A run that meets the "
             "paper's swing time therefore misses its step count by about a third, and one that meets the count misses the swing time."
         ),
-        Table(run_table(folder, COLUMNS), "One row per run (results.parquet)"),
+        runs_or_why_none(folder, run_table(folder, COLUMNS), "One row per run (results.parquet)"),
     ]

@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 import pandas as pd
 
 from .. import controllers, paper
-from ..document import NA, fmt
+from ..document import NA, Block, Paragraph, Table, fmt
 from ..folder import ResultsFolder, invalid
 from ..robots import robot_of
 
@@ -76,3 +76,12 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
 
 
 __all__ = ["Column", "Row", "controller", "ordered_rows", "outcome", "published", "run_table"]
+
+
+def runs_or_why_none(folder: ResultsFolder, table: pd.DataFrame, caption: str) -> Block:
+    """`table` of the folder's runs, or, when it has none but its sweeps' (whose points their own
+    section shows), a sentence that says so: never a table without rows."""
+    if folder.table.empty:
+        where = f"no runs besides its sweeps' {folder.swept}, in the sweeps' section" if folder.swept else "no runs"
+        return Paragraph(f"{caption}: this folder has {where}.")
+    return Table(table, caption)

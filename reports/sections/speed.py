@@ -3,10 +3,10 @@ the loop (docs/design.md §8), and the real-time factor."""
 
 from __future__ import annotations
 
-from ..document import Block, Heading, Table
+from ..document import Block, Heading
 from ..folder import ResultsFolder
 from ..plots import PlotParams
-from .runs import Column, run_table
+from .runs import Column, run_table, runs_or_why_none
 
 COLUMNS: tuple[Column, ...] = (
     ("control rate [Hz]", lambda r: r.get("control_rate"), "{:g}"),
@@ -23,7 +23,8 @@ COLUMNS: tuple[Column, ...] = (
 def blocks(folder: ResultsFolder, params: PlotParams) -> list[Block]:
     return [
         Heading("Speed"),
-        Table(
+        runs_or_why_none(
+            folder,
             run_table(folder, COLUMNS),
             "Where each control tick's time goes (the engine's steps, the controller, the rest of the loop) and the real-time factor",
         ),

@@ -105,6 +105,10 @@ def rows_table(table: pd.DataFrame) -> pd.DataFrame:
     shown = table[[c for c in columns if c in table]].rename(columns=columns)
     if "z band [mm]" in shown:
         shown["z band [mm]"] = 1000 * shown["z band [mm]"]
+    shown = shown.astype(object)
+    for status, outcome in (("flat_status", "flat fell"), ("push_status", "push fell")):
+        if status in table:
+            shown.loc[table[status] != "ok", outcome] = "failed: the run ended on an error"
     return shown
 
 
