@@ -19,7 +19,7 @@ from scenarios.assignments import check_robot_keys, parse_assignments, run_confi
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
 from scenarios.limits import check_run
-from scenarios.results import complete_summary
+from scenarios.results import complete_summary, failed_at
 from scenarios.timeseries import TIMING_COLUMNS
 
 from . import arguments
@@ -116,7 +116,7 @@ FIGURES = (
 
 
 def print_summary(summary: dict[str, object]) -> None:
-    print(f"{summary['run']}: {summary['status']}" + (f" ({summary['error']})" if summary.get("error") else ""))
+    print(f"{summary['run']}: {summary['status']}{failed_at(summary)}" + (f" ({summary['error']})" if summary.get("error") else ""))
     for key, fmt in FIGURES:
         if key in summary and summary[key] is not None:
             print(f"  {key:28s} {fmt.format(summary[key])}")

@@ -14,7 +14,7 @@ from tqdm import tqdm
 from scenarios.config import RunConfig
 from scenarios.execute import execute
 from scenarios.live import LiveTarget
-from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary
+from scenarios.results import OutputNotWritable, ResultsAppender, ended_summary, failed_at
 
 from .processes.pool import LocalPool
 from .processes.scheduling import Executor, rows_of_stopped_runs, run_quietly
@@ -63,5 +63,5 @@ def run_streamed(config: RunConfig, out: Path, live: LiveTarget) -> dict[str, ob
 
 def _outcome(summary: dict[str, object]) -> str:
     if summary["status"] != "ok":
-        return "failed"
+        return f"failed{failed_at(summary)}"
     return f"fell at {summary['fall_time']:.2f} s" if summary["fell"] else f"{summary['steps']} steps"

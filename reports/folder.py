@@ -21,7 +21,16 @@ from experiments.validation import TABLES as VALIDATION_TABLES
 from experiments.validation import validation_folder
 from scenarios.files import read_table
 from scenarios.naming import run_name
-from scenarios.results import RESULTS_PARQUET, ResultsUnreadable, read_results, read_summary, result_row, summary_or_problem, sweeps_of
+from scenarios.results import (
+    RESULTS_PARQUET,
+    ResultsUnreadable,
+    failed_at,
+    read_results,
+    read_summary,
+    result_row,
+    summary_or_problem,
+    sweeps_of,
+)
 
 from . import controllers, paper
 from .document import same
@@ -217,7 +226,8 @@ def failed_sweep_runs(points: pd.DataFrame) -> list[str]:
     failed = failed.assign(sweep=sweeps_of(failed)).explode("sweep")  # a run shared by sweeps is named in each
     return [
         f"sweep {sweep_id}: {len(runs)} run(s) failed (an error, not a fall; the sweep counts them invalid): "
-        f"{', '.join(map(str, runs['run']))}; the first error: {runs['error'].iloc[0] if 'error' in runs else 'none recorded'}"
+        f"{', '.join(map(str, runs['run']))}; the first error{failed_at(runs.iloc[0])}: "
+        f"{runs['error'].iloc[0] if 'error' in runs else 'none recorded'}"
         for sweep_id, runs in failed.groupby("sweep", sort=True)
     ]
 

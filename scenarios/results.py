@@ -18,7 +18,7 @@ import os
 import threading
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, cast
 
@@ -184,6 +184,14 @@ def result_row(summary: dict[str, object], sweeps: tuple[str, ...] = ()) -> dict
     for key in ("params", "engine_settings"):
         row[f"{key}_json"] = json.dumps(strict(summary.get(key)), sort_keys=True, allow_nan=False)
     return row
+
+
+def failed_at(summary: Mapping[str, object]) -> str:
+    """The simulated time a failed run had reached when it raised (its `sim_time`) as " at T s", or
+    nothing: an ok run, or a failed one that had not started or recorded none."""
+    reached = summary.get("sim_time")
+    started = isinstance(reached, (int, float)) and math.isfinite(reached)
+    return f" at {reached:.2f} s" if summary.get("status") not in (None, "ok") and started else ""
 
 
 def results_lock(out: Path) -> FileLock:

@@ -118,6 +118,15 @@ class Simulation:
                 self.hooks[i] = disturbance(kind, config, self.model)
         self.config = self.loop.config = config
 
+    def run_to_end(self) -> RunResult:
+        """The loop to the run's end (or the robot's fall), then `result`; what the engine or the
+        law raises on the way comes out as RunFailed, with the simulated time reached."""
+        try:
+            self.loop.advance()
+        except Exception as error:
+            raise RunFailed(self.loop.tick * self.config.control_period) from error
+        return self.result()
+
     def result(self) -> RunResult:
         """The run's figures and summary, once its loop has ended."""
         config, scenario, model, controller = self.config, self.config.scenario, self.model, self.controller
@@ -146,8 +155,7 @@ def simulate(config: RunConfig, progress: bool = True, watch: Callable[[TimeSeri
     """Run the closed loop for the scenario's duration or until the robot falls; `watch` is shown
     the series so far every half simulated second (a live stream: scenarios.live)."""
     with Simulation(config, progress, watch) as run:
-        run.loop.advance()
-        return run.result()
+        return run.run_to_end()
 
 
 def run_summary(config: RunConfig, engine: dict[str, object], loop: Loop, sim_time: float, figures: dict[str, object]) -> dict[str, object]:
@@ -196,12 +204,25 @@ def controller_columns(config: RunConfig) -> dict[str, str]:
     return {"controller_law": controller.law, "controller_kernel": controller.kernel}
 
 
+class RunFailed(Exception):
+    """A run's loop raised (the cause is the error): at `sim_time` [s] of simulated time, the
+    start of the tick that raised. An engine's own message may give a time of its own clock."""
+
+    def __init__(self, sim_time: float):
+        super().__init__(f"at {sim_time:.3f} s simulated")
+        self.sim_time = sim_time
+
+
 def failed_summary(config: RunConfig, error: BaseException) -> dict[str, object]:
-    """The record of a run that crashed or blew up: a failed row, not a lost matrix."""
+    """The record of a run that crashed or blew up: a failed row, not a lost matrix; the simulated
+    time it had reached, when it had started (RunFailed)."""
+    reached = error.sim_time if isinstance(error, RunFailed) else None
+    cause = error.__cause__ if isinstance(error, RunFailed) and error.__cause__ is not None else error
     return {
         "run": config.name,
         "status": "failed",
-        "error": f"{type(error).__name__}: {error}",
+        "error": f"{type(cause).__name__}: {cause}",
+        "sim_time": reached,
         "engine": config.engine,
         "robot": config.robot.key,
         "scenario": config.scenario.name,
@@ -235,4 +256,4 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown cpu"
 
 
-__all__ = ["RunConfig", "RunResult", "failed_summary", "initial_state", "simulate", "standing_backend"]
+__all__ = ["RunConfig", "RunFailed", "RunResult", "failed_summary", "initial_state", "simulate", "standing_backend"]

@@ -16,6 +16,7 @@ import pytest
 from backends import ENGINES
 from experiments.processes.branching import branch_point, run_branched, trunk
 from experiments.processes.kept_pasts import Pasts, ask_keeper, close_pasts, keep
+from scenarios import loop as loop_module
 from scenarios.config import RunConfig
 from scenarios.definitions import get_scenario
 from scenarios.execute import execute
@@ -79,6 +80,27 @@ def test_a_branched_run_is_the_run_made_from_its_start(engine: str, tmp_path: Pa
         pd.testing.assert_frame_equal(mine[1], theirs[1], check_exact=True)
         assert mine[2] == theirs[2]
         assert mine[3] == theirs[3]
+
+
+def test_a_run_that_raises_records_the_simulated_time_it_had_reached(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """An engine's own message may name a clock of its own ("at simulation time = 0"): the row
+    has the run's, made from its start or continuing a shared past alike."""
+    stepped = loop_module.engine_steps
+
+    def failing(backend: Any, tau: Any, steps: range, *rest: Any) -> float:
+        if steps.start >= 1500:  # 1.5 s at 1 ms: after the branch point, the push at 1.2 s
+            raise RuntimeError("the solver failed to converge at simulation time = 0")
+        return stepped(backend, tau, steps, *rest)
+
+    monkeypatch.setattr(loop_module, "engine_steps", failing)
+    configs = [push_run("mujoco", 2100.0, (0.0, 1.0, 0.0)), push_run("mujoco", 1000.0, (0.0, -1.0, 0.0))]
+    alone = execute(configs[0], tmp_path / "alone", progress=False)
+    pasts = Pasts()
+    branched = run_branched(configs, tmp_path / "branched", pasts).summaries
+    close_pasts(pasts)
+    for summary in (alone, *branched):
+        assert summary["status"] == "failed" and summary["sim_time"] == pytest.approx(1.5)
+        assert summary["error"] == "RuntimeError: the solver failed to converge at simulation time = 0"
 
 
 def test_a_past_is_shared_only_by_runs_that_differ_in_what_their_push_does() -> None:

@@ -16,7 +16,7 @@ from reports.report import build_report
 from scenarios.config import RunConfig
 from scenarios.definitions import Push, get_scenario
 from scenarios.results import RESULTS_PARQUET, append_results, write_run
-from scenarios.runner import RunResult, failed_summary, simulate
+from scenarios.runner import RunFailed, RunResult, failed_summary, simulate
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("report")]
 
@@ -174,17 +174,22 @@ def test_a_folder_of_sweep_points_alone_says_so_in_place_of_tables_without_rows(
 
 def test_failed_and_fallen_runs_are_shown_as_such(run: RunResult, out: Path) -> None:
     failed = failed_summary(RunConfig("dart", FLAT), RuntimeError("engine exploded"))
+    raised = RunFailed(1.5)
+    raised.__cause__ = RuntimeError("solver diverged")
+    midway = failed_summary(RunConfig("drake", FLAT), raised)
     fell = {**run.summary, "run": "pybullet__flat", "engine": "pybullet", "fell": True, "fall_time": 1.234}
     walked = {**run.summary, "run": "drake__flat", "engine": "drake"}
     write_run(out, failed, None)
     write_run(out, fell, run.timeseries)
     write_run(out, walked, run.timeseries)
-    append_results(out, [failed, fell, walked])
+    write_run(out, midway, None)
+    append_results(out, [failed, fell, walked, midway])
     markdown = build_report(out)["markdown"].read_text()
     rows = {r[0]: r for r in table_rows(markdown, RUNS)}
     assert rows["dart"][2] == "failed: RuntimeError: engine exploded"
     assert rows["dart"][4] == "n/a"  # a failed run has no figures: n/a, not an error
     assert rows["pybullet"][2] == "FELL at 1.23 s"
+    assert [r[2] for r in table_rows(markdown, RUNS) if r[2].startswith("failed at")] == ["failed at 1.50 s: RuntimeError: solver diverged"]
     assert f"run {failed['run']}: failed: RuntimeError: engine exploded" in markdown
     assert "is missing" not in markdown  # every engine of the scenario has its row
 

@@ -118,8 +118,7 @@ def branch(past: Simulation, config: RunConfig, out: Path, log: Path) -> Summary
 
     def continued(run_config: RunConfig, progress: bool, watch: object = None) -> RunResult:
         past.branch(run_config)
-        past.loop.advance()
-        return past.result()
+        return past.run_to_end()
 
     try:
         return cast(Summary, forked(lambda: execute(config, out, progress=False, simulation=continued, past_log=log)))

@@ -8,6 +8,8 @@ from collections.abc import Callable, Sequence
 
 import pandas as pd
 
+from scenarios.results import failed_at
+
 from .. import controllers, paper
 from ..document import NA, Block, Paragraph, Table, fmt
 from ..folder import ResultsFolder, invalid
@@ -20,7 +22,7 @@ Column = tuple[str, Callable[[Row], object], str]  # its heading, its value of a
 def outcome(row: Row) -> str:
     """ok, FELL or failed, and what of its disturbance did not happen (its figures are not of one)."""
     if row.get("status") not in (None, "ok"):
-        return f"{row.get('status')}: {row.get('error') or 'no error recorded'}"
+        return f"{row.get('status')}{failed_at(row)}: {row.get('error') or 'no error recorded'}"
     if invalid(row):
         return f"INVALID: {row.get('invalid_reasons') or 'a validity gate failed'}"
     missed = row.get("disturbance_missed")
@@ -75,9 +77,6 @@ def run_table(folder: ResultsFolder, columns: Sequence[Column]) -> pd.DataFrame:
     return pd.DataFrame(records, columns=heads)
 
 
-__all__ = ["Column", "Row", "controller", "ordered_rows", "outcome", "published", "run_table"]
-
-
 def runs_or_why_none(folder: ResultsFolder, table: pd.DataFrame, caption: str) -> Block:
     """`table` of the folder's runs, or, when it has none but its sweeps' (whose points their own
     section shows), a sentence that says so: never a table without rows."""
@@ -85,3 +84,6 @@ def runs_or_why_none(folder: ResultsFolder, table: pd.DataFrame, caption: str) -
         where = f"no runs besides its sweeps' {folder.swept}, in the sweeps' section" if folder.swept else "no runs"
         return Paragraph(f"{caption}: this folder has {where}.")
     return Table(table, caption)
+
+
+__all__ = ["Column", "Row", "controller", "ordered_rows", "outcome", "published", "run_table", "runs_or_why_none"]
