@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pytest
 
-from experiments.processes.cluster import DaskPool
+from experiments.processes.cluster import NO_HTTP_ROUTES, DaskPool
 
 from .test_sweep import TINY_PUSH
 
@@ -201,3 +201,13 @@ def test_a_local_clusters_http_ports_serve_a_stranger_nothing() -> None:
             assert http_statuses(port) == [404] * 4, port
     finally:
         pool.close()
+
+
+def test_make_clusters_scheduler_and_workers_get_the_same_empty_routes() -> None:
+    """`make cluster` starts Dask's own commands, which read their settings from the environment
+    (DASK_A__B_C is a.b-c): it must export each of NO_HTTP_ROUTES, empty."""
+    makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    recipe = makefile.split("\ncluster:", 1)[1].split("\n\n", 1)[0]
+    for key, routes in NO_HTTP_ROUTES.items():
+        variable = "DASK_" + key.upper().replace(".", "__").replace("-", "_")
+        assert routes == [] and f"{variable}='[]'" in recipe, variable
