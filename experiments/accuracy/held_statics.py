@@ -26,8 +26,8 @@ from core_controller.robot import SIDES, STANDARD_GRAVITY
 
 from .holding import LEVEL_ROWS, UP, Hold
 
-UNHELD = (0, 1, 5)  # the base's x, y and yaw in Pinocchio's v: free to slide and turn
-YAW_ROW = 5
+BASE_X, BASE_Y, BASE_YAW = 0, 1, 5  # in Pinocchio's v (the base's LOCAL frame: the heading frame when level)
+UNHELD = (BASE_X, BASE_Y, BASE_YAW)  # free to slide and turn
 
 
 def sliding_foot_loads(model: BipedModel, hold: Hold, q: np.ndarray, friction: float, motion: np.ndarray) -> np.ndarray:
@@ -52,7 +52,7 @@ def sliding_foot_loads(model: BipedModel, hold: Hold, q: np.ndarray, friction: f
     force = UP - friction * motion
     balance = np.hstack([stiffness, -np.column_stack([foot.T @ force for foot in feet])])
     on_ground = np.hstack([np.vstack([foot[2] for foot in feet]), np.zeros((len(feet), len(feet)))])
-    rows = [i for i in range(model.nv) if i != YAW_ROW]
+    rows = [i for i in range(model.nv) if i != BASE_YAW]
     unknowns = [i for i in range(model.nv + len(feet)) if i not in UNHELD]
     system = np.vstack([balance[rows], on_ground])[:, unknowns]
     solution = np.linalg.lstsq(system, np.concatenate([-gravity[rows], np.zeros(len(feet))]), rcond=None)[0]
