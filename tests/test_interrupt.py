@@ -150,12 +150,13 @@ def descendants(pid: int) -> set[psutil.Process]:
         return set()
 
 
-def below_a_child(pid: int, family: set[psutil.Process]) -> list[psutil.Process]:
-    """The processes of `family` whose parent is not `pid` (a child's own children)."""
+def workers_own_pools(pid: int, family: set[psutil.Process]) -> list[psutil.Process]:
+    """The processes of `family` that a child of `pid` spawned as a pool of its own (the replay's
+    fresh interpreter), not the short-lived helpers a library's import runs."""
     found = []
     for process in family:
         with contextlib.suppress(psutil.NoSuchProcess):
-            if process.ppid() != pid:
+            if process.ppid() != pid and "spawn_main" in " ".join(process.cmdline()):
                 found.append(process)
     return found
 
@@ -203,12 +204,14 @@ def test_accuracy_killed_outright_leaves_no_process_and_no_temporary_folder(tmp_
         stderr=subprocess.DEVNULL,
     )
     family: set[psutil.Process] = set()
-    deadline = time.monotonic() + 90
-    while not below_a_child(process.pid, descendants(process.pid)) and time.monotonic() < deadline and process.poll() is None:
+    replay: list[psutil.Process] = []
+    deadline = time.monotonic() + 180
+    while not replay and time.monotonic() < deadline and process.poll() is None:
         family |= descendants(process.pid)  # until the replay's own process runs, below a worker
+        replay = workers_own_pools(process.pid, family)
         time.sleep(0.05)
+    assert replay, "the replay did not start: make it longer"
     family |= descendants(process.pid)
-    assert below_a_child(process.pid, family), "the replay did not start: make it longer"
     process.kill()
     process.wait(10)
     time.sleep(3.0)
